@@ -1,0 +1,363 @@
+"""Design files (JSON, format version 1): validation, loading and writing.
+
+Loading checks the structure against the published JSON Schema (``schema/design.schema.json``)
+and then the physics the schema cannot express (walls against radii, the inner tube against the
+bore, cut sizes against the tube, strain limits against the material). Every problem found is
+collected into one :class:`~cppr_fab.errors.DesignError`; nothing is coerced or clamped, and
+no required physical quantity gets a default.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from . import materials
+from .errors import DesignError, Problem
+from .model import (
+    Actuation,
+    ArcCurve,
+    Curve,
+    CurvatureCurve,
+    Design,
+    Fabrication,
+    Material,
+    NotchRow,
+    NotchTable,
+    PointsCurve,
+    Ridges,
+    Target,
+    Tube,
+    TubeSection,
+)
+
+FORMAT_VERSION = 1
+_GPA = 1000.0
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict:
+    """The design-file JSON Schema shipped in the package."""
+    text = resources.files("cppr_fab").joinpath("schema/design.schema.json").read_text("utf-8")
+    return json.loads(text)
+
+
+def _path(parts) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "(design)"
+
+
+def _schema_problems(data: Any) -> list[Problem]:
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(schema())
+    problems = []
+    for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
+        field = _path(err.absolute_path)
+        if err.validator == "oneOf" and not err.absolute_path:
+            has_n, has_t = "notches" in data, "target" in data
+            msg = ("give either 'notches' (a notch table) or 'target' (a curve to design for), not both"
+                   if has_n and has_t else "one of 'notches' (a notch table) or 'target' (a curve) is required")
+            problems.append(Problem("notches|target", msg))
+            continue
+        if err.validator == "oneOf" and err.context:
+            err = _branch_error(err)
+            field = _path(err.absolute_path)
+        if err.validator == "additionalProperties":
+            allowed = sorted(err.schema.get("properties", {}))
+            extra = sorted(set(err.instance) - set(allowed))
+            for key in extra:
+                problems.append(Problem(_path([*err.absolute_path, key]),
+                                        f"unknown key; allowed here: {', '.join(allowed)}"))
+            continue
+        if err.validator == "required":
+            missing = err.message.split("'")[1] if "'" in err.message else err.message
+            problems.append(Problem(_path([*err.absolute_path, missing]), "required key is missing"))
+            continue
+        problems.append(Problem(field, _describe(err), err.instance if _scalar(err.instance) else None))
+    return problems
+
+
+def _branch_error(err):
+    """For a failed ``oneOf``, the error of the branch the instance was meant for."""
+    inst = err.instance
+    # curves: pick the branch whose "type" const matches; materials: string vs object
+    for sub in err.context:
+        branch = sub.schema_path[0] if sub.schema_path else None
+        schema_branch = err.schema["oneOf"][branch] if isinstance(branch, int) else {}
+        const = schema_branch.get("properties", {}).get("type", {}).get("const")
+        if isinstance(inst, dict) and const is not None and inst.get("type") == const:
+            return sub
+        if isinstance(inst, dict) and schema_branch.get("type") == "object" and const is None:
+            return sub
+    from jsonschema.exceptions import best_match
+
+    return best_match(err.context) or err
+
+
+def _scalar(v) -> bool:
+    return isinstance(v, (int, float, str, bool)) or v is None
+
+
+def _describe(err) -> str:
+    s = err.schema
+    v = err.validator
+    if v in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
+        lo = s.get("minimum", s.get("exclusiveMinimum"))
+        hi = s.get("maximum", s.get("exclusiveMaximum"))
+        lo_b = "[" if "minimum" in s else "("
+        hi_b = "]" if "maximum" in s else ")"
+        rng = f"{lo_b}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{hi_b}"
+        return f"out of range: allowed {rng}"
+    if v == "enum":
+        return "must be one of " + ", ".join(json.dumps(x) for x in s["enum"])
+    if v == "const":
+        return f"must be {json.dumps(s['const'])}"
+    if v == "type":
+        return f"wrong type: expected {s['type']}"
+    if v == "pattern":
+        return "only letters, digits, '_', '-' and '.' are allowed, starting with a letter or digit"
+    return err.message
+
+
+# --------------------------------------------------------------------------- physics checks
+
+
+def _material(spec, field: str, problems: list[Problem]) -> Material | None:
+    if isinstance(spec, str):
+        m = materials.builtin(spec)
+        if m is None:
+            problems.append(Problem(field, "unknown material; built-ins: " + ", ".join(sorted(materials.BUILTIN)), spec))
+        return m
+    return Material(
+        name=spec["name"],
+        E=spec["E_GPa"] * _GPA,
+        strain_max=spec["strain_max"],
+        source=spec.get("source", "design file"),
+    )
+
+
+def _tube(data, key: str, shape, hex_od, problems) -> Tube | None:
+    spec = data[key]
+    mat_spec = spec.get("material", data.get("material"))
+    if mat_spec is None:
+        problems.append(Problem(f"{key}.material", "no material: give 'material' at the top level or in the tube"))
+        return None
+    mat = _material(mat_spec, f"{key}.material" if "material" in spec else "material", problems)
+    section = TubeSection(shape=shape, od=spec["od"], wall=spec["wall"], hexagon_od=hex_od)
+    if spec["wall"] >= section.half_extent:
+        problems.append(Problem(f"{key}.wall", f"wall must be below the half extent {section.half_extent:.6g} mm "
+                                "(the tube would have no bore)", spec["wall"]))
+    return None if mat is None else Tube(section=section, material=mat)
+
+
+def _curve(spec: dict) -> Curve:
+    if spec["type"] == "arc":
+        return ArcCurve(length=spec["length"], tip_angle=math.radians(spec["tip_angle_deg"]))
+    if spec["type"] == "points":
+        return PointsCurve(points=tuple((float(x), float(z)) for x, z in spec["points"]))
+    return CurvatureCurve(length=spec["length"], kappa=tuple(float(k) for k in spec["kappa"]))
+
+
+def _curve_problems(spec: dict, field: str) -> list[Problem]:
+    out = []
+    if spec["type"] == "points":
+        pts = [tuple(p) for p in spec["points"]]
+        if pts[0] != (0, 0):
+            pts = [(0.0, 0.0), *pts]
+        for k in range(1, len(pts)):
+            if math.dist(pts[k], pts[k - 1]) <= 1e-9:
+                out.append(Problem(f"{field}.points[{k}]", "repeats the previous point (the curve starts at the origin)", list(pts[k])))
+        if len(pts) < 3:
+            out.append(Problem(f"{field}.points", "need at least two points besides the origin"))
+    if spec["type"] == "arc" and abs(spec["tip_angle_deg"]) >= 360:
+        out.append(Problem(f"{field}.tip_angle_deg", "out of range: allowed (-360, 360)", spec["tip_angle_deg"]))
+    return out
+
+
+def _defaults(schema_def: dict) -> dict:
+    return {k: v["default"] for k, v in schema_def["properties"].items() if "default" in v}
+
+
+def parse_design(data: Any) -> Design:
+    """Validate a decoded design file and return the :class:`Design` it describes.
+
+    Raises :class:`DesignError` listing every problem (field, value, allowed range).
+    """
+    problems = _schema_problems(data)
+    if problems:
+        raise DesignError(problems)
+    if ".." in data["name"]:
+        raise DesignError(Problem("name", "must not contain '..'", data["name"]))
+
+    shape = data["section"]
+    if "hexagon_od" in data and shape != "hexagon":
+        problems.append(Problem("hexagon_od", "only applies to section 'hexagon'", data["hexagon_od"]))
+    hex_od = data.get("hexagon_od", "corners")
+    outer = _tube(data, "outer_tube", shape, hex_od, problems)
+    inner = _tube(data, "inner_tube", shape, hex_od, problems)
+
+    fab = data["fabrication"]
+    method = fab["method"]
+    cut = fab.get("cut", "radial" if method == "laser" else "flat")
+    if cut == "radial" and shape != "circle":
+        problems.append(Problem("fabrication.cut", "radial cuts are defined for circular tubes only; use 'flat'", cut))
+
+    if outer is not None and inner is not None:
+        o, i = outer.section, inner.section
+        bore = o.inner_half_extent
+        if i.half_extent >= bore:
+            problems.append(Problem("inner_tube.od", f"inner tube does not fit the outer bore: its half extent "
+                                    f"{i.half_extent:.6g} mm must be below the bore's {bore:.6g} mm", i.od))
+
+    # strain limit
+    strain_max = min(t.material.strain_max for t in (outer, inner) if t is not None) if outer and inner else None
+    if ("strain_design" in data) == ("safety_factor" in data):
+        problems.append(Problem("strain_design|safety_factor", "give exactly one of strain_design and safety_factor"))
+        eps_fs = float("nan")
+    elif "strain_design" in data:
+        eps_fs = data["strain_design"]
+        if strain_max is not None and eps_fs > strain_max:
+            problems.append(Problem("strain_design", f"exceeds the material strain limit {strain_max:.6g}", eps_fs))
+    else:
+        eps_fs = strain_max / data["safety_factor"] if strain_max is not None else float("nan")
+
+    notches = target = None
+    if "notches" in data:
+        nt = data["notches"]
+        rows = tuple(NotchRow(h=r["h"], g_outer=r["g_outer"], g_inner=r["g_inner"],
+                              phi_outer=math.pi if r["phi_outer"] == "pi" else 0.0) for r in nt["rows"])
+        notches = NotchTable(c=nt["c"], rows=rows)
+        if outer is not None and inner is not None:
+            for tube, key in ((outer, "g_outer"), (inner, "g_inner")):
+                limit = _cut_limit(tube.section, cut)
+                what = "the tube's circumference" if cut == "radial" else "the tube's extent across the cut"
+                for j, r in enumerate(nt["rows"]):
+                    if r[key] >= limit:
+                        problems.append(Problem(f"notches.rows[{j}].{key}", f"notch {j + 1} is deeper than the tube: "
+                                                f"allowed (0, {limit:.6g}) mm, {what}", r[key]))
+    else:
+        t = data["target"]
+        problems += _curve_problems(t["curve"], "target.curve")
+        target = Target(curve=_curve(t["curve"]), n=t["n"], beta=t["beta"])
+    if "desired_curve" in data:
+        problems += _curve_problems(data["desired_curve"], "desired_curve")
+
+    if problems:
+        raise DesignError(problems)
+
+    od = outer.od
+    rid = {"enabled": method == "print", "width": round(0.1 * od, 6), "height": round(0.05 * od, 6),
+           "length": round(0.15 * od, 6)}
+    rid.update(data.get("ridges", {}))
+    walls = min(outer.wall, inner.wall)
+    chord = data.get("resolution", {}).get("chord_mm", min(0.01, walls / 10))
+    laser = {**_defaults(schema()["$defs"]["laser"]), **fab.get("laser", {})}
+    printer = {**_defaults(schema()["$defs"]["printer"]), **fab.get("printer", {})}
+    clearance = {"min": 0.4, "max": 0.6} if method == "print" else {"min": 0.05, "max": None}
+    clearance.update(fab.get("clearance_mm", {}))
+    act = data.get("actuation", {})
+    extras = {"clearance_mm": clearance}
+    if "description" in data:
+        extras["description"] = data["description"]
+    if "desired_curve" in data:
+        extras["desired_curve"] = _curve(data["desired_curve"])
+    return Design(
+        name=data["name"],
+        outer=outer,
+        inner=inner,
+        fabrication=Fabrication(method=method, cut=cut, laser=laser, printer=printer),
+        strain_design=eps_fs,
+        base_length=data["base_length"],
+        tip_length=data.get("tip_length", 0.0),
+        inner_extension=data["inner_extension"],
+        ridges=Ridges(**rid),
+        chord_mm=chord,
+        actuation=Actuation(q_min=act.get("q_min"), q_max=act.get("q_max")),
+        notches=notches,
+        target=target,
+        fillet_radius=laser["fillet_radius_mm"],
+        extras=extras,
+    )
+
+
+def _cut_limit(section: TubeSection, cut: str) -> float:
+    """Exclusive upper bound of a cut size: full extent (flat) or the circumference (radial), mm."""
+    return section.circumference if cut == "radial" else section.depth_max
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design file. Raises DesignError (bad content) or OSError."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text("utf-8"))
+    except json.JSONDecodeError as e:
+        raise DesignError(Problem("(file)", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}")) from None
+    return parse_design(data)
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def _material_dict(m: Material) -> str | dict:
+    b = materials.builtin(m.name)
+    if b == m:
+        return m.name
+    return {"name": m.name, "E_GPa": m.E / _GPA, "strain_max": m.strain_max, "source": m.source}
+
+
+def curve_dict(c: Curve) -> dict:
+    if isinstance(c, ArcCurve):
+        return {"type": "arc", "length": c.length, "tip_angle_deg": math.degrees(c.tip_angle)}
+    if isinstance(c, PointsCurve):
+        return {"type": "points", "points": [list(p) for p in c.points]}
+    return {"type": "curvature", "length": c.length, "kappa": list(c.kappa)}
+
+
+def design_dict(design: Design) -> dict:
+    """A design file (format 1) for ``design``; with a notch table it is complete and buildable."""
+    d = design
+    out: dict[str, Any] = {"format": FORMAT_VERSION, "name": d.name}
+    if "description" in d.extras:
+        out["description"] = d.extras["description"]
+    out["section"] = d.shape
+    if d.shape == "hexagon":
+        out["hexagon_od"] = d.outer.section.hexagon_od
+    for key, tube in (("outer_tube", d.outer), ("inner_tube", d.inner)):
+        out[key] = {"od": tube.od, "wall": tube.wall, "material": _material_dict(tube.material)}
+    out["strain_design"] = d.strain_design
+    fab = {"method": d.fabrication.method, "cut": d.fabrication.cut, "printer": dict(d.fabrication.printer),
+           "clearance_mm": {k: v for k, v in d.extras["clearance_mm"].items() if v is not None}}
+    if d.fabrication.method == "laser":
+        fab["laser"] = dict(d.fabrication.laser)
+    out["fabrication"] = fab
+    if d.notches is not None:
+        out["notches"] = {"c": d.notches.c, "rows": [
+            {"h": r.h, "g_outer": r.g_outer, "g_inner": r.g_inner, "phi_outer": "pi" if r.sign > 0 else 0}
+            for r in d.notches.rows]}
+        curve = d.target.curve if d.target is not None else d.extras.get("desired_curve")
+        if curve is not None:
+            out["desired_curve"] = curve_dict(curve)
+    else:
+        out["target"] = {"curve": curve_dict(d.target.curve), "n": d.target.n, "beta": d.target.beta}
+    out["base_length"] = d.base_length
+    out["tip_length"] = d.tip_length
+    out["inner_extension"] = d.inner_extension
+    r = d.ridges
+    out["ridges"] = {"enabled": r.enabled, "width": r.width, "height": r.height, "length": r.length}
+    out["resolution"] = {"chord_mm": d.chord_mm}
+    act = {k: v for k, v in (("q_min", d.actuation.q_min), ("q_max", d.actuation.q_max)) if v is not None}
+    if act:
+        out["actuation"] = act
+    return out
+
+
+def dumps(design: Design) -> str:
+    """Deterministic JSON text of :func:`design_dict`."""
+    return json.dumps(design_dict(design), indent=2, ensure_ascii=False) + "\n"

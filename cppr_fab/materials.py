@@ -1,0 +1,75 @@
+"""Built-in tube materials, with the source of every number.
+
+E in N/mm² (MPa) internally; the table is written in GPa as the design files are. ``strain_max``
+is the allowed peak bending strain the design method works to (before any safety factor).
+Printing-material values are typical data-sheet values for printed specimens: they vary with
+brand, colour and print settings, so a demanding design names its own material block with
+measured values.
+"""
+
+from __future__ import annotations
+
+from .model import Material
+
+_GPA = 1000.0  # N/mm² per GPa
+
+
+def _m(name: str, e_gpa: float, strain_max: float, source: str) -> Material:
+    return Material(name=name, E=e_gpa * _GPA, strain_max=strain_max, source=source)
+
+
+#: Young's modulus for superelastic nitinol. The paper does not state it; values of 40–80 GPa
+#: are in use for austenitic NiTi tube. Kinematics and strain do not depend on E when both tubes
+#: share it (only force does), so E is chosen to reproduce the one force the paper reports: the
+#: Table I prototype's computed actuation force of 7 N at its q = +4 mm limit. 67 GPa gives 7.0 N
+#: (tests/test_templates.py checks this), and lies in the usual austenite range.
+NITINOL_E_GPA = 67.0
+
+BUILTIN: dict[str, Material] = {
+    m.name: m
+    for m in (
+        _m("colorfabb_ht", 1.58, 0.07, "Oliver-Butler et al. T-RO 2022, Table II"),
+        _m("colorfabb_ngen", 1.80, 0.045, "Oliver-Butler et al. T-RO 2022, Table II"),
+        _m("nylon_alloy_910", 0.502, 0.18, "Oliver-Butler et al. T-RO 2022, Table II (Taulman Alloy 910)"),
+        _m(
+            "nitinol_superelastic",
+            NITINOL_E_GPA,
+            0.02,
+            "E: in the austenite range 40-80 GPa, chosen to reproduce the paper's 7 N Table I force; "
+            "strain 2 %: the paper's limit to stay in nitinol's linear range (Sec. IV-A)",
+        ),
+        _m(
+            "pla",
+            2.54,
+            0.015,
+            "Stratasys FDM PLA data sheet (ASTM D638): tensile modulus 2539 MPa (XY), "
+            "elongation at yield 1.5 %",
+        ),
+        _m(
+            "petg",
+            1.5,
+            0.03,
+            "Prusament PETG data sheet (ISO 527): tensile modulus ~1.5 GPa; 3 % kept below "
+            "the ~5 % elongation at yield",
+        ),
+        _m(
+            "tpu_95a",
+            0.026,
+            0.30,
+            "Ultimaker TPU 95A data sheet (ISO 527): tensile modulus 26 MPa, elongation at "
+            "yield 55 %; 30 % design limit",
+        ),
+        _m(
+            "pa12",
+            1.65,
+            0.05,
+            "EOS PA 2200 (SLS PA12) data sheet (ISO 527): tensile modulus 1650 MPa, "
+            "elongation at break 18 %; 5 % design limit in the linear range",
+        ),
+    )
+}
+
+
+def builtin(name: str) -> Material | None:
+    """The built-in material called ``name`` (case-insensitive), or None."""
+    return BUILTIN.get(name.lower())

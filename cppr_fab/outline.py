@@ -1,0 +1,76 @@
+"""Tessellated outlines of the stock tube sections, by chord error.
+
+A section lies in its own x–y plane with the tube centre at the origin and the notch axis along x
+(backbone toward +x). Polygons are (N, 2) float arrays, counter-clockwise, not closed (the last
+vertex is not repeated). Tessellation is by sagitta (chord error), never by a fixed count, and the
+vertex count of a circle is a multiple of 4 with a vertex on each axis, so the tessellated circle
+keeps the section's two symmetry axes and its exact extent along x.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .model import TubeSection
+
+
+def circle_segments(radius: float, chord_mm: float) -> int:
+    """Segments for a full circle of ``radius`` whose chord error (sagitta) is at most ``chord_mm``.
+
+    The sagitta of a chord spanning angle a is r (1 − cos(a/2)); the count is rounded up to a
+    multiple of 4 (at least 8).
+    """
+    if radius <= 0 or chord_mm <= 0:
+        raise ValueError(f"radius and chord_mm must be positive, got {radius}, {chord_mm}")
+    if chord_mm >= radius:
+        n = 8
+    else:
+        n = math.ceil(math.pi / math.acos(1.0 - chord_mm / radius))
+    return max(8, 4 * math.ceil(n / 4))
+
+
+def circle_polygon(radius: float, chord_mm: float) -> np.ndarray:
+    """Regular polygon inscribed in a circle, vertex 0 at (+radius, 0), counter-clockwise."""
+    n = circle_segments(radius, chord_mm)
+    a = np.arange(n) * (2 * math.pi / n)
+    return np.column_stack([radius * np.cos(a), radius * np.sin(a)])
+
+
+def square_polygon(side: float) -> np.ndarray:
+    """Axis-aligned square of the given side, counter-clockwise (flats face ±x)."""
+    s = side / 2
+    return np.array([[s, -s], [s, s], [-s, s], [-s, -s]], dtype=float)
+
+
+def hexagon_polygon(across_flats: float) -> np.ndarray:
+    """Regular hexagon with flats normal to ±x (corners on ±y), counter-clockwise."""
+    R = across_flats / math.sqrt(3)
+    # corners at −30°, 30°, 90°, …: the faces normal to ±x are flats
+    a = np.deg2rad(np.arange(6) * 60.0 - 30.0)
+    return np.column_stack([R * np.cos(a), R * np.sin(a)])
+
+
+def outer_polygon(section: TubeSection, chord_mm: float) -> np.ndarray:
+    """Outer boundary of the stock section."""
+    if section.shape == "circle":
+        return circle_polygon(section.od / 2, chord_mm)
+    if section.shape == "square":
+        return square_polygon(section.od)
+    return hexagon_polygon(section.across_flats)
+
+
+def inner_polygon(section: TubeSection, chord_mm: float) -> np.ndarray:
+    """Bore boundary of the stock section (wall measured normal to the faces)."""
+    if section.shape == "circle":
+        return circle_polygon(section.od / 2 - section.wall, chord_mm)
+    if section.shape == "square":
+        return square_polygon(section.od - 2 * section.wall)
+    return hexagon_polygon(section.across_flats - 2 * section.wall)
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    """Signed area of a polygon (positive when counter-clockwise), shoelace formula."""
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
