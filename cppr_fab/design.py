@@ -1,0 +1,344 @@
+"""Notch-pattern design from a desired curve (paper Section III, eqs 14–22).
+
+1. Sampling (eqs 14–15): n segments of length L/n, each a notch of centreline length
+   l = (1 − β) L/n followed by a rigid part c = β L/n; κ_j makes the end of segment j lie on the
+   normal to the desired curve at s_{j+1}.
+2. Depths (eqs 18–21): equal flexural rigidity E_o I_o = E_i I_i per notch (eq 20) ties g_i to
+   g_o. The paper's benchmark iteration finds the stiffest pattern whose peak strain at the desired
+   curve is exactly ε_FS. Its fixed point has a closed description used here directly: notch j
+   alone, cut so its peak strain is ε_FS, needs tension τ*_j; every notch must carry the same τ
+   (no friction), deeper cuts need less tension, so the largest feasible τ is min_j τ*_j and that
+   notch is the benchmark m. Every other notch is then cut to need exactly τ_m at its κ_j —
+   the exact form of eq 19 (eq 7 instead of the small-curvature α_j), so simulating the design at
+   its q returns the desired κ_j.
+3. φ (eq 22), h = l (1 − γ_o κ) (eq 10), q (eq 8) and τ (eq 7).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from . import curves
+from . import mechanics as mech
+from .errors import InfeasibleDesign, Problem
+from .model import Design, NotchRow, NotchTable
+from .sections import notch_section
+
+_GRID = 1025  # depth tabulation used to bracket the roots; refined to machine precision after
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A design with its notch table and the numbers at its design actuation.
+
+    For target designs the design point is the desired curve (eq 8); for notch-table designs it
+    is the pull at which the peak strain reaches ε_FS.
+    """
+
+    design: Design
+    kappa: np.ndarray  # centreline curvature per notch at the design point, 1/mm
+    q: float  # mm
+    tau: float  # N
+    strain: np.ndarray  # (n, 4) edge strains at the design point
+    benchmark: int  # 0-based index of the notch at the strain limit
+    curve: curves.PlanarCurve | None = None  # the desired curve, when known
+    samples: np.ndarray | None = None  # (n + 1, 2) desired points p_d(s_j), x and z, mm
+    warnings: tuple[str, ...] = ()
+
+
+# --------------------------------------------------------------------------- vectorised roots
+
+
+def _solve(f, lo, hi, f_lo, f_hi, xtol=1e-13, iters=100):
+    """Roots of f on per-element brackets [lo, hi] with f_lo·f_hi ≤ 0 (Illinois regula falsi).
+
+    The secant point x replaces one end; when the root stays on the same side of it, the kept
+    end's value is halved (the Illinois step), which restores superlinear convergence.
+    """
+    a, b, fa, fb = (np.array(v, float) for v in (lo, hi, f_lo, f_hi))
+    x = b.copy()
+    for _ in range(iters):
+        denom = fb - fa
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = b - fb * (b - a) / denom
+        mid = 0.5 * (a + b)
+        x = np.where(~np.isfinite(x) | (x < np.minimum(a, b)) | (x > np.maximum(a, b)), mid, x)
+        fx = f(x)
+        keep_a = np.sign(fx) == np.sign(fb)
+        a, fa = np.where(keep_a, a, b), np.where(keep_a, fa / 2, fb)
+        b, fb = x, fx
+        if np.all((np.abs(b - a) <= xtol * np.maximum(1.0, np.abs(b))) | (fx == 0)):
+            break
+    return x
+
+
+# --------------------------------------------------------------------------- sampling (eq 15)
+
+
+def sample_curvatures(curve: curves.PlanarCurve, n: int, beta: float) -> tuple[np.ndarray, float, float]:
+    """Desired notch curvatures κ_j (n,), notch centreline length l and rigid length c (eqs 14–15).
+
+    For each segment in turn, κ_j zeroes the error of the segment's end normal to the desired
+    curve at s_{j+1}; of several roots the one nearest the heading-based guess
+    (θ_d(s_{j+1}) − θ_j) / l is taken.
+    """
+    L = curve.length
+    l, c = (1 - beta) * L / n, beta * L / n
+    s = np.arange(n + 1) * (L / n)
+    pd = curve.point(s)
+    th_d = curve.heading(s)
+    x = z = th = 0.0
+    kappa = np.zeros(n)
+    grid = np.linspace(-2 * np.pi / l, 2 * np.pi / l, 801)
+    for j in range(n):
+        normal = np.array([np.cos(th_d[j + 1]), -np.sin(th_d[j + 1])])
+        target = pd[j + 1]
+
+        def err(k, x=x, z=z, th=th, normal=normal, target=target):
+            u, w, a = mech._bend(np.asarray(k, float), np.full(np.shape(k), l))
+            c0, s0 = np.cos(th), np.sin(th)
+            xe = x + c0 * u + s0 * w + c * np.sin(th + a)
+            ze = z - s0 * u + c0 * w + c * np.cos(th + a)
+            return normal[0] * (xe - target[0]) + normal[1] * (ze - target[1])
+
+        e = err(grid)
+        idx = np.nonzero(np.sign(e[:-1]) * np.sign(e[1:]) <= 0)[0]
+        guess = (th_d[j + 1] - th) / l
+        if idx.size == 0:
+            kappa[j] = guess
+        else:
+            roots = _solve(err, grid[idx], grid[idx + 1], e[idx], e[idx + 1])
+            kappa[j] = roots[np.argmin(np.abs(roots - guess))]
+        u, w, a = mech._bend(np.array(kappa[j]), np.array(l))
+        c0, s0 = np.cos(th), np.sin(th)
+        x, z, th = (x + c0 * u + s0 * w + c * np.sin(th + a), z - s0 * u + c0 * w + c * np.cos(th + a), th + a)
+    return kappa, l, c
+
+
+# --------------------------------------------------------------------------- depths (eqs 18–21)
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """Notch-pair quantities for outer depths g_o (n,) at desired curvatures κ (n,)."""
+
+    g_o: np.ndarray
+    g_i: np.ndarray
+    so: object
+    si: object
+    strain: np.ndarray  # (n, 4)
+    tau: np.ndarray  # (n,)
+
+
+def deepest_cut(section, cut: str) -> float:
+    """Deepest cut the design method may use, mm: the backbone keeps at least one wall thickness.
+
+    Flat: the cut face may reach the bore on the backbone side (g ≤ 2e − wall), beyond which only a
+    solid sliver thinner than the wall would remain. Radial: the remaining outer arc is at least
+    one wall thickness long (g ≤ circumference − wall).
+    """
+    if cut == "radial":
+        return section.circumference - section.wall
+    return section.depth_max - section.wall
+
+
+class _Tubes:
+    """Equal-EI depth relation and pair evaluation for one design (eq 20)."""
+
+    def __init__(self, design: Design):
+        self.d = design
+        o, i = design.outer.section, design.inner.section
+        cut = design.cut
+        self.go_max = deepest_cut(o, cut)
+        self.gi_max = deepest_cut(i, cut)
+        self.gi_grid = np.linspace(0.0, self.gi_max, _GRID)
+        self.EIi_grid = design.inner.E * notch_section(i, cut, self.gi_grid).I  # decreasing
+        self.EIi_full = self.EIi_grid[0]
+        # x must increase for the interpolants: tabulate g against −EI
+        self._inverse_pchip = PchipInterpolator(-self.EIi_grid, self.gi_grid)
+        self._forward_pchip = PchipInterpolator(self.gi_grid, self.EIi_grid)
+
+    def _inverse(self, EI):
+        return self._inverse_pchip(-EI)
+
+    def _slope(self, g):
+        s = self._forward_pchip(g, 1)
+        return np.where(s < 0, s, -1e-300)
+
+    def inner_depth(self, EI_target: np.ndarray) -> np.ndarray:
+        """g_i with E_i I_i(g_i) = EI_target (NaN where the uncut inner tube is too soft).
+
+        A monotone cubic inverse of the tabulated E_i I_i(g) gives a start within ~1e-7 mm;
+        Newton steps on the exact section model then converge quadratically.
+        """
+        EI_target = np.asarray(EI_target, float)
+        ok = (EI_target < self.EIi_full) & (EI_target > self.EIi_grid[-1])
+        t = np.where(ok, EI_target, self.EIi_full)
+        g = np.clip(self._inverse(t), 0.0, self.gi_max)
+        E, sec, cut = self.d.inner.E, self.d.inner.section, self.d.cut
+        for _ in range(2):  # the start is within ~1e-7 relative: two quadratic steps reach round-off
+            f = E * notch_section(sec, cut, g).I - t
+            slope = self._slope(g)
+            g = np.clip(g - f / slope, 0.0, self.gi_max)
+        return np.where(ok, g, np.nan)
+
+    def pair(self, g_o: np.ndarray, kappa: np.ndarray, sign: np.ndarray) -> _Pair:
+        d = self.d
+        so = notch_section(d.outer.section, d.cut, g_o)
+        g_i = self.inner_depth(d.outer.E * so.I)
+        si = notch_section(d.inner.section, d.cut, np.nan_to_num(g_i, nan=0.0))
+        gamma_o, gamma_i = -sign * so.gamma, sign * si.gamma
+        ko = kappa / (1 - gamma_o * kappa)
+        ki = kappa / (1 - gamma_i * kappa)
+        strain = np.stack([np.abs(ko) * so.e_backbone, np.abs(ko) * so.e_cut,
+                           np.abs(ki) * si.e_backbone, np.abs(ki) * si.e_cut], axis=-1)
+        tau = (d.outer.E * so.I * ko + d.inner.E * si.I * ki) / (gamma_i - gamma_o)
+        tau = np.where(np.isnan(g_i), np.nan, tau)
+        return _Pair(g_o=g_o, g_i=g_i, so=so, si=si, strain=strain, tau=tau)
+
+
+def design_depths(design: Design, kappa: np.ndarray):
+    """Outer and inner cut sizes (n,) for desired curvatures κ_j, the benchmark index, τ_m (N)
+    and warnings.
+
+    Raises InfeasibleDesign naming the notch when the strain limit cannot be met at any depth
+    or eq 20 has no solution.
+    """
+    eps = design.strain_design
+    kappa = np.asarray(kappa, float)
+    n = kappa.size
+    sign = np.where(kappa >= 0, 1.0, -1.0)
+    problems = []
+    zero = np.nonzero(kappa == 0)[0]
+    for j in zero:
+        problems.append(Problem("target", f"notch {j + 1}: desired curvature is 0; a notch cannot stay "
+                                "straight under tension — change n or beta so no sample sits on an inflection"))
+    if problems:
+        raise InfeasibleDesign(problems)
+    tubes = _Tubes(design)
+    g_grid = np.linspace(tubes.go_max / _GRID, tubes.go_max, _GRID)
+    # tabulate every notch over the depth grid: (n, G)
+    G = g_grid.size
+    tab = tubes.pair(g_grid, kappa[:, None], sign[:, None])  # sections once on the grid, broadcast over notches
+    S = tab.strain.max(axis=-1)
+    T = tab.tau
+    valid = ~np.isnan(T)
+    if not valid.any():
+        raise InfeasibleDesign(Problem("inner_tube", "equal flexural rigidity (eq 20) has no solution: the "
+                                       "uncut inner tube is softer than any outer notch"))
+    first = valid.argmax(axis=1)  # first depth where eq 20 has a solution
+    ok = (S <= eps) & valid
+    for j in range(n):
+        if not ok[j].any():
+            k = G - 1
+            problems.append(Problem(f"notch {j + 1}", f"strain limit unreachable: at the deepest cut "
+                                    f"g_o = {g_grid[k]:.4g} mm the peak strain is {S[j, k]:.4g} > ε_FS = {eps:.4g} "
+                                    f"(κ = {kappa[j]:.4g} 1/mm); use a larger n, a longer curve, a thinner tube "
+                                    "or a more compliant material"))
+    if problems:
+        raise InfeasibleDesign(problems)
+    k_ok = ok.argmax(axis=1)
+    # depth where eq 20 first has a solution: refine between first-1 and first
+    g_min = g_grid[first]
+    need = first > 0
+    if need.any():
+        EIi_full = tubes.EIi_full
+
+        def f_min(g):
+            return design.outer.E * notch_section(design.outer.section, design.cut, g).I - EIi_full
+
+        lo, hi = g_grid[np.maximum(first - 1, 0)], g_grid[first]
+        g_min = np.where(need, _solve(f_min, lo, hi, f_min(lo), f_min(hi)), g_min) * (1 + 1e-12)
+    # g*_j: shallowest depth meeting the strain limit
+    limited = k_ok > first
+    lo = np.where(limited, g_grid[np.maximum(k_ok - 1, 0)], g_min)
+    lo = np.maximum(lo, g_min)
+    hi = g_grid[k_ok]
+
+    def f_strain(g):
+        return tubes.pair(g, kappa, sign).strain.max(axis=-1) - eps
+
+    g_star = np.where(limited, _solve(f_strain, lo, hi, f_strain(lo), f_strain(hi)), g_min)
+    star = tubes.pair(g_star, kappa, sign)
+    tau_star = np.abs(star.tau)
+    m = int(np.argmin(tau_star))
+    warnings: list[str] = []
+    if not limited[m]:
+        raise InfeasibleDesign(Problem(f"notch {m + 1}", f"desired curvature {kappa[m]:.4g} 1/mm is too small for "
+                                       "equal flexural rigidity (eq 20): even an uncut inner tube is softer than "
+                                       f"the outer notch the strain limit allows (outer depth must be ≥ {g_min[m]:.4g} mm "
+                                       "for eq 20, leaving no inner notch); move the samples off the inflection "
+                                       "(change n or beta) or use a stiffer inner tube"))
+    tau_m = tau_star[m]
+
+    def f_tau(g):
+        return np.abs(tubes.pair(g, kappa, sign).tau) - tau_m
+
+    # τ_j(g) falls with depth: bracket each notch's root from the table on [g*_j, g_max]
+    above = (g_grid[None, :] > g_star[:, None]) & (np.abs(T) <= tau_m)
+    above[m] = True
+    none = ~above.any(axis=1)
+    if none.any():
+        raise InfeasibleDesign([Problem(f"notch {j + 1}", f"cannot match the benchmark tension {tau_m:.4g} N "
+                                        "even at the deepest cut") for j in np.nonzero(none)[0]])
+    k = above.argmax(axis=1)
+    lo = np.maximum(g_star, g_grid[np.maximum(k - 1, 0)])
+    hi = np.maximum(g_grid[k], lo)
+    lo[m] = hi[m] = g_star[m]
+    f_lo, f_hi = f_tau(lo), f_tau(hi)
+    f_lo[m] = f_hi[m] = 0.0
+    g_o = _solve(f_tau, lo, hi, f_lo, f_hi)
+    g_o[m] = g_star[m]
+    final = tubes.pair(g_o, kappa, sign)
+    return g_o, final.g_i, m, float(tau_m), tuple(warnings)
+
+
+# --------------------------------------------------------------------------- the whole method
+
+
+def design_from_target(design: Design) -> Resolved:
+    """Run the Section III method on a target design; returns the complete notch-table design."""
+    t = design.target
+    if t is None:
+        raise ValueError("design_from_target needs a target design")
+    curve = curves.tabulate(t.curve)
+    kappa, l, c = sample_curvatures(curve, t.n, t.beta)
+    limit = 2.0 / design.outer.od
+    over = np.nonzero(np.abs(kappa) >= limit)[0]
+    if over.size:
+        raise InfeasibleDesign([Problem(f"notch {j + 1}", f"desired curvature |κ| = {abs(kappa[j]):.4g} 1/mm is at "
+                                        f"or beyond self-contact 2/OD = {limit:.4g} 1/mm; lengthen the curve or "
+                                        "raise n") for j in over])
+    g_o, g_i, m, tau, warnings = design_depths(design, kappa)
+    sign = np.where(kappa >= 0, 1.0, -1.0)
+    so = notch_section(design.outer.section, design.cut, g_o)
+    h = l * (1 + sign * so.gamma * kappa)  # eq 10 with γ_o = −sign γ̄_o
+    rows = tuple(NotchRow(h=float(h[j]), g_outer=float(g_o[j]), g_inner=float(g_i[j]),
+                          phi_outer=float(np.pi) if sign[j] > 0 else 0.0) for j in range(t.n))
+    resolved = dataclasses.replace(design, notches=NotchTable(c=float(c), rows=rows))
+    p = mech.notch_pairs(resolved)
+    ko = mech.kappa_o_from_centreline(p, kappa)
+    q = float(np.sum(p.d * p.h * ko))  # eq 8
+    state = mech.solve_q(p, [q])
+    strain = mech.edge_strains(p, state)[0]
+    s = np.arange(t.n + 1) * (curve.length / t.n)
+    return Resolved(design=resolved, kappa=kappa, q=q, tau=float(state.tau[0]), strain=strain, benchmark=m,
+                    curve=curve, samples=curve.point(s), warnings=warnings)
+
+
+def resolve(design: Design) -> Resolved:
+    """A notch-table design as is (design point: pull to ε_FS), or a target design designed."""
+    if design.notches is None:
+        return design_from_target(design)
+    p = mech.notch_pairs(design)
+    tau = mech.tension_at_strain(p, design.strain_design, +1)
+    state = mech.state_from_tension(p, [tau])
+    strain = mech.edge_strains(p, state)[0]
+    curve_spec = design.extras.get("desired_curve")
+    curve = curves.tabulate(curve_spec) if curve_spec is not None else None
+    return Resolved(design=design, kappa=state.kappa[0], q=float(state.q[0]), tau=tau, strain=strain,
+                    benchmark=int(np.argmax(strain.max(axis=1))), curve=curve)

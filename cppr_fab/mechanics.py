@@ -1,0 +1,302 @@
+"""CPPR notch mechanics and forward kinematics (paper Section II, eqs 2–13, 16–17).
+
+Frame: tube axis z, bending in the x–z plane, κ > 0 bends toward +x. Pulling the inner tube
+(q > 0) puts tension τ > 0 in it. Signed neutral-axis offsets γ = γ̄ cos φ (eq 1); a notch with
+φ_o = π has ``sign`` +1 (γ_o = −γ̄_o, γ_i = +γ̄_i) and bends toward +x under pull.
+
+Everything is vectorised: arrays over notches (n,) and over actuation values (m,), giving (m, n)
+states. Units: mm, N, N/mm².
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Design
+from .sections import notch_section
+
+_Q_TOL = 1e-11  # mm; the solve reaches |q(τ) − q| below this (eq 8 is asserted to 1e-9 in tests)
+
+
+@dataclass(frozen=True)
+class NotchPairs:
+    """Per-notch constants of a notch table, each an (n,) array (mm, N/mm², N·mm²)."""
+
+    h: np.ndarray
+    c: float
+    sign: np.ndarray  # +1: φ_o = π (bends toward +x under pull), −1: φ_o = 0
+    gbar_o: np.ndarray  # γ̄ of the outer / inner notch section, mm
+    gbar_i: np.ndarray
+    gamma_o: np.ndarray  # signed offsets (eq 1)
+    gamma_i: np.ndarray
+    d: np.ndarray  # γ_i − γ_o (eq 3)
+    EI_o: np.ndarray
+    EI_i: np.ndarray
+    e_back_o: np.ndarray  # centroid → backbone-side fibre (eq 16 distance), mm
+    e_cut_o: np.ndarray  # centroid → cut-face fibre (eq 17 distance), mm
+    e_back_i: np.ndarray
+    e_cut_i: np.ndarray
+    area_o: np.ndarray
+    area_i: np.ndarray
+    I_o: np.ndarray
+    I_i: np.ndarray
+    Imin_o: np.ndarray
+    Imin_i: np.ndarray
+    E_o: float
+    E_i: float
+
+    @property
+    def n(self) -> int:
+        return len(self.h)
+
+
+def notch_pairs(design: Design) -> NotchPairs:
+    """Section properties and signed offsets of every notch pair of a notch-table design."""
+    nt = design.notches
+    if nt is None:
+        raise ValueError("notch_pairs needs a design with a notch table (resolve targets first)")
+    g_o = np.array([r.g_outer for r in nt.rows], dtype=float)
+    g_i = np.array([r.g_inner for r in nt.rows], dtype=float)
+    sign = np.array([r.sign for r in nt.rows], dtype=float)
+    so = notch_section(design.outer.section, design.cut, g_o)
+    si = notch_section(design.inner.section, design.cut, g_i)
+    return pairs_from_sections(
+        h=np.array([r.h for r in nt.rows], dtype=float), c=nt.c, sign=sign, so=so, si=si,
+        E_o=design.outer.E, E_i=design.inner.E,
+    )
+
+
+def pairs_from_sections(*, h, c, sign, so, si, E_o: float, E_i: float) -> NotchPairs:
+    """Build :class:`NotchPairs` from the two tubes' SectionProps (eqs 1–3)."""
+    go, gi = np.asarray(so.gamma, float), np.asarray(si.gamma, float)
+    gamma_o, gamma_i = -sign * go, sign * gi
+    return NotchPairs(
+        h=np.asarray(h, float), c=float(c), sign=np.asarray(sign, float),
+        gbar_o=go, gbar_i=gi, gamma_o=gamma_o, gamma_i=gamma_i, d=gamma_i - gamma_o,
+        EI_o=E_o * np.asarray(so.I, float), EI_i=E_i * np.asarray(si.I, float),
+        e_back_o=np.asarray(so.e_backbone, float), e_cut_o=np.asarray(so.e_cut, float),
+        e_back_i=np.asarray(si.e_backbone, float), e_cut_i=np.asarray(si.e_cut, float),
+        area_o=np.asarray(so.area, float), area_i=np.asarray(si.area, float),
+        I_o=np.asarray(so.I, float), I_i=np.asarray(si.I, float),
+        Imin_o=np.asarray(so.I_min, float), Imin_i=np.asarray(si.I_min, float),
+        E_o=float(E_o), E_i=float(E_i),
+    )
+
+
+# --------------------------------------------------------------------------- notch relations
+
+
+def tension_from_kappa_o(p: NotchPairs, kappa_o) -> np.ndarray:
+    """τ that holds outer-tube curvature κ_o at each notch (eq 7), N."""
+    k = np.asarray(kappa_o, float)
+    return (p.EI_o * k + p.EI_i * k / (1.0 - p.d * k)) / p.d
+
+
+def kappa_o_from_tension(p: NotchPairs, tau) -> np.ndarray:
+    """Outer-tube curvature κ_o at each notch under tension τ (eq 7 solved exactly), 1/mm.
+
+    Eq 7 is the quadratic a d κ² − (a + b + τ d²) κ + τ d = 0 (a = E_o I_o, b = E_i I_i); the
+    physical root is the one through κ = 0 at τ = 0, written without cancellation. ``tau`` of
+    shape (m,) gives (m, n).
+    """
+    t = np.asarray(tau, float)[..., None]
+    a, b, d = p.EI_o, p.EI_i, p.d
+    x = t * d * d
+    disc = np.where(x >= 0, (a + b - x) ** 2 + 4 * b * x, (a + b + x) ** 2 - 4 * a * x)
+    return 2 * t * d / ((a + b + x) + np.sqrt(disc))
+
+
+def dkappa_o_dtension(p: NotchPairs, kappa_o) -> np.ndarray:
+    """∂κ_o/∂τ from differentiating eq 7, mm⁻¹ N⁻¹."""
+    return p.d / (p.EI_o + p.EI_i / (1.0 - p.d * kappa_o) ** 2)
+
+
+def centreline_kappa(p: NotchPairs, kappa_o) -> np.ndarray:
+    """κ = κ_o / (1 + γ_o κ_o) (eq 9), 1/mm."""
+    return kappa_o / (1.0 + p.gamma_o * kappa_o)
+
+
+def inner_kappa(p: NotchPairs, kappa_o) -> np.ndarray:
+    """κ_i = κ_o / (1 − d κ_o) (from eqs 3–4), 1/mm."""
+    return kappa_o / (1.0 - p.d * kappa_o)
+
+
+def kappa_o_from_centreline(p: NotchPairs, kappa) -> np.ndarray:
+    """κ_o = κ / (1 − γ_o κ) (eq 4), 1/mm."""
+    return kappa / (1.0 - p.gamma_o * kappa)
+
+
+# --------------------------------------------------------------------------- states
+
+
+@dataclass(frozen=True)
+class State:
+    """Equilibria for m actuation values: tension (m,) and per-notch (m, n) quantities."""
+
+    q: np.ndarray  # mm, eq 8 evaluated at the solution
+    tau: np.ndarray  # N
+    kappa_o: np.ndarray
+    kappa_i: np.ndarray
+    kappa: np.ndarray  # centreline, 1/mm
+    l: np.ndarray  # centreline length over each notch (eq 10), mm
+
+
+def _active(p: NotchPairs, tau: np.ndarray) -> np.ndarray:
+    """(m, n) mask of notches free to bend: notch 1 is blocked when pushing (τ < 0), Sec. II-E."""
+    act = np.ones((tau.size, p.n), dtype=bool)
+    act[:, 0] = tau >= 0
+    return act
+
+
+def state_from_tension(p: NotchPairs, tau) -> State:
+    """The equilibrium under inner-tube tension τ (N, shape (m,)); eq 7 at every notch."""
+    tau = np.atleast_1d(np.asarray(tau, float))
+    ko = np.where(_active(p, tau), kappa_o_from_tension(p, tau), 0.0)
+    k = centreline_kappa(p, ko)
+    q = np.sum(p.d * p.h * ko, axis=-1)
+    return State(q=q, tau=tau, kappa_o=ko, kappa_i=inner_kappa(p, ko), kappa=k, l=p.h / (1.0 - p.gamma_o * k))
+
+
+def q_of_tension(p: NotchPairs, tau) -> tuple[np.ndarray, np.ndarray]:
+    """q(τ) (eq 8 with eq 7 at every notch) and dq/dτ, for τ of shape (m,)."""
+    tau = np.atleast_1d(np.asarray(tau, float))
+    act = _active(p, tau)
+    ko = np.where(act, kappa_o_from_tension(p, tau), 0.0)
+    dk = np.where(act, dkappa_o_dtension(p, ko), 0.0)
+    w = p.d * p.h
+    return ko @ w, dk @ w
+
+
+def solve_q(p: NotchPairs, q) -> State:
+    """Forward kinematics: the equilibrium at relative base displacement q (mm, shape (m,)).
+
+    A 1-D root find on τ for all q at once: q(τ) is strictly increasing (each d κ_o(τ) is), so a
+    bracket [lo, hi] around the root is grown by doubling and then shrunk by safeguarded Newton
+    steps (a Newton step leaving the bracket is replaced by bisection). For q < 0 notch 1 is held
+    straight (the first-notch rule). Raises ValueError for q the model cannot reach (pulling
+    beyond Σ h, or pushing a one-notch segment).
+    """
+    q = np.atleast_1d(np.asarray(q, float))
+    q_sup = float(np.sum(p.h))  # d κ_o → 1 as τ → ∞, so q < Σ h
+    if np.any(q >= q_sup):
+        raise ValueError(f"q = {q.max():.6g} mm is beyond the pull limit Σh = {q_sup:.6g} mm")
+    if p.n == 1 and np.any(q < 0):
+        raise ValueError("a one-notch segment cannot be pushed: notch 1 is blocked for q < 0")
+    # linear compliance gives the scale of τ: q ≈ τ Σ d² h / (EI_o + EI_i)
+    scale = 1.0 / float(np.sum(p.d**2 * p.h / (p.EI_o + p.EI_i)))
+    lo = np.where(q >= 0, 0.0, q * scale)
+    hi = np.where(q >= 0, q * scale, 0.0)
+    for _ in range(200):
+        f_lo = q_of_tension(p, lo)[0] - q
+        grow = f_lo > 0
+        if not grow.any():
+            break
+        lo = np.where(grow, 2 * lo - 1e-12 * scale, lo)
+    for _ in range(200):
+        f_hi = q_of_tension(p, hi)[0] - q
+        grow = f_hi < 0
+        if not grow.any():
+            break
+        hi = np.where(grow, 2 * hi + 1e-12 * scale, hi)
+    tau = 0.5 * (lo + hi)
+    for _ in range(100):
+        f, df = q_of_tension(p, tau)
+        f = f - q
+        done = np.abs(f) <= _Q_TOL
+        if done.all():
+            break
+        lo = np.where(f < 0, tau, lo)
+        hi = np.where(f > 0, tau, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = tau - f / df
+        bad = ~np.isfinite(step) | (step <= lo) | (step >= hi)
+        tau = np.where(done, tau, np.where(bad, 0.5 * (lo + hi), step))
+    return state_from_tension(p, tau)
+
+
+def tension_at_strain(p: NotchPairs, eps: float, direction: int) -> float:
+    """Tension τ (N) at which the peak edge strain reaches ``eps``; direction +1 pull, −1 push."""
+    scale = 1.0 / float(np.max(np.abs(p.d) / (p.EI_o + p.EI_i) * np.maximum(p.e_back_o, p.e_cut_o)))
+    lo, hi = 0.0, direction * eps * scale
+    while peak_strain(p, state_from_tension(p, [hi]))[0] < eps:
+        lo, hi = hi, 2 * hi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if peak_strain(p, state_from_tension(p, [mid]))[0] < eps:
+            lo = mid
+        else:
+            hi = mid
+        if abs(hi - lo) <= 1e-15 * max(abs(hi), 1.0):
+            break
+    return 0.5 * (lo + hi)
+
+
+# --------------------------------------------------------------------------- strain (eqs 16–17)
+
+
+def edge_strains(p: NotchPairs, state: State) -> np.ndarray:
+    """Edge strain magnitudes (m, n, 4): [a_outer, b_outer, a_inner, b_inner] (eqs 16–17).
+
+    Uses the exact tube curvatures κ_o, κ_i (eq 4) and the sections' real extreme fibres.
+    """
+    ko, ki = np.abs(state.kappa_o), np.abs(state.kappa_i)
+    return np.stack([ko * p.e_back_o, ko * p.e_cut_o, ki * p.e_back_i, ki * p.e_cut_i], axis=-1)
+
+
+def peak_strain(p: NotchPairs, state: State) -> np.ndarray:
+    """Largest edge strain over all notches and edges, per state (m,)."""
+    return edge_strains(p, state).max(axis=(-1, -2))
+
+
+# --------------------------------------------------------------------------- shape (eqs 11–13)
+
+
+@dataclass(frozen=True)
+class Shape:
+    """Planar poses (m, n + 1): every notch base, then the tip. x, z in mm, θ heading in rad.
+
+    The origin is the base of notch 1 with heading +z. The tip includes ``tip_length``.
+    """
+
+    x: np.ndarray
+    z: np.ndarray
+    theta: np.ndarray
+
+    def frames(self) -> np.ndarray:
+        """Homogeneous 4×4 transforms (m, n + 1, 4, 4): rotation about y by θ, then position."""
+        c, s = np.cos(self.theta), np.sin(self.theta)
+        T = np.zeros(self.x.shape + (4, 4))
+        T[..., 0, 0], T[..., 0, 2], T[..., 2, 0], T[..., 2, 2] = c, s, -s, c
+        T[..., 1, 1] = T[..., 3, 3] = 1.0
+        T[..., 0, 3], T[..., 2, 3] = self.x, self.z
+        return T
+
+
+def _bend(kappa: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local displacement (u along x, w along z) and turning of a constant-curvature bend (eq 11)."""
+    a = kappa * l
+    small = np.abs(a) < 1e-6
+    a_safe = np.where(small, 1.0, a)
+    u = np.where(small, l * (a / 2 - a**3 / 24), l * (1 - np.cos(a_safe)) / a_safe)
+    w = np.where(small, l * (1 - a**2 / 6), l * np.sin(a_safe) / a_safe)
+    return u, w, a
+
+
+def shape(p: NotchPairs, state: State, tip_length: float = 0.0) -> Shape:
+    """Poses of every notch base and the tip (eq 13: Π T_bend,j T_rigid,j), vectorised over m."""
+    u, w, turn = _bend(state.kappa, state.l)
+    m, n = state.kappa.shape
+    x = np.zeros((m, n + 1))
+    z = np.zeros((m, n + 1))
+    th = np.zeros((m, n + 1))
+    for j in range(n):  # sequential by nature; each step is vectorised over m
+        c, s = np.cos(th[:, j]), np.sin(th[:, j])
+        xe = x[:, j] + c * u[:, j] + s * w[:, j]
+        ze = z[:, j] - s * u[:, j] + c * w[:, j]
+        th[:, j + 1] = th[:, j] + turn[:, j]
+        reach = p.c + (tip_length if j == n - 1 else 0.0)
+        x[:, j + 1] = xe + reach * np.sin(th[:, j + 1])
+        z[:, j + 1] = ze + reach * np.cos(th[:, j + 1])
+    return Shape(x=x, z=z, theta=th)

@@ -1,0 +1,35 @@
+"""Small builders shared by the core tests (designs as dicts, the way users write them)."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TEMPLATES = sorted((ROOT / "templates").glob("*.json"))
+
+
+def template(name: str) -> dict:
+    return json.loads((ROOT / "templates" / f"{name}.json").read_text())
+
+
+def uniform_design(n: int = 6, *, section: str = "circle", cut: str = "flat", h: float = 2.0, c: float = 3.0,
+                   g_o: float = 3.5, g_i: float = 3.0, phi: str | int = "pi") -> dict:
+    """A notch-table design with n identical notches (nitinol-sized tubes)."""
+    od_o, od_i = (4.02, 3.5) if section == "circle" else (6.0, 4.6)
+    wall = 0.16 if section == "circle" else 0.5
+    return {
+        "format": 1, "name": f"uniform_{section}_{cut}", "section": section,
+        "material": "nitinol_superelastic",
+        "outer_tube": {"od": od_o, "wall": wall}, "inner_tube": {"od": od_i, "wall": 0.15 if section == "circle" else 0.5},
+        "strain_design": 0.02, "fabrication": {"method": "laser" if cut == "radial" else "print", "cut": cut},
+        "notches": {"c": c, "rows": [{"h": h, "g_outer": g_o, "g_inner": g_i, "phi_outer": phi} for _ in range(n)]},
+        "base_length": 5.0, "inner_extension": 10.0,
+    }
+
+
+def with_changes(data: dict, **changes) -> dict:
+    out = copy.deepcopy(data)
+    out.update(changes)
+    return out

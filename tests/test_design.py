@@ -1,0 +1,141 @@
+"""Design from a target curve (Section III) → simulate round trips and the method's invariants."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from cppr_fab import curves
+from cppr_fab import mechanics as mech
+from cppr_fab.design import design_from_target, resolve, sample_curvatures
+from cppr_fab.design_file import dumps, parse_design
+from cppr_fab.errors import InfeasibleDesign
+from cppr_fab.sections import notch_section
+from helpers import template
+
+ARC = template("design3_hexagon_arc160")
+S_CURVE = template("design6_square_s_shape")
+POINTS = copy.deepcopy(template("design1_square_base_first"))
+POINTS["name"] = "points_tip_first"
+POINTS["target"]["curve"] = {"type": "points", "points": [[0, 0], [2, 25], [9, 48], [21, 68], [37, 84]]}
+RADIAL = template("nitinol_radial_s_curve")
+
+
+@pytest.fixture(scope="module", params=["arc", "s_curve", "points", "radial"])
+def designed(request):
+    data = {"arc": ARC, "s_curve": S_CURVE, "points": POINTS, "radial": RADIAL}[request.param]
+    return design_from_target(parse_design(data))
+
+
+def test_simulating_at_design_q_returns_the_design(designed):
+    r = designed
+    p = mech.notch_pairs(r.design)
+    s = mech.solve_q(p, [r.q])
+    # notch curvatures within 1 % (the issue's bound); the exact eq-19 form gives far better
+    np.testing.assert_allclose(s.kappa[0], r.kappa, rtol=0.01)
+    # segment ends (notch bases j+1 and the last rigid end) within 0.5 % of L of the desired samples
+    sh = mech.shape(p, s, tip_length=0.0)
+    pts = np.stack([sh.x[0], sh.z[0]], axis=-1)
+    err = np.linalg.norm(pts - r.samples, axis=1)
+    assert err.max() <= 0.005 * r.curve.length
+
+
+def test_peak_strain_at_design_is_the_limit_and_no_notch_exceeds_it(designed):
+    r = designed
+    eps = r.design.strain_design
+    assert r.strain.max() == pytest.approx(eps, rel=1e-6)
+    assert np.all(r.strain.max(axis=1) <= eps * (1 + 1e-6))
+    assert r.strain[r.benchmark].max() == pytest.approx(eps, rel=1e-6)
+
+
+def test_equal_flexural_rigidity_phi_rule_and_notch_lengths(designed):
+    r = designed
+    d = r.design
+    p = mech.notch_pairs(d)
+    np.testing.assert_allclose(p.EI_o, p.EI_i, rtol=1e-9)  # eq 20
+    for row, k in zip(d.notches.rows, r.kappa):
+        assert row.phi_outer == (np.pi if k >= 0 else 0.0)  # eq 22
+    t = d.target
+    l = (1 - t.beta) * r.curve.length / t.n
+    np.testing.assert_allclose(p.h, l * (1 - p.gamma_o * r.kappa), rtol=1e-12)  # eq 10
+    assert np.all((p.h >= l) & (p.h < 2 * l))  # Sec. III-C
+    assert d.notches.c == pytest.approx(t.beta * r.curve.length / t.n)  # eq 14
+    # eq 8 at the design: q = Σ d h κ_o with κ_o from eq 4
+    ko = r.kappa / (1 - p.gamma_o * r.kappa)
+    assert r.q == pytest.approx(float(np.sum(p.d * p.h * ko)), rel=1e-12)
+
+
+def test_no_shallower_benchmark_cut_meets_the_strain_limit(designed):
+    """Maximum stiffness: cutting the benchmark notch shallower would break ε_FS."""
+    r = designed
+    m = r.benchmark
+    d = r.design
+    row = d.notches.rows[m]
+    so = notch_section(d.outer.section, d.cut, row.g_outer * 0.999)
+    assert so.I > notch_section(d.outer.section, d.cut, row.g_outer).I  # shallower is stiffer
+    # the benchmark's strain grows as its cut gets shallower, so 0.999 g would exceed ε_FS
+    so1 = notch_section(d.outer.section, d.cut, row.g_outer)
+    assert so.e_backbone + so.e_cut > so1.e_backbone + so1.e_cut
+
+
+def test_arc_sampling_matches_an_independent_scalar_root():
+    curve = curves.arc(100.0, np.radians(90.0))
+    kappa, l, c = sample_curvatures(curve, 5, 0.4)
+    # independent: for segment 1 from the origin, solve the normal error with brentq
+    s1 = 20.0
+    pd = curve.point(s1)
+    th = curve.heading(s1)
+    normal = np.array([np.cos(th), -np.sin(th)])
+
+    def err(k):
+        a = k * l
+        p_end = np.array([(1 - np.cos(a)) / k + c * np.sin(a), np.sin(a) / k + c * np.cos(a)])
+        return normal @ (p_end - pd)
+
+    ref = brentq(err, 1e-4, 0.05, xtol=1e-15)
+    assert kappa[0] == pytest.approx(ref, rel=1e-9)
+    assert np.all(kappa > 0)
+
+
+def test_designed_file_round_trips_through_the_loader():
+    r = design_from_target(parse_design(ARC))
+    import json
+
+    again = parse_design(json.loads(dumps(r.design)))
+    assert again.notches == r.design.notches
+    assert resolve(again).q == pytest.approx(r.q, rel=1e-9)
+
+
+def _expect_infeasible(data, match):
+    with pytest.raises(InfeasibleDesign, match=match) as e:
+        design_from_target(parse_design(data))
+    return e.value
+
+
+def test_unreachable_strain_limit_names_the_notch():
+    data = copy.deepcopy(ARC)
+    data["strain_design"] = 0.003  # far too strict for 160° over 150 mm of 10 mm tube
+    err = _expect_infeasible(data, "strain limit unreachable")
+    assert any(p.field.startswith("notch ") for p in err.problems)
+    assert "deepest cut" in str(err)
+
+
+def test_curvature_beyond_self_contact_is_infeasible():
+    data = copy.deepcopy(ARC)
+    data["target"]["curve"] = {"type": "arc", "length": 20.0, "tip_angle_deg": 300.0}
+    err = _expect_infeasible(data, "self-contact")
+    assert "2/OD" in str(err)
+
+
+def test_all_templates_design_and_simulate():
+    from helpers import TEMPLATES
+    import json
+
+    for path in TEMPLATES:
+        r = resolve(parse_design(json.loads(path.read_text())))
+        p = mech.notch_pairs(r.design)
+        s = mech.solve_q(p, [r.q])
+        assert mech.peak_strain(p, s)[0] == pytest.approx(r.design.strain_design, rel=1e-6), path.name
