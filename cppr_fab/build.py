@@ -1,0 +1,151 @@
+"""``cppr-fab build``: every output of a design, written into DIR/<name>/ all at once.
+
+The pipeline is design → validate → meshes → print files → laser files → checks → report. All
+files are written into a staging folder beside the destination and swapped in only when every
+one of them exists, so a failed build leaves an earlier DIR/<name>/ untouched.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import mechanics as mech
+from .design import Resolved, resolve
+from .design_file import dumps
+from .model import Design
+from .output import StagingFolder
+from .prepare import validate_resolved
+
+TUBES = ("outer", "inner")
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    folder: Path
+    files: list[str]
+    failures: list[str] = field(default_factory=list)
+    report: dict = field(default_factory=dict)
+
+
+def notch_report(resolved: Resolved) -> list[dict]:
+    """Per-notch rows of report.json (mm, mm⁴, 1/mm; angles in rad)."""
+    d = resolved.design
+    p = mech.notch_pairs(d)
+    z = d.notches.z_bases(d.base_length)
+    peak = resolved.strain.max(axis=1)
+    rows = []
+    for j, row in enumerate(d.notches.rows):
+        rows.append({
+            "index": j + 1, "z_base": z[j], "h": row.h, "c": d.notches.c,
+            "g_outer": row.g_outer, "g_inner": row.g_inner,
+            "phi_outer": row.phi_outer, "phi_inner": row.phi_inner,
+            "gamma_outer": float(p.gamma_o[j]), "gamma_inner": float(p.gamma_i[j]), "d": float(p.d[j]),
+            "I_outer": float(p.I_o[j]), "I_inner": float(p.I_i[j]),
+            "kappa_design": float(resolved.kappa[j]), "strain_design": float(peak[j]),
+            "strain_edges_design": [float(v) for v in resolved.strain[j]],
+        })
+    return rows
+
+
+def base_report(resolved: Resolved) -> dict:
+    d = resolved.design
+    out = {
+        "format": 1,
+        "name": d.name,
+        "section": d.shape,
+        "cut": d.cut,
+        "method": d.fabrication.method,
+        "units": {"length": "mm", "force": "N", "second_moment": "mm^4", "curvature": "1/mm", "angle": "rad"},
+        "tubes_stock": {t: {"od": tube.od, "wall": tube.wall, "material": tube.material.name,
+                            "E_MPa": tube.E, "strain_max": tube.material.strain_max}
+                        for t, tube in zip(TUBES, (d.outer, d.inner))},
+        "strain_design_limit": d.strain_design,
+        "q_design": resolved.q,
+        "tau_design_N": resolved.tau,
+        "benchmark_notch": resolved.benchmark + 1,
+        "lengths": {"outer": d.outer_length, "inner": d.inner_length, "base_length": d.base_length,
+                    "tip_length": d.tip_length, "inner_extension": d.inner_extension},
+        "notches": notch_report(resolved),
+        "warnings": list(resolved.warnings),
+    }
+    return out
+
+
+def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,
+          r12: bool = False) -> BuildResult:
+    """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
+
+    Raises DesignError / InfeasibleDesign before anything is written.
+    """
+    progress("designing" if design.notches is None else "resolving the notch table")
+    resolved = resolve(design)
+    d = resolved.design
+    validate_resolved(resolved)
+
+    from . import checks, geometry
+    from .export.stl import stl_bytes
+    from .export.threemf import threemf_bytes
+
+    progress("building meshes")
+    meshes = geometry.build_meshes(d)
+    progress("running checks")
+    results = checks.run_checks(resolved)
+    report = base_report(resolved)
+    report["tubes"] = {t: geometry.mesh_figures(getattr(meshes, t)) for t in TUBES}
+    report["checks"] = [c.to_dict() for c in results]
+    q_min, q_max = checks.actuation_range(resolved)
+    report["q_range"] = {"q_min": q_min, "q_max": q_max}
+
+    dest = out_dir / d.name
+    with StagingFolder(dest) as stage:
+        progress("writing print files")
+        files = []
+
+        def put(name: str, data: bytes) -> None:
+            stage.write(name, data)
+            files.append(name)
+
+        for t in TUBES:
+            put(f"{t}.stl", stl_bytes(geometry.print_pose(getattr(meshes, t))))
+        put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES]))
+        put("design.resolved.json", dumps(d).encode("utf-8"))
+        if d.fabrication.method == "laser":
+            progress("writing laser jobs")
+            from . import laser
+
+            for t in TUBES:
+                put(f"{t}.dxf", laser.dxf_bytes(d, t))
+                if r12:
+                    put(f"{t}.r12.dxf", laser.dxf_bytes(d, t, r12=True))
+                put(f"{t}.nc", laser.gcode_text(d, t).encode("utf-8"))
+            report["laser"] = laser.laser_sheet(d)
+        else:
+            progress("laser jobs: not a laser design")
+        progress("writing the report")
+        from .report import write_report
+
+        files += write_report(stage.path, resolved, report, results)
+        report["files"] = sorted(files + ["report.json"])
+        stage.write("report.json", (json.dumps(_jsonable(report), indent=2, ensure_ascii=False) + "\n").encode())
+        stage.commit()
+    failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
+                for c in results if c.status == "fail"]
+    return BuildResult(folder=dest, files=report["files"], failures=failures, report=report)
+
+
+def _jsonable(x):
+    """Plain JSON types (numpy scalars and arrays → floats and lists), recursively."""
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x

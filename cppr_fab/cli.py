@@ -1,0 +1,206 @@
+"""The ``cppr-fab`` command line.
+
+Only the standard library is imported at start-up so that ``--help`` and ``--version`` are
+instant; each command imports what it needs. Exit codes: 0 success, 1 a check failed (the files
+are still written), 2 bad input or an infeasible design (nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Progress:
+    """Stage messages on stderr for long commands; silent with -q."""
+
+    def __init__(self, quiet: bool, total: int):
+        self.quiet, self.total, self.k = quiet, total, 0
+
+    def __call__(self, message: str) -> None:
+        self.k += 1
+        if not self.quiet:
+            print(f"[{self.k}/{self.total}] {message}", file=sys.stderr, flush=True)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="cppr-fab",
+        description="Design, simulate and build fabrication files for concentric push-pull robots.",
+    )
+    ap.add_argument("--version", action="version", version=f"cppr-fab {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    b = sub.add_parser("build", help="write meshes, print/laser files and the report for a design",
+                       description="Design (if given a target), validate, and write DIR/<name>/: outer.stl, "
+                       "inner.stl, assembly.3mf, design.resolved.json, report.json, report.md and figures; "
+                       "laser designs also get <tube>.dxf and <tube>.nc.")
+    b.add_argument("design", type=Path, help="design file (notch table or target)")
+    b.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
+    b.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    b.add_argument("--r12", action="store_true", help="laser designs: also write <tube>.r12.dxf (plain polylines, "
+                   "no bulges) for older laser software")
+
+    d = sub.add_parser("design", help="turn a target curve into a notch-table design",
+                       description="Run the paper's strain-limited maximum-stiffness design method and write "
+                       "DIR/<name>.json, a complete design that 'cppr-fab build' accepts as is.")
+    d.add_argument("design", type=Path, help="target design file")
+    d.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
+
+    s = sub.add_parser("simulate", help="forward kinematics at given actuations",
+                       description="Tip position, tip angle, tension and peak strain for each actuation q (mm; "
+                       "q > 0 pulls the inner tube). Write negative values as --q=-4,4.")
+    s.add_argument("design", type=Path, help="design file (a target is designed first)")
+    s.add_argument("--q", required=True, help="comma-separated actuations in mm, e.g. --q=-4,0,4")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+
+    c = sub.add_parser("check", help="run the design checks only (no files)",
+                       description="Run every check; exit 0 when nothing fails, 1 when a check fails.")
+    c.add_argument("design", type=Path, help="design file")
+    c.add_argument("--json", action="store_true", help="machine-readable output")
+    return ap
+
+
+def _fix_negative_q(argv: list[str]) -> list[str]:
+    """Let ``--q -4,4`` through argparse (it would read -4,4 as an option)."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--q" and i + 1 < len(argv):
+            out.append(f"--q={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+def _fail(message: str) -> int:
+    print(f"cppr-fab: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _load(path: Path):
+    from .design_file import load_design
+
+    if not path.is_file():
+        raise FileNotFoundError(f"no such design file: {path}")
+    return load_design(path)
+
+
+def _notch_table(resolved) -> str:
+    r = resolved
+    rows = r.design.notches.rows
+    strain = r.strain.max(axis=1)
+    lines = [f"{'j':>3} {'h mm':>9} {'g_o mm':>9} {'g_i mm':>9} {'phi_o':>5} {'kappa 1/mm':>11} {'strain':>9}"]
+    for j, row in enumerate(rows):
+        lines.append(f"{j + 1:>3} {row.h:9.4f} {row.g_outer:9.4f} {row.g_inner:9.4f} "
+                     f"{'pi' if row.sign > 0 else '0':>5} {r.kappa[j]:11.6f} {strain[j]:9.6f}")
+    lines.append(f"c = {r.design.notches.c:.4f} mm, q_design = {r.q:.4f} mm, tau = {r.tau:.4f} N, "
+                 f"peak strain = {r.strain.max():.6f} (eps_FS = {r.design.strain_design:.6f}, "
+                 f"benchmark notch {r.benchmark + 1})")
+    return "\n".join(lines)
+
+
+def cmd_design(args) -> int:
+    from .design import resolve
+    from .design_file import dumps
+    from .output import write_file_atomic
+
+    resolved = resolve(_load(args.design))
+    target = args.out / f"{resolved.design.name}.json"
+    write_file_atomic(target, dumps(resolved.design).encode("utf-8"))
+    print(_notch_table(resolved))
+    print(f"wrote {target}")
+    return EXIT_OK
+
+
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from . import mechanics as mech
+    from .design import resolve
+
+    try:
+        qs = [float(v) for v in args.q.split(",") if v.strip()]
+    except ValueError:
+        return _fail(f"--q: expected comma-separated numbers in mm, got {args.q!r}")
+    if not qs or not all(np.isfinite(qs)):
+        return _fail(f"--q: expected finite numbers in mm, got {args.q!r}")
+    resolved = resolve(_load(args.design))
+    d = resolved.design
+    p = mech.notch_pairs(d)
+    try:
+        state = mech.solve_q(p, np.array(qs))
+    except ValueError as e:
+        return _fail(f"--q: {e}")
+    sh = mech.shape(p, state, d.tip_length)
+    peak = mech.peak_strain(p, state)
+    out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1]),
+            "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
+            "peak_strain": float(peak[k]), "strain_ok": bool(peak[k] <= d.strain_design * (1 + 1e-9))}
+           for k, q in enumerate(qs)]
+    if args.json:
+        print(json.dumps({"name": d.name, "strain_design": d.strain_design, "results": out}, indent=2))
+    else:
+        print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'peak strain':>12}")
+        for r in out:
+            flag = "" if r["strain_ok"] else "  > eps_FS"
+            print(f"{r['q_mm']:9.4f} {r['tip_x_mm']:10.4f} {r['tip_z_mm']:10.4f} {r['tip_angle_deg']:10.4f} "
+                  f"{r['tau_N']:10.4f} {r['peak_strain']:12.6f}{flag}")
+    return EXIT_OK
+
+
+def cmd_build(args) -> int:
+    from .build import build
+
+    progress = _Progress(args.quiet, total=7)
+    result = build(_load(args.design), args.out, progress=progress, r12=args.r12)
+    if not args.quiet:
+        for f in result.failures:
+            print(f"FAIL {f}", file=sys.stderr)
+    print(f"wrote {result.folder}")
+    return EXIT_CHECK_FAILED if result.failures else EXIT_OK
+
+
+def cmd_check(args) -> int:
+    from . import checks
+    from .design import resolve
+    from .prepare import validate_resolved
+
+    resolved = resolve(_load(args.design))
+    validate_resolved(resolved)
+    results = checks.run_checks(resolved)
+    if args.json:
+        print(json.dumps([c.to_dict() for c in results], indent=2))
+    else:
+        for c in results:
+            where = f" notch {c.notch}" if c.notch is not None else ""
+            print(f"{c.status.upper():4} {c.code} {c.name}{where}: {c.message}")
+    return checks.exit_status(results)
+
+
+COMMANDS = {"build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .errors import DesignError
+
+    argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except DesignError as e:
+        print(f"cppr-fab: {e.format()}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
+        return _fail(str(e))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
