@@ -68,17 +68,24 @@ def test_equal_flexural_rigidity_phi_rule_and_notch_lengths(designed):
     assert r.q == pytest.approx(float(np.sum(p.d * p.h * ko)), rel=1e-12)
 
 
-def test_no_shallower_benchmark_cut_meets_the_strain_limit(designed):
-    """Maximum stiffness: cutting the benchmark notch shallower would break ε_FS."""
+def test_pattern_is_the_stiffest_within_the_strain_limit(designed):
+    """Maximum stiffness (eq 21): cutting the benchmark shallower breaks ε_FS at the same κ, and
+    any other notch cut shallower would need more tension than the benchmark can carry."""
+    from cppr_fab.design import _Tubes
+
     r = designed
-    m = r.benchmark
     d = r.design
-    row = d.notches.rows[m]
-    so = notch_section(d.outer.section, d.cut, row.g_outer * 0.999)
-    assert so.I > notch_section(d.outer.section, d.cut, row.g_outer).I  # shallower is stiffer
-    # the benchmark's strain grows as its cut gets shallower, so 0.999 g would exceed ε_FS
-    so1 = notch_section(d.outer.section, d.cut, row.g_outer)
-    assert so.e_backbone + so.e_cut > so1.e_backbone + so1.e_cut
+    tubes = _Tubes(d)
+    m = r.benchmark
+    g = np.array([row.g_outer for row in d.notches.rows])
+    sign = np.where(r.kappa >= 0, 1.0, -1.0)
+    at = tubes.pair(g, r.kappa, sign)
+    shallower = tubes.pair(g * (1 - 1e-4), r.kappa, sign)
+    assert shallower.strain[m].max() > d.strain_design  # the benchmark sits exactly on the limit
+    assert at.strain[m].max() == pytest.approx(d.strain_design, rel=1e-6)
+    # every notch carries the benchmark's tension (no friction), so no notch can be stiffer
+    np.testing.assert_allclose(np.abs(at.tau), r.tau, rtol=1e-8)
+    assert np.all(np.abs(shallower.tau) > r.tau)
 
 
 def test_arc_sampling_matches_an_independent_scalar_root():
