@@ -1,0 +1,48 @@
+"""Laser jobs for CPPR tubes: notch contours on the unwrapped surface, DXF flat patterns and
+rotary G-code.
+
+:mod:`.job` is pure geometry; :mod:`.gcode` writes text; :mod:`.dxf` needs ezdxf and is imported
+only when :func:`dxf_bytes` is called, so importing this package stays light.
+"""
+
+from __future__ import annotations
+
+from ..model import Design
+from .gcode import gcode_text, job_gcode_text
+from .job import (
+    BeamPath,
+    LaserJob,
+    LaserSettings,
+    Mark,
+    NotchCut,
+    beam_path,
+    laser_job,
+    laser_problems,
+    laser_settings,
+    laser_sheet,
+)
+
+
+def dxf_bytes(design: Design, tube: str, *, r12: bool = False) -> bytes:
+    """The flat-pattern DXF of one tube ("outer" | "inner"): R2010 (bulge fillets) by default, R12
+    (plain POLYLINEs, fillets flattened) with ``r12=True``. See :mod:`cppr_fab.laser.dxf`."""
+    from .dxf import dxf_bytes as _dxf_bytes
+
+    return _dxf_bytes(design, tube, r12=r12)
+
+
+__all__ = [
+    "BeamPath",
+    "LaserJob",
+    "LaserSettings",
+    "Mark",
+    "NotchCut",
+    "beam_path",
+    "dxf_bytes",
+    "gcode_text",
+    "job_gcode_text",
+    "laser_job",
+    "laser_problems",
+    "laser_settings",
+    "laser_sheet",
+]
