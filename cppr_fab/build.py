@@ -124,6 +124,11 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
                     put(f"{t}.r12.dxf", laser.dxf_bytes(d, t, r12=True))
                 put(f"{t}.nc", laser.gcode_text(d, t).encode("utf-8"))
             report["laser"] = laser.laser_sheet(d)
+            from .cut_conversion import flat_to_radial
+
+            conversion = flat_to_radial(resolved)
+            if conversion is not None:
+                report["laser"]["flat_to_radial"] = conversion
         else:
             progress("laser jobs: not a laser design")
         progress("writing the report")
