@@ -1,0 +1,194 @@
+"""Print files: binary STL and the 3MF assembly read back, byte for byte deterministic."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from cppr_fab.export.stl import stl_bytes
+from cppr_fab.export.threemf import MODEL_PATH, threemf_bytes
+from cppr_fab.geometry import build_meshes, print_pose
+
+from test_geometry import HAND_MADE, TEMPLATES, _load_template
+
+NS = {"m": "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"}
+REPO = Path(__file__).resolve().parents[1]
+# float32 keeps 24 bits: a coordinate x is stored within |x|·2⁻²⁴ ≈ 6e-8 |x|
+F32 = 2.0**-24
+CASES = ["table1_circle_flat", "circle_radial", "printed_hexagon", "printed_square",
+         "printed_circle"]
+
+
+@pytest.fixture(scope="module")
+def meshes():
+    return {name: build_meshes(HAND_MADE[name]) for name in CASES}
+
+
+def parse_stl(data: bytes):
+    """Own binary STL reader: header, normals (n, 3) and triangles (n, 3, 3) as float32."""
+    count = int(np.frombuffer(data, "<u4", 1, 80)[0])
+    rec = np.dtype([("n", "<f4", (3,)), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    body = np.frombuffer(data, rec, count, 84)
+    return data[:80], body["n"], body["v"], body["a"], count
+
+
+def parse_3mf(data: bytes):
+    """Own 3MF reader: (zip entry names, model root, [(name, vertices, triangles)])."""
+    zf = zipfile.ZipFile(io.BytesIO(data))
+    root = ET.fromstring(zf.read(MODEL_PATH))
+    objects = []
+    for obj in root.find("m:resources", NS).findall("m:object", NS):
+        mesh = obj.find("m:mesh", NS)
+        v = np.array([[float(e.get(k)) for k in "xyz"]
+                      for e in mesh.find("m:vertices", NS).findall("m:vertex", NS)])
+        t = np.array([[int(e.get(k)) for k in ("v1", "v2", "v3")]
+                      for e in mesh.find("m:triangles", NS).findall("m:triangle", NS)])
+        objects.append((obj.get("name"), obj.get("id"), obj.get("type"), v, t))
+    return zf, root, objects
+
+
+# ---------------------------------------------------------------------------------------------
+# STL
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_stl_reads_back_as_the_print_pose_mesh(meshes, name):
+    for which in ("outer", "inner"):
+        mesh = print_pose(getattr(meshes[name], which))
+        data = stl_bytes(mesh)
+        header, normals, tri, attr, count = parse_stl(data)
+        assert header == bytes(80)
+        assert count == len(mesh.faces) and len(data) == 84 + 50 * count
+        assert not attr.any()
+        # vertices: the float64 triangles rounded to float32 (exactly what float32 can hold)
+        assert np.array_equal(tri, mesh.triangles.astype(np.float32))
+        assert np.allclose(tri, mesh.triangles, rtol=0, atol=F32 * np.abs(mesh.vertices).max())
+        assert np.allclose(normals, mesh.face_normals, atol=1e-6)  # unit normals in float32
+        # a third-party reader (trimesh merges the vertices) sees the same closed solid
+        back = trimesh.load(io.BytesIO(data), file_type="stl")
+        assert len(back.faces) == count
+        assert back.is_watertight and back.is_winding_consistent
+        # volume from float32 vertices: relative change ≲ 3·2⁻²⁴ per coordinate, times the
+        # ratio of bounding box to wall (≤ 200 here) → 1e-4
+        assert back.volume == pytest.approx(mesh.volume, rel=1e-4)
+        assert back.bounds[0] == pytest.approx([0, 0, 0], abs=1e-12)
+
+
+def test_stl_is_byte_identical_run_to_run(meshes):
+    m = meshes["printed_hexagon"].outer
+    assert stl_bytes(print_pose(m)) == stl_bytes(print_pose(m))
+    again = build_meshes(HAND_MADE["printed_hexagon"]).outer
+    assert stl_bytes(print_pose(again)) == stl_bytes(print_pose(m))
+
+
+def test_print_pose_lies_on_the_bed_along_x(meshes):
+    d = HAND_MADE["printed_hexagon"]
+    for which, length in (("outer", d.outer_length), ("inner", d.inner_length)):
+        p = print_pose(getattr(meshes["printed_hexagon"], which))
+        assert p.bounds[0].tolist() == [0.0, 0.0, 0.0]
+        assert p.extents[0] == pytest.approx(length, rel=1e-12)  # the tube axis is print x
+        assert p.extents[2] == pytest.approx(d.outer.section.across_flats if which == "outer"
+                                             else d.inner.section.across_flats, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# 3MF
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_3mf_reads_back_with_names_unit_and_positions(meshes, name):
+    m = meshes[name]
+    data = threemf_bytes([("outer", m.outer), ("inner", m.inner)])
+    zf, root, objects = parse_3mf(data)
+    assert zf.namelist() == ["[Content_Types].xml", "_rels/.rels", MODEL_PATH]
+    assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in zf.infolist())
+    assert root.get("unit") == "millimeter"
+    assert [(o[0], o[1], o[2]) for o in objects] == [("outer", "1", "model"), ("inner", "2", "model")]
+    items = root.find("m:build", NS).findall("m:item", NS)
+    assert [i.get("objectid") for i in items] == ["1", "2"]
+    assert all(i.get("transform") is None for i in items)  # assembled design frame as is
+    for (_, _, _, v, t), mesh in zip(objects, (m.outer, m.inner)):
+        assert np.array_equal(t, mesh.faces)
+        # written with 9 significant digits: at least float32 precision
+        assert np.allclose(v, mesh.vertices, rtol=F32, atol=1e-12)
+    rels = zf.read("_rels/.rels").decode()
+    assert f'Target="/{MODEL_PATH}"' in rels
+    assert "3dmanufacturing-3dmodel+xml" in zf.read("[Content_Types].xml").decode()
+
+
+def test_3mf_is_byte_identical_and_has_no_uuid_or_date(meshes):
+    m = meshes["printed_hexagon"]
+    a = threemf_bytes([("outer", m.outer), ("inner", m.inner)])
+    again = build_meshes(HAND_MADE["printed_hexagon"])
+    assert a == threemf_bytes([("outer", again.outer), ("inner", again.inner)])
+    model = zipfile.ZipFile(io.BytesIO(a)).read(MODEL_PATH).decode()
+    assert "uuid" not in model.lower() and "date" not in model.lower()
+
+
+def test_3mf_escapes_names_and_rejects_duplicates(meshes):
+    m = meshes["printed_square"]
+    _, _, objects = parse_3mf(threemf_bytes([('a"<&>b', m.outer)]))
+    assert objects[0][0] == 'a"<&>b'
+    with pytest.raises(ValueError, match="unique"):
+        threemf_bytes([("x", m.outer), ("x", m.inner)])
+    with pytest.raises(ValueError):
+        threemf_bytes([])
+
+
+def test_exporters_touch_no_files(meshes, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    m = meshes["printed_circle"]
+    stl_bytes(print_pose(m.outer))
+    threemf_bytes([("outer", m.outer), ("inner", m.inner)])
+    assert list(tmp_path.iterdir()) == []
+
+
+_DIGEST_SCRIPT = """
+import hashlib, sys
+sys.path.insert(0, sys.argv[1])
+from test_geometry import HAND_MADE
+from cppr_fab.geometry import build_meshes, print_pose
+from cppr_fab.export.stl import stl_bytes
+from cppr_fab.export.threemf import threemf_bytes
+m = build_meshes(HAND_MADE[sys.argv[2]])
+h = hashlib.sha256()
+h.update(stl_bytes(print_pose(m.outer)) + stl_bytes(print_pose(m.inner)))
+h.update(threemf_bytes([("outer", m.outer), ("inner", m.inner)]))
+print(h.hexdigest())
+"""
+
+
+def test_print_files_are_identical_across_processes(meshes):
+    """A fresh interpreter (new hash seed, new thread pool) writes the same bytes."""
+    name = "table1_circle_flat"
+    m = meshes[name]
+    h = hashlib.sha256()
+    h.update(stl_bytes(print_pose(m.outer)) + stl_bytes(print_pose(m.inner)))
+    h.update(threemf_bytes([("outer", m.outer), ("inner", m.inner)]))
+    env = {**os.environ, "PYTHONHASHSEED": "12345", "PYTHONPATH": str(REPO)}
+    out = subprocess.run([sys.executable, "-c", _DIGEST_SCRIPT, str(Path(__file__).parent), name],
+                         capture_output=True, text=True, env=env, check=True, timeout=120)
+    assert out.stdout.strip() == h.hexdigest()
+
+
+@pytest.mark.parametrize("path", TEMPLATES, ids=[p.stem for p in TEMPLATES])
+def test_template_print_files_round_trip(path):
+    m = build_meshes(_load_template(path))
+    for mesh in (m.outer, m.inner):
+        p = print_pose(mesh)
+        _, _, tri, _, count = parse_stl(stl_bytes(p))
+        assert count == len(p.faces) and np.array_equal(tri, p.triangles.astype(np.float32))
+    _, root, objects = parse_3mf(threemf_bytes([("outer", m.outer), ("inner", m.inner)]))
+    assert root.get("unit") == "millimeter" and [o[0] for o in objects] == ["outer", "inner"]
+    for (_, _, _, v, t), mesh in zip(objects, (m.outer, m.inner)):
+        assert np.array_equal(t, mesh.faces) and np.allclose(v, mesh.vertices, rtol=F32, atol=1e-12)
