@@ -1,0 +1,413 @@
+"""Report figures: data functions (pure numpy) and PNG renderers (matplotlib, Agg, imported lazily).
+
+Every renderer returns the PNG as ``bytes`` and never touches a file or a display. The bytes are
+the same run to run: a fixed figure size and dpi (:data:`SIZES`), fixed rcParams (font, hash salt),
+the Agg canvas on a bare :class:`matplotlib.figure.Figure` (no pyplot state), and no "Software"
+text chunk in the PNG (matplotlib writes no date into PNGs; ``metadata={"Software": None}`` drops
+the version string, so an upgrade does not change the bytes either).
+
+Frames: figures use the model's planar frame (origin at notch 1's base, heading +z, κ > 0 toward
++x; x horizontal, z up) and, for the fabrication views, the design frame (z = 0 at the outer tube's
+proximal end).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import mechanics as mech
+from .checks import Sweep, sweep
+from .design import Resolved
+from .outline import inner_polygon, outer_polygon
+from .sections import flat_cut_arc_length, notch_polygons
+
+__all__ = [
+    "DPI",
+    "SIZES",
+    "ShapeCurves",
+    "actuated_shapes",
+    "shape_qs",
+    "workspace_surface",
+    "notch_pattern",
+    "figure_shapes",
+    "figure_workspace",
+    "figure_strain",
+    "figure_sections",
+    "figure_pattern",
+    "all_figures",
+]
+
+DPI = 100
+#: figure name → (width, height) in inches; pixels are these times DPI
+SIZES: dict[str, tuple[float, float]] = {
+    "fig_shapes.png": (8.0, 7.0),
+    "fig_workspace.png": (13.0, 5.0),
+    "fig_strain.png": (8.0, 5.0),
+    "fig_sections.png": (12.0, 4.5),
+    "fig_pattern.png": (11.0, 6.0),
+}
+_RC = {
+    "font.family": "DejaVu Sans",
+    "font.size": 8.0,
+    "axes.titlesize": 9.0,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "svg.hashsalt": "cppr-fab",
+    "path.simplify": False,
+    "figure.dpi": DPI,
+    "savefig.dpi": DPI,
+    "savefig.facecolor": "white",
+    "figure.facecolor": "white",
+}
+_ARC_POINTS = 25  # samples along each notch arc (drawing only)
+
+
+# --------------------------------------------------------------------------- data
+
+
+@dataclass(frozen=True)
+class ShapeCurves:
+    """Centrelines of the robot at several actuation values, in the planar model frame (mm, rad).
+
+    q (k,); lines: k arrays (N, 2) of (x, z) through every notch arc and rigid part to the tip;
+    bases (k, n, 2) notch-base positions; tips (k, 2); tip_theta (k,) headings from +z toward +x.
+    """
+
+    q: np.ndarray
+    lines: tuple[np.ndarray, ...]
+    bases: np.ndarray
+    tips: np.ndarray
+    tip_theta: np.ndarray
+
+
+def _centrelines(p: mech.NotchPairs, state: mech.State, sh: mech.Shape) -> tuple[np.ndarray, ...]:
+    m, n = state.kappa.shape
+    s = np.linspace(0.0, 1.0, _ARC_POINTS)
+    lines = []
+    for k in range(m):
+        pts = [np.array([[sh.x[k, 0], sh.z[k, 0]]])]
+        for j in range(n):
+            kap, ell = state.kappa[k, j], state.l[k, j]
+            t = s * ell
+            a = kap * t
+            if abs(kap * ell) < 1e-9:
+                u, w = 0.5 * kap * t**2, t
+            else:
+                u, w = (1 - np.cos(a)) / kap, np.sin(a) / kap
+            th = sh.theta[k, j]
+            x = sh.x[k, j] + u * np.cos(th) + w * np.sin(th)
+            z = sh.z[k, j] - u * np.sin(th) + w * np.cos(th)
+            pts.append(np.column_stack([x, z]))
+            pts.append(np.array([[sh.x[k, j + 1], sh.z[k, j + 1]]]))
+        lines.append(np.vstack(pts))
+    return tuple(lines)
+
+
+def actuated_shapes(resolved: Resolved, qs) -> ShapeCurves:
+    """The robot's centreline at each actuation value ``qs`` (mm): solve_q, then eq 13 poses."""
+    d = resolved.design
+    p = mech.notch_pairs(d)
+    q = np.atleast_1d(np.asarray(qs, dtype=float))
+    state = mech.solve_q(p, q)
+    sh = mech.shape(p, state, d.tip_length)
+    return ShapeCurves(q=q, lines=_centrelines(p, state, sh),
+                       bases=np.stack([sh.x[:, :-1], sh.z[:, :-1]], axis=-1),
+                       tips=np.column_stack([sh.x[:, -1], sh.z[:, -1]]), tip_theta=sh.theta[:, -1].copy())
+
+
+def shape_qs(sw: Sweep, count: int = 9) -> np.ndarray:
+    """Actuation values drawn in the shape figure: ``count`` evenly over the range, plus 0 inside it."""
+    q = np.linspace(sw.q_lo, sw.q_hi, count)
+    if sw.q_lo < 0 < sw.q_hi:
+        q = np.append(q, 0.0)
+    return np.unique(q)
+
+
+def workspace_surface(sw: Sweep, turns: int = 73) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tip locus rotated about the base z axis (paper Fig. 4): X, Y, Z arrays (m, turns), mm.
+
+    Rotating the planar robot by ψ about its base axis moves a point (x, z) to (x cos ψ, x sin ψ, z).
+    """
+    psi = np.linspace(0.0, 2 * np.pi, turns)
+    x, z = sw.shape.x[:, -1], sw.shape.z[:, -1]
+    return x[:, None] * np.cos(psi)[None], x[:, None] * np.sin(psi)[None], np.repeat(z[:, None], turns, axis=1)
+
+
+def notch_pattern(resolved: Resolved, tube: str) -> dict:
+    """Unwrapped notch cuts of one tube in the design frame (mm).
+
+    Returns ``{"z0", "z1", "perimeter", "cuts": [(j, z_start, h, s_centre, arc), ...]}`` where s is
+    the position along the outer perimeter from the +x direction (counter-clockwise seen from the
+    tip, unwrapped at the outer surface), the cut is centred opposite the backbone at ψ = φ + π, and
+    ``arc`` is the removed perimeter (flat cut: :func:`~cppr_fab.sections.flat_cut_arc_length`;
+    radial cut: g). Cut centres lie at ψ = 0 or π (middles of flats for squares and hexagons), where
+    s = P ψ / 2π is exact.
+    """
+    d = resolved.design
+    t = d.outer if tube == "outer" else d.inner
+    sec = t.section
+    P = sec.circumference
+    nt = d.notches
+    zb = nt.z_bases(d.base_length)
+    g = np.array([r.g_outer if tube == "outer" else r.g_inner for r in nt.rows])
+    arcs = flat_cut_arc_length(sec, g) if d.cut == "flat" else g
+    cuts = []
+    for j, row in enumerate(nt.rows):
+        phi = row.phi_outer if tube == "outer" else row.phi_inner
+        psi = (phi + math.pi) % (2 * math.pi)
+        cuts.append((j + 1, zb[j], row.h, P * psi / (2 * math.pi), float(arcs[j])))
+    z0 = 0.0 if tube == "outer" else -d.inner_extension
+    return {"z0": z0, "z1": d.outer_length, "perimeter": P, "cuts": cuts}
+
+
+# --------------------------------------------------------------------------- rendering
+
+
+def _figure(name: str):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=SIZES[name], dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return buf.getvalue()
+
+
+def _render(name: str, draw, *args) -> bytes:
+    import matplotlib
+
+    with matplotlib.rc_context(_RC):
+        fig = _figure(name)
+        draw(fig, *args)
+        return _png(fig)
+
+
+def _q_colours(q: np.ndarray, lo: float, hi: float):
+    from matplotlib import colormaps
+
+    cmap = colormaps["coolwarm"]
+    neg, pos = max(-lo, 1e-12), max(hi, 1e-12)  # each side saturates at its own range end
+    return [cmap(0.5 + 0.5 * (v / pos if v >= 0 else v / neg)) for v in q]
+
+
+def _draw_shapes(fig, resolved: Resolved, sw: Sweep) -> None:
+    d = resolved.design
+    data = actuated_shapes(resolved, shape_qs(sw))
+    ax = fig.add_subplot(1, 1, 1)
+    cols = _q_colours(data.q, sw.q_lo, sw.q_hi)
+    ax.plot([0, 0], [-d.base_length, 0], color="0.5", lw=3, solid_capstyle="butt", label="uncut base")
+    if resolved.curve is not None:
+        s = np.linspace(0.0, resolved.curve.length, 400)
+        pd = resolved.curve.point(s)
+        ax.plot(pd[:, 0], pd[:, 1], color="k", lw=1.0, ls="--", label="desired curve", zorder=5)
+    for k, q in enumerate(data.q):
+        line = data.lines[k]
+        ax.plot(line[:, 0], line[:, 1], color=cols[k], lw=1.6 if q != 0 else 1.2, label=f"q = {q:.3g} mm")
+        ax.plot(data.bases[k, :, 0], data.bases[k, :, 1], "o", ms=2.5, color=cols[k])
+        ax.plot(*data.tips[k], marker="s", ms=3.5, color=cols[k])
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("z (mm)")
+    ax.set_title(f"{d.name}: actuated shapes, q = {sw.q_lo:.3g} … {sw.q_hi:.3g} mm\n"
+                 "dots: notch bases, squares: tip; pushing (q < 0) keeps notch 1 straight")
+    ax.legend(loc="best", fontsize=6.5, ncol=2)
+
+
+def figure_shapes(resolved: Resolved, sw: Sweep | None = None) -> bytes:
+    """(a) Centrelines over the actuation range, desired curve dashed, notch bases marked."""
+    return _render("fig_shapes.png", _draw_shapes, resolved, sweep(resolved) if sw is None else sw)
+
+
+def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
+    x, z, th = sw.shape.x[:, -1], sw.shape.z[:, -1], sw.shape.theta[:, -1]
+    ax = fig.add_subplot(1, 3, 1)
+    ax.plot(x, z, color="k", lw=1.0)
+    idx = np.unique(np.linspace(0, x.size - 1, 15).round().astype(int))
+    span = float(np.ptp(np.concatenate([x, z]))) or 1.0
+    L = 0.06 * span
+    cols = _q_colours(sw.q[idx], sw.q_lo, sw.q_hi)
+    ax.quiver(x[idx], z[idx], L * np.sin(th[idx]), L * np.cos(th[idx]), color=cols, angles="xy",
+              scale_units="xy", scale=1.0, width=0.006)
+    k0 = sw.at(0.0)
+    ax.plot(x[k0], z[k0], "ko", ms=3)
+    ax.annotate(f"q = {sw.q[0]:.3g}", (x[0], z[0]), fontsize=7)
+    ax.annotate(f"q = {sw.q[-1]:.3g}", (x[-1], z[-1]), fontsize=7)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("z (mm)")
+    ax.set_title("planar tip workspace (arrows: tip heading)")
+    ax2 = fig.add_subplot(1, 3, 2)
+    lines = _centrelines(sw.pairs, sw.state, sw.shape)
+    step = max(1, len(lines) // 40)
+    for line in lines[::step]:
+        ax2.plot(np.abs(line[:, 0]), line[:, 1], color="0.75", lw=0.5)
+    ax2.plot(np.abs(x), z, color="C3", lw=1.5, label="tip")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.set_xlabel("r = distance from the base axis (mm)")
+    ax2.set_ylabel("z (mm)")
+    ax2.set_title("r–z section of the volume swept by axial rotation")
+    ax2.legend(loc="best")
+    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
+    X, Y, Z = workspace_surface(sw)
+    ax3.plot_surface(X, Y, Z, cmap="viridis", linewidth=0, antialiased=False, alpha=0.85, rstride=1, cstride=1)
+    ax3.plot(x, np.zeros_like(x), z, color="C3", lw=1.2)
+    ax3.set_xlabel("x (mm)")
+    ax3.set_ylabel("y (mm)")
+    ax3.set_zlabel("z (mm)")
+    ax3.view_init(elev=20.0, azim=-60.0)
+    ax3.set_title("tip workspace rotated about the base axis")
+
+
+def figure_workspace(resolved: Resolved, sw: Sweep | None = None) -> bytes:
+    """(b) Tip workspace with heading arrows, and its sweep by axial rotation (r–z and 3D)."""
+    return _render("fig_workspace.png", _draw_workspace, resolved, sweep(resolved) if sw is None else sw)
+
+
+def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
+    from matplotlib import colormaps
+
+    d = resolved.design
+    ax = fig.add_subplot(1, 1, 1)
+    peak = sw.strain.max(axis=2)  # (m, n)
+    n = peak.shape[1]
+    cmap = colormaps["viridis"]
+    for j in range(n):
+        ax.plot(sw.q, 100 * peak[:, j], color=cmap(j / max(n - 1, 1)), lw=1.2, label=f"notch {j + 1}")
+    lims = sorted({d.outer.material.strain_max, d.inner.material.strain_max})
+    for v in lims:
+        ax.axhline(100 * v, color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} %")
+    ax.axhline(100 * d.strain_design, color="C1", ls="--", lw=1.4, zorder=3,
+               label=f"ε_FS = {100 * d.strain_design:.3g} %")  # drawn over ε_max when they coincide
+    ax.axvline(0.0, color="0.5", lw=0.8)
+    ax.set_xlabel("q (mm): push < 0 < pull")
+    ax.set_ylabel("peak edge strain (%)")
+    ax.set_title(f"{d.name}: peak strain per notch over the actuation range")
+    ax.set_xlim(sw.q_lo, sw.q_hi)
+    ax.set_ylim(0.0, 100 * max(float(peak.max()) if peak.size else 0.0, lims[-1]) * 1.1)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5)
+    fig.subplots_adjust(left=0.08, right=0.8)
+
+
+def figure_strain(resolved: Resolved, sw: Sweep | None = None) -> bytes:
+    """(c) Peak edge strain of every notch against q, with the ε_FS and ε_max lines."""
+    return _render("fig_strain.png", _draw_strain, resolved, sweep(resolved) if sw is None else sw)
+
+
+def section_notches(resolved: Resolved) -> list[int]:
+    """0-based notches drawn in the section figure: the first, the benchmark and the last."""
+    n = resolved.design.notches.n
+    return sorted({0, int(resolved.benchmark), n - 1})
+
+
+def _rings_path(rings: list[np.ndarray], sx: float):
+    from matplotlib.path import Path
+
+    verts, codes = [], []
+    for r in rings:
+        v = np.column_stack([sx * r[:, 0], r[:, 1]])
+        verts.append(np.vstack([v, v[:1]]))
+        codes += [Path.MOVETO] + [Path.LINETO] * (len(v) - 1) + [Path.CLOSEPOLY]
+    return Path(np.vstack(verts), codes)
+
+
+def _draw_sections(fig, resolved: Resolved) -> None:
+    from matplotlib.patches import PathPatch
+
+    d = resolved.design
+    p = mech.notch_pairs(d)
+    js = section_notches(resolved)
+    chord = min(d.chord_mm, d.outer.section.half_extent / 200)
+    e_o = d.outer.section.half_extent
+    for col, j in enumerate(js):
+        row = d.notches.rows[j]
+        ax = fig.add_subplot(1, len(js), col + 1)
+        for tube, sec, g, phi, colour in (("outer", d.outer.section, row.g_outer, row.phi_outer, "C0"),
+                                          ("inner", d.inner.section, row.g_inner, row.phi_inner, "C1")):
+            sx = 1.0 if math.cos(phi) > 0 else -1.0  # own backbone (+x_own) → design ±x
+            for ring in (outer_polygon(sec, chord), inner_polygon(sec, chord)):  # the uncut tube, faint
+                closed = np.vstack([ring, ring[:1]])
+                ax.plot(sx * closed[:, 0], closed[:, 1], color="0.6", lw=0.5, ls=":")
+            rings = notch_polygons(sec, d.cut, g, chord)
+            ax.add_patch(PathPatch(_rings_path(rings, sx), facecolor=colour, edgecolor="k", lw=0.6, alpha=0.55,
+                                   label=f"{tube} (g = {g:.3g} mm)"))
+        ax.axvline(p.gamma_o[j], color="C0", ls="--", lw=1.0, label=f"outer neutral axis γ_o = {p.gamma_o[j]:.3g}")
+        ax.axvline(p.gamma_i[j], color="C1", ls="--", lw=1.0, label=f"inner neutral axis γ_i = {p.gamma_i[j]:.3g}")
+        ax.plot(0, 0, "k+", ms=8)
+        ax.annotate("", xy=(p.gamma_i[j], -1.15 * e_o), xytext=(p.gamma_o[j], -1.15 * e_o),
+                    arrowprops={"arrowstyle": "<->", "lw": 0.8})
+        ax.text(0.5 * (p.gamma_o[j] + p.gamma_i[j]), -1.25 * e_o, f"d = {p.d[j]:.3g} mm", ha="center", va="top")
+        ax.set_xlim(-1.3 * e_o, 1.3 * e_o)
+        ax.set_ylim(-1.45 * e_o, 1.3 * e_o)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        tag = " (benchmark)" if j == resolved.benchmark else ""
+        ax.set_title(f"notch {j + 1}{tag}: h = {row.h:.3g} mm, {d.cut} cut")
+        ax.legend(loc="upper center", fontsize=6, ncol=2)
+
+
+def figure_sections(resolved: Resolved) -> bytes:
+    """(d) Notched sections of both tubes to scale, concentric, with their neutral axes and d."""
+    return _render("fig_sections.png", _draw_sections, resolved)
+
+
+def _draw_pattern(fig, resolved: Resolved) -> None:
+    from matplotlib.patches import Rectangle
+
+    d = resolved.design
+    axes = [fig.add_subplot(2, 1, 1)]
+    axes.append(fig.add_subplot(2, 1, 2, sharex=axes[0]))
+    for ax, tube, colour in zip(axes, ("outer", "inner"), ("C0", "C1")):
+        pat = notch_pattern(resolved, tube)
+        P = pat["perimeter"]
+        ax.add_patch(Rectangle((pat["z0"], 0.0), pat["z1"] - pat["z0"], P, facecolor="0.93", edgecolor="k", lw=0.8))
+        for j, z, h, sc, arc in pat["cuts"]:
+            lo, hi = sc - arc / 2, sc + arc / 2
+            pieces = [(lo, hi)]
+            if lo < 0:
+                pieces = [(0.0, hi), (P + lo, P)]
+            elif hi > P:
+                pieces = [(lo, P), (0.0, hi - P)]
+            for a, b in pieces:
+                ax.add_patch(Rectangle((z, a), h, b - a, facecolor=colour, edgecolor="k", lw=0.4))
+            a, b = max(pieces, key=lambda ab: ab[1] - ab[0])
+            ax.text(z + h / 2, 0.5 * (a + b), str(j), ha="center", va="center", fontsize=6, color="w")
+        for frac in (0.25, 0.75):
+            ax.axhline(frac * P, color="0.4", ls=":", lw=0.7)
+        ax.set_ylim(-0.03 * P, 1.03 * P)
+        ax.set_yticks([0, P / 4, P / 2, 3 * P / 4, P])
+        ax.set_yticklabels(["0 (+x)", f"{P / 4:.3g} (+y)", f"{P / 2:.3g} (−x)", f"{3 * P / 4:.3g} (−y)",
+                            f"{P:.3g}"])
+        ax.set_ylabel("perimeter position (mm)")
+        unwrap = f"π·OD = {P:.4g} mm" if (d.outer if tube == "outer" else d.inner).section.shape == "circle" \
+            else f"perimeter {P:.4g} mm"
+        ax.set_title(f"{tube} tube unwrapped at its outer surface ({unwrap}); cuts centred at ψ = φ + π")
+    axes[1].set_xlabel("z along the tube (mm, design frame: 0 = outer tube base)")
+    lo = min(0.0, -d.inner_extension)
+    axes[0].set_xlim(lo - 2.0, d.outer_length + 2.0)
+
+
+def figure_pattern(resolved: Resolved) -> bytes:
+    """(e) The unwrapped notch pattern of each tube: axial position against perimeter position."""
+    return _render("fig_pattern.png", _draw_pattern, resolved)
+
+
+def all_figures(resolved: Resolved, sw: Sweep | None = None) -> dict[str, bytes]:
+    """Every report figure, name → PNG bytes, in a fixed order."""
+    sw = sweep(resolved) if sw is None else sw
+    return {
+        "fig_shapes.png": figure_shapes(resolved, sw),
+        "fig_workspace.png": figure_workspace(resolved, sw),
+        "fig_strain.png": figure_strain(resolved, sw),
+        "fig_sections.png": figure_sections(resolved),
+        "fig_pattern.png": figure_pattern(resolved),
+    }

@@ -1,0 +1,229 @@
+"""The human report: ``report.md`` and its PNG figures, written into a target folder.
+
+:func:`report_markdown` only formats (a pure function of the design, the report.json dict and the
+check results); :func:`write_report` renders the figures (:mod:`cppr_fab.plots`, matplotlib loaded
+only then) and writes everything. Every link in report.md is relative and points to a file written
+beside it. Output is byte-identical run to run (no dates, fixed number formats, fixed order).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+from . import mechanics as mech
+from .checks import RULES, STATUSES, Check, Sweep, exit_status, q_range_to_json, sweep, utilisation
+from .design import Resolved
+
+__all__ = ["FIGURES", "write_report", "report_markdown"]
+
+#: figure file → (title, caption), in report order
+FIGURES: dict[str, tuple[str, str]] = {
+    "fig_shapes.png": ("Actuated shapes", "Centreline at several q from q_min to q_max (blue: push, red: pull), with "
+                       "notch bases (dots), the tip (squares) and the desired curve (dashed) when known. Pushing keeps "
+                       "notch 1 straight, so the two halves are not mirror images."),
+    "fig_workspace.png": ("Workspace", "Left: tip positions over the actuation range with tip-heading arrows. Middle "
+                          "and right: the volume swept when the planar shapes are rotated about the base axis "
+                          "(paper Fig. 4), as an r–z section and as the rotated tip surface."),
+    "fig_strain.png": ("Strain over the range", "Peak edge strain of every notch against q, with the design limit "
+                       "ε_FS (dashed) and the material limit ε_max (solid)."),
+    "fig_sections.png": ("Notched sections", "Outer (blue) and inner (orange) notched sections to scale, concentric, "
+                         "in the design frame, with their neutral axes and the moment arm d; dotted: the uncut tubes."),
+    "fig_pattern.png": ("Notch pattern", "Each tube unwrapped at its outer surface: axial position z against the "
+                        "position along the perimeter (from +x); each cut is centred opposite its backbone."),
+}
+
+
+def _f(x, digits: int = 4) -> str:
+    """A table number: ``digits`` significant figures; — for missing."""
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int,)) and not isinstance(x, bool):
+        return str(x)
+    x = float(x)
+    if not math.isfinite(x):
+        return "—"
+    return f"{x:.{digits}g}"
+
+
+def _pct(x) -> str:
+    return "—" if x is None else f"{100 * float(x):.3g} %"
+
+
+def _cell(text) -> str:
+    """Markdown table cell: pipes escaped, one line."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence]) -> list[str]:
+    out = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    return out
+
+
+def _status(s: str) -> str:
+    return {"fail": "**FAIL**", "warn": "warn", "pass": "pass"}[s]
+
+
+def _notch_rows(resolved: Resolved) -> list[dict]:
+    """The per-notch fields report.md shows, computed when the report dict has none."""
+    d = resolved.design
+    p = mech.notch_pairs(d)
+    z = d.notches.z_bases(d.base_length)
+    peak = resolved.strain.max(axis=1)
+    return [{"index": j + 1, "z_base": z[j], "h": r.h, "c": d.notches.c, "g_outer": r.g_outer, "g_inner": r.g_inner,
+             "phi_outer": r.phi_outer, "phi_inner": r.phi_inner, "gamma_outer": float(p.gamma_o[j]),
+             "gamma_inner": float(p.gamma_i[j]), "d": float(p.d[j]), "I_outer": float(p.I_o[j]),
+             "I_inner": float(p.I_i[j]), "kappa_design": float(resolved.kappa[j]), "strain_design": float(peak[j])}
+            for j, r in enumerate(d.notches.rows)]
+
+
+def _phi(v) -> str:
+    if v is None:
+        return "—"
+    return "π" if abs(math.cos(float(v)) + 1) < 1e-9 else ("0" if abs(math.cos(float(v)) - 1) < 1e-9 else _f(v))
+
+
+def _strain_cell(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return _pct(max(v)) if v else "—"
+    return _pct(v)
+
+
+def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], figures: Sequence[str],
+                    sw: Sweep | None = None) -> str:
+    """report.md as text. ``figures`` are the figure files (relative names) to embed."""
+    d = resolved.design
+    sw = sweep(resolved) if sw is None else sw
+    qr = report.get("q_range") or q_range_to_json(resolved, sw)
+    name = report.get("name", d.name)
+    L: list[str] = [f"# CPPR design report: {name}", ""]
+    if d.extras.get("description"):
+        L += [str(d.extras["description"]), ""]
+    n_fail = sum(c.status == "fail" for c in checks)
+    n_warn = sum(c.status == "warn" for c in checks)
+    verdict = (f"**{n_fail} check(s) fail** — exit status {exit_status(checks)}" if n_fail else
+               f"no check fails ({n_warn} warning(s)) — exit status 0")
+    L += [f"Checks: {verdict}. Units: mm, N, MPa; curvature 1/mm; angles in rad unless marked.", ""]
+
+    # ---------------------------------------------------------------- summary
+    sec = d.outer.section
+    shape = sec.shape + (f" (OD across {sec.hexagon_od})" if sec.shape == "hexagon" else "")
+    rows = [("name", name), ("section", shape),
+            ("fabrication", f"{d.fabrication.method}, {d.cut} cut")]
+    for tube, t in (("outer tube", d.outer), ("inner tube", d.inner)):
+        rows.append((tube, f"OD {_f(t.od)} mm, wall {_f(t.wall)} mm, {t.material.name}"))
+    mats = {}
+    for t in (d.outer, d.inner):
+        mats.setdefault(t.material.name, t.material)
+    for m in mats.values():
+        rows.append((f"material {m.name}", f"E = {_f(m.E / 1000)} GPa, ε_max = {_pct(m.strain_max)}"
+                     + (f" — {m.source}" if m.source else "")))
+    rows += [
+        ("design strain ε_FS", _pct(d.strain_design)),
+        ("design point", f"q = {_f(report.get('q_design', resolved.q))} mm, τ = "
+                         f"{_f(report.get('tau_design_N', resolved.tau))} N, benchmark notch {resolved.benchmark + 1}"),
+        ("actuation range", f"q ∈ [{_f(qr['q_min'])}, {_f(qr['q_max'])}] mm (q_min: "
+                            f"{qr.get('q_min_source', '—')}; q_max: {qr.get('q_max_source', '—')})"),
+        ("notches", f"n = {d.notches.n}, c = {_f(d.notches.c)} mm"),
+        ("lengths", f"outer {_f(d.outer_length)} mm, inner {_f(d.inner_length)} mm (base {_f(d.base_length)}, tip "
+                    f"{_f(d.tip_length)}, inner extension {_f(d.inner_extension)})"),
+    ]
+    ends = qr.get("ends") or {}
+    for key, label in (("min", "tip at q_min"), ("max", "tip at q_max")):
+        e = ends.get(key)
+        if e:
+            rows.append((label, f"x = {_f(e['tip_x'])} mm, z = {_f(e['tip_z'])} mm, θ = "
+                                f"{_f(math.degrees(e['tip_theta']), 3)}°, τ = {_f(e['tau_N'])} N"))
+    meshes = report.get("tubes") or {}
+    for tube, info in sorted(meshes.items(), key=lambda kv: (kv[0] != "outer", kv[0])):
+        rows.append((f"{tube} mesh", f"{info.get('triangles', '—')} triangles, {_f(info.get('volume_mm3'))} mm³, "
+                                     f"watertight: {_f(info.get('watertight'))}"))
+    L += ["## Summary", ""] + _table(("", ""), rows) + [""]
+    for note in qr.get("notes", []):
+        L += [f"> Note: {note}", ""]
+
+    # ---------------------------------------------------------------- checks
+    L += ["## Checks", ""]
+    order = {s: k for k, s in enumerate(STATUSES)}
+    findings = sorted((c for c in checks if c.status != "pass"),
+                      key=lambda c: (order[c.status], c.code, c.notch or 0))
+    if findings:
+        L += ["### Findings (failures first)", ""]
+        L += _table(("status", "code", "name", "notch", "value", "limit", "message"),
+                    [(_status(c.status), c.code, c.name, _f(c.notch), _f(c.value), _f(c.limit), c.message)
+                     for c in findings]) + [""]
+    else:
+        L += [f"All {len(checks)} checks pass.", ""]
+    L += ["### Every rule", "", "One row per rule: its worst status and, among those results, the one closest to "
+          "its limit.", ""]
+    by_code: dict[str, list[Check]] = {}
+    for c in checks:
+        by_code.setdefault(c.code, []).append(c)
+    rule_rows = []
+    for code in sorted(by_code, key=lambda k: (min(order[c.status] for c in by_code[k]), k)):
+        cs = by_code[code]
+        worst = min(cs, key=lambda c: (order[c.status], -(utilisation(c) or 0.0), c.notch or 0))
+        counts = ", ".join(f"{sum(c.status == s for c in cs)} {s}" for s in STATUSES if any(c.status == s for c in cs))
+        rule_rows.append((_status(worst.status), code, worst.name, counts, _f(worst.notch), _f(worst.value),
+                          _f(worst.limit), worst.message))
+    L += _table(("status", "code", "name", "results", "notch", "value", "limit", "governing result"),
+                rule_rows) + [""]
+    L += ["Rules:", ""]
+    L += [f"- `{code}` {name}: {rule}" for code, (name, rule) in RULES.items() if code in by_code] + [""]
+    L += ["<details><summary>All results</summary>", ""]
+    L += _table(("status", "code", "name", "notch", "value", "limit", "message"),
+                [(_status(c.status), c.code, c.name, _f(c.notch), _f(c.value), _f(c.limit), c.message)
+                 for c in checks]) + ["", "</details>", ""]
+
+    # ---------------------------------------------------------------- notch table
+    notches = report.get("notches") or _notch_rows(resolved)
+    L += ["## Notch table", "", "z_base in the design frame (0 = outer tube base); γ signed offsets (eq 1); "
+          "strain = peak edge strain at the design point.", ""]
+    L += _table(("j", "z_base", "h", "c", "g_o", "g_i", "φ_o", "φ_i", "γ_o", "γ_i", "d", "I_o (mm⁴)", "I_i (mm⁴)",
+                 "κ design (1/mm)", "strain"),
+                [(r.get("index"), _f(r.get("z_base")), _f(r.get("h")), _f(r.get("c")), _f(r.get("g_outer")),
+                  _f(r.get("g_inner")), _phi(r.get("phi_outer")), _phi(r.get("phi_inner")), _f(r.get("gamma_outer")),
+                  _f(r.get("gamma_inner")), _f(r.get("d")), _f(r.get("I_outer")), _f(r.get("I_inner")),
+                  _f(r.get("kappa_design")), _strain_cell(r.get("strain_design"))) for r in notches]) + [""]
+
+    # ---------------------------------------------------------------- figures
+    L += ["## Figures", ""]
+    for fname in figures:
+        title, caption = FIGURES.get(fname, (fname, ""))
+        L += [f"### {title}", "", f"![{title}]({fname})", "", caption, ""]
+
+    # ---------------------------------------------------------------- method notes
+    L += [
+        "## How the checks are computed", "",
+        f"- Strain, buckling and closure use {int(qr.get('samples', sw.q.size))} equilibria over "
+        f"q ∈ [{_f(sw.q_lo)}, {_f(sw.q_hi)}] mm (one vectorised solve; pushing keeps notch 1 straight).",
+        "- Buckling is judged by Euler's pinned–pinned h_cr = π√(E·I_min/τ); the paper's printed √(π·E·I/τ) "
+        "(stricter by √π) is shown beside it and gives a warning only. Without a yield stress the compressive "
+        "limit is E·ε_max.",
+        "- Notch closure: the two end faces of a notch turn about the centre of curvature, so the gap at distance s "
+        "from the tube's neutral axis is h(1 − κ·s); it first closes at the tube's uncut surface on the cut side, "
+        "at κ_tube = 1/(γ̄ + e), i.e. centreline |κ| = 1/e (2/OD for a circle).",
+        "- Clearance is the true minimum gap between the concentric outlines; its curvature loss is estimated as "
+        "δ/(|d| + δ).",
+        "",
+    ]
+    return "\n".join(L)
+
+
+def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check]) -> list[str]:
+    """Write report.md and the PNG figures into ``folder``; returns the relative names written."""
+    from . import plots
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    sw = sweep(resolved)
+    figs = plots.all_figures(resolved, sw)
+    for fname, data in figs.items():
+        (folder / fname).write_bytes(data)
+    text = report_markdown(resolved, report, checks, list(figs), sw)
+    (folder / "report.md").write_bytes(text.encode("utf-8"))
+    return ["report.md", *figs]
