@@ -98,8 +98,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     report = base_report(resolved)
     report["tubes"] = {t: geometry.mesh_figures(getattr(meshes, t)) for t in TUBES}
     report["checks"] = [c.to_dict() for c in results]
-    q_min, q_max = checks.actuation_range(resolved)
-    report["q_range"] = {"q_min": q_min, "q_max": q_max}
+    report["q_range"] = checks.q_range_to_json(resolved)
 
     dest = out_dir / d.name
     with StagingFolder(dest) as stage:

@@ -18,15 +18,17 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
-from . import curves
 from . import mechanics as mech
 from .errors import InfeasibleDesign, Problem
 from .model import Design, NotchRow, NotchTable
 from .sections import notch_section
+
+if TYPE_CHECKING:
+    from . import curves
 
 _GRID = 1025  # depth tabulation used to bracket the roots; refined to machine precision after
 
@@ -45,7 +47,7 @@ class Resolved:
     tau: float  # N
     strain: np.ndarray  # (n, 4) edge strains at the design point
     benchmark: int  # 0-based index of the notch at the strain limit
-    curve: curves.PlanarCurve | None = None  # the desired curve, when known
+    curve: "curves.PlanarCurve | None" = None  # the desired curve, when known
     samples: np.ndarray | None = None  # (n + 1, 2) desired points p_d(s_j), x and z, mm
     warnings: tuple[str, ...] = ()
 
@@ -79,7 +81,7 @@ def _solve(f, lo, hi, f_lo, f_hi, xtol=1e-13, iters=100):
 # --------------------------------------------------------------------------- sampling (eq 15)
 
 
-def sample_curvatures(curve: curves.PlanarCurve, n: int, beta: float) -> tuple[np.ndarray, float, float]:
+def sample_curvatures(curve: "curves.PlanarCurve", n: int, beta: float) -> tuple[np.ndarray, float, float]:
     """Desired notch curvatures κ_j (n,), notch centreline length l and rigid length c (eqs 14–15).
 
     For each segment in turn, κ_j zeroes the error of the segment's end normal to the desired
@@ -158,6 +160,8 @@ class _Tubes:
         self.gi_grid = np.linspace(0.0, self.gi_max, _GRID)
         self.EIi_grid = design.inner.E * notch_section(i, cut, self.gi_grid).I  # decreasing
         self.EIi_full = self.EIi_grid[0]
+        from scipy.interpolate import PchipInterpolator  # deferred: costly to import, needed only here
+
         # x must increase for the interpolants: tabulate g against −EI
         self._inverse_pchip = PchipInterpolator(-self.EIi_grid, self.gi_grid)
         self._forward_pchip = PchipInterpolator(self.gi_grid, self.EIi_grid)
@@ -302,6 +306,8 @@ def design_depths(design: Design, kappa: np.ndarray):
 
 def design_from_target(design: Design) -> Resolved:
     """Run the Section III method on a target design; returns the complete notch-table design."""
+    from . import curves
+
     t = design.target
     if t is None:
         raise ValueError("design_from_target needs a target design")
@@ -339,6 +345,10 @@ def resolve(design: Design) -> Resolved:
     state = mech.state_from_tension(p, [tau])
     strain = mech.edge_strains(p, state)[0]
     curve_spec = design.extras.get("desired_curve")
-    curve = curves.tabulate(curve_spec) if curve_spec is not None else None
+    curve = None
+    if curve_spec is not None:
+        from . import curves
+
+        curve = curves.tabulate(curve_spec)
     return Resolved(design=design, kappa=state.kappa[0], q=float(state.q[0]), tau=tau, strain=strain,
                     benchmark=int(np.argmax(strain.max(axis=1))), curve=curve)

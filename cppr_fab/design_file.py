@@ -140,6 +140,7 @@ def _material(spec, field: str, problems: list[Problem]) -> Material | None:
         E=spec["E_GPa"] * _GPA,
         strain_max=spec["strain_max"],
         source=spec.get("source", "design file"),
+        yield_stress=spec.get("yield_MPa"),
     )
 
 
@@ -309,7 +310,10 @@ def _material_dict(m: Material) -> str | dict:
     b = materials.builtin(m.name)
     if b == m:
         return m.name
-    return {"name": m.name, "E_GPa": m.E / _GPA, "strain_max": m.strain_max, "source": m.source}
+    out = {"name": m.name, "E_GPa": m.E / _GPA, "strain_max": m.strain_max, "source": m.source}
+    if m.yield_stress is not None:
+        out["yield_MPa"] = m.yield_stress
+    return out
 
 
 def curve_dict(c: Curve) -> dict:

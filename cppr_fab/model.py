@@ -24,13 +24,15 @@ Method = Literal["print", "laser"]
 class Material:
     """A linear-elastic tube material.
 
-    E is Young's modulus in N/mm² (MPa); strain_max the allowed peak strain (dimensionless).
+    E is Young's modulus in N/mm² (MPa); strain_max the allowed peak strain (dimensionless);
+    yield_stress the compressive yield/limit stress in N/mm² when known (buckling check).
     """
 
     name: str
     E: float
     strain_max: float
     source: str = ""
+    yield_stress: float | None = None
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,6 @@ from cppr_fab import mechanics as mech
 from cppr_fab.design import design_from_target, resolve, sample_curvatures
 from cppr_fab.design_file import dumps, parse_design
 from cppr_fab.errors import InfeasibleDesign
-from cppr_fab.sections import notch_section
 from helpers import template
 
 ARC = template("design3_hexagon_arc160")

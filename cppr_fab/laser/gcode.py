@@ -141,7 +141,7 @@ def _header(job: LaserJob) -> list[str]:
         "rotates continuously through the seam [A may pass +-180 and run to about +-360], no rewind while "
         "the laser is on",
         f"feed convention: {feed}",
-        f"laser: M3 S<power %> on, M5 off, S in percent 0-100; dwell G4 P<seconds>",
+        "laser: M3 S<power %> on, M5 off, S in percent 0-100; dwell G4 P<seconds>",
         f"cut power {_g(s.power_pct)} % [M3 S{_g(s.power_pct)}], mark power {_g(s.mark_power_pct)} % "
         f"[M3 S{_g(s.mark_power_pct)}]",
         f"cut feed {_g(s.feed_mm_min)} mm/min, mark feed {_g(s.mark_feed_mm_min)} mm/min [surface speed]",
