@@ -162,7 +162,31 @@ def main(argv: list[str] | None = None) -> int:
               f"{cq_vol:.4f} mm³) vs ours {ours_s:.3f} s ({len(ours.faces)} triangles, "
               f"{ours.volume:.4f} mm³): CadQuery/ours = {cq_s / ours_s:.1f}×")
     print(f"worst ms/notch/tube: {worst:.3f}")
+    whole_process(args.repeat)
     return 0
+
+
+def whole_process(repeat: int) -> None:
+    """Wall time of whole ``cppr-fab`` processes (start-up, imports, all files, report, exit)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    root = Path(__file__).resolve().parents[1]
+    cases = [("--version", ["--version"])]
+    for name in ("table1_nitinol", "design3_hexagon_arc160"):
+        cases.append((f"build {name}", ["build", str(root / "templates" / f"{name}.json"), "-q"]))
+    print("whole process (best of repeats; target: build under 1 s without the report figures, see README)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, args in cases:
+            best = float("inf")
+            for _ in range(max(repeat, 2)):
+                t0 = time.perf_counter()
+                out = ["-o", tmp] if args[0] == "build" else []
+                subprocess.run([sys.executable, "-m", "cppr_fab", *args, *out], check=True,
+                               stdout=subprocess.DEVNULL)
+                best = min(best, time.perf_counter() - t0)
+            print(f"  cppr-fab {label:34s} {best:6.3f} s")
 
 
 if __name__ == "__main__":
