@@ -190,6 +190,8 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
                   _f(r.get("gamma_inner")), _f(r.get("d")), _f(r.get("I_outer")), _f(r.get("I_inner")),
                   _f(r.get("kappa_design")), _strain_cell(r.get("strain_design"))) for r in notches]) + [""]
 
+    L += _laser_section(report.get("laser"))
+
     # ---------------------------------------------------------------- figures
     L += ["## Figures", ""]
     for fname in figures:
@@ -212,6 +214,41 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
         "",
     ]
     return "\n".join(L)
+
+
+def _laser_section(laser: dict | None) -> list[str]:
+    """The laser-job sheet (settings, per-tube notch cuts) and the flat-to-radial comparison."""
+    if not laser:
+        return []
+    L = ["## Laser job", "", f"Cut: {laser.get('cut')}; g = {laser.get('g_meaning')}. Frame: {laser.get('frame')}.", ""]
+    settings = laser.get("settings") or {}
+    L += ["### Machine settings", ""] + _table(("setting", "value"), sorted(settings.items())) + [""]
+    for tube, t in (laser.get("tubes") or {}).items():
+        L += [f"### {tube} tube: {_f(t.get('length_mm'))} mm long, unwrapped at OD {_f(t.get('od_mm'))} mm "
+              f"(circumference {_f(t.get('circumference_mm'))} mm); {t.get('pierces')} pierces, "
+              f"{_f(t.get('cut_length_mm'))} mm of cut, about {_f(t.get('beam_on_time_s'), 3)} s beam-on", ""]
+        L += _table(("notch", "axial start (mm)", "length (mm)", "removed arc (mm)", "centre angle (°)", "crosses seam"),
+                    [(n.get("index"), _f(n.get("x_start")), _f(n.get("length")), _f(n.get("arc_removed")),
+                      _f(n.get("centre_angle_deg")), "yes" if n.get("crosses_seam") else "no")
+                     for n in t.get("notches", [])]) + [""]
+    conv = laser.get("flat_to_radial")
+    if conv:
+        L += ["### What laser-cutting this flat-cut table costs", "",
+              "A laser cuts radial walls through the arc where each flat cut meets the outer surface; the walls keep "
+              "more material, so the pair is stiffer and strains differently.", ""]
+        L += _table(("notch", "g_o flat", "arc_o", "γ̄_o flat", "γ̄_o radial", "I_o flat", "I_o radial",
+                     "g_i flat", "arc_i", "γ̄_i flat", "γ̄_i radial", "I_i flat", "I_i radial"),
+                    [(n["index"], _f(n["g_outer_flat"]), _f(n["arc_outer"]), _f(n["gamma_outer_flat"]),
+                      _f(n["gamma_outer_radial"]), _f(n["I_outer_flat"]), _f(n["I_outer_radial"]),
+                      _f(n["g_inner_flat"]), _f(n["arc_inner"]), _f(n["gamma_inner_flat"]),
+                      _f(n["gamma_inner_radial"]), _f(n["I_inner_flat"]), _f(n["I_inner_radial"]))
+                     for n in conv["notches"]]) + [""]
+        L += [f"- q_design (pull to ε_FS): flat {_f(conv['q_design_flat_mm'])} mm → radial "
+              f"{_f(conv['q_design_radial_mm'])} mm (change {_f(conv['q_design_change_mm'])} mm)",
+              f"- peak strain at the flat table's q_design: flat {_pct(conv['peak_strain_flat_at_q_design'])} → "
+              f"radial {_pct(conv['peak_strain_radial_at_q_design'])}",
+              f"- tip angle change at that q: {_f(conv['tip_angle_change_deg'], 3)}°", ""]
+    return L
 
 
 def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check]) -> list[str]:

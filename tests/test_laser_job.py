@@ -317,7 +317,7 @@ def test_laser_sheet_is_json_and_matches_the_jobs():
         for row, n in zip(rows, job.notches):
             assert {"index", "x_start", "length", "arc_removed", "centre_angle_deg"} <= set(row)
             assert (row["index"], row["x_start"], row["length"], row["arc_removed"], row["centre_angle_deg"]) == (
-                n.index, n.x_start, n.length, n.arc_removed, n.centre_angle_deg)
+                n.index + 1, n.x_start, n.length, n.arc_removed, n.centre_angle_deg)
         t = sheet["tubes"][tube]
         assert t["pierces"] == 10
         assert t["cut_length_mm"] == pytest.approx(sum(p.length for p in job.beam_paths()), abs=EXACT)

@@ -605,7 +605,7 @@ def laser_job(design: Design, tube: str) -> LaserJob:
 
 def laser_sheet(design: Design) -> dict[str, Any]:
     """JSON-able summary for ``report.json["laser"]``: the machine settings used, and per tube the
-    unwrap, every notch (index, x_start, length, g, arc_removed, centre_angle_deg, y_centre,
+    unwrap, every notch (index 1-based, x_start, length, g, arc_removed, centre_angle_deg, y_centre,
     crosses_seam, as-cut outline) and mark, and the laser-on length, pierce count and an
     estimate of the beam-on time (cutting and marking feeds plus pierce dwells; rapids excluded).
 
@@ -628,7 +628,7 @@ def laser_sheet(design: Design) -> dict[str, Any]:
             "unwrap_radius_mm": job.unwrap_radius,
             "a_deg_per_mm": 360.0 / job.circumference,
             "notches": [{
-                "index": n.index,
+                "index": n.index + 1,  # 1-based, as everywhere in report.json
                 "x_start": n.x_start,
                 "length": n.length,
                 "g": n.g,

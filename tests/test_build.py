@@ -1,0 +1,139 @@
+"""`cppr-fab build` and `cppr-fab check` end to end: files, report.json, atomicity, exit codes."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+
+from cppr_fab.cli import main
+from helpers import ROOT, TEMPLATES, template
+
+
+def _write(tmp_path, data, name="design.json"):
+    f = tmp_path / name
+    f.write_text(json.dumps(data))
+    return f
+
+
+def _snapshot(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def table1_build(tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
+    return out / "table1_nitinol"
+
+
+def test_laser_build_writes_every_file_and_lists_them(table1_build):
+    names = sorted(p.name for p in table1_build.iterdir())
+    expected = {"outer.stl", "inner.stl", "assembly.3mf", "design.resolved.json", "report.json", "report.md",
+                "outer.dxf", "inner.dxf", "outer.nc", "inner.nc"}
+    assert expected <= set(names)
+    report = json.loads((table1_build / "report.json").read_text())
+    assert report["files"] == names  # the report lists exactly what is in the folder
+    assert not any(p.name.startswith(".") for p in table1_build.parent.iterdir())  # no staging left
+
+
+def test_report_json_validates_and_agrees_with_the_model(table1_build):
+    report = json.loads((table1_build / "report.json").read_text())
+    schema = json.loads((ROOT / "cppr_fab" / "schema" / "report.schema.json").read_text())
+    jsonschema.Draft202012Validator(schema).validate(report)
+    rows = report["notches"]
+    # notch positions: z_j = base_length + Σ_{k<j}(h_k + c), recomputed from the template's table
+    t = template("table1_nitinol")
+    h = [r["h"] for r in t["notches"]["rows"]]
+    c = t["notches"]["c"]
+    z = t["base_length"] + np.concatenate([[0.0], np.cumsum(np.array(h) + c)[:-1]])
+    np.testing.assert_allclose([r["z_base"] for r in rows], z, rtol=0, atol=1e-12)
+    for r in rows:
+        assert r["d"] == pytest.approx(r["gamma_inner"] - r["gamma_outer"], abs=1e-15)
+        assert r["I_outer"] > 0 and r["I_inner"] > 0
+    assert max(r["strain_design"] for r in rows) == pytest.approx(0.02, rel=1e-9)
+    assert report["q_design"] == pytest.approx(4.0, abs=0.1)
+    for tube in ("outer", "inner"):
+        assert report["tubes"][tube]["watertight"] is True
+        assert report["tubes"][tube]["volume_mm3"] > 0
+    assert report["laser"]["tubes"]["outer"]["notches"][0]["index"] == 1
+    assert "flat_to_radial" in report["laser"]
+
+
+def test_resolved_design_is_a_valid_design_that_builds_the_same(table1_build, tmp_path):
+    resolved = table1_build / "design.resolved.json"
+    assert main(["build", str(resolved), "-o", str(tmp_path), "-q"]) == 0
+    again = tmp_path / "table1_nitinol"
+    for name in ("outer.stl", "inner.stl", "assembly.3mf", "outer.nc", "outer.dxf"):
+        assert (again / name).read_bytes() == (table1_build / name).read_bytes(), name
+
+
+def test_same_design_gives_byte_identical_folders(table1_build, tmp_path):
+    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q"]) == 0
+    assert _snapshot(tmp_path / "table1_nitinol") == _snapshot(table1_build)
+
+
+def test_infeasible_geometry_exits_2_and_keeps_the_earlier_build(tmp_path, capsys):
+    data = template("design6_square_s_shape")
+    f = _write(tmp_path, data)
+    out = tmp_path / "out"
+    assert main(["build", str(f), "-o", str(out), "-q"]) == 0
+    before = _snapshot(out / data["name"])
+    bad = copy.deepcopy(data)
+    bad["ridges"] = {"length": 50.0}  # longer than every rigid part
+    assert main(["build", str(_write(tmp_path, bad)), "-o", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "ridges.length" in err and "notch" in err
+    assert _snapshot(out / data["name"]) == before
+    assert sorted(p.name for p in out.iterdir()) == [data["name"]]
+
+
+def test_a_failure_while_writing_leaves_the_earlier_build_untouched(tmp_path, monkeypatch):
+    data = template("design3_hexagon_arc160")
+    f = _write(tmp_path, data)
+    out = tmp_path / "out"
+    assert main(["build", str(f), "-o", str(out), "-q"]) == 0
+    before = _snapshot(out / data["name"])
+
+    import cppr_fab.export.threemf as threemf
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(threemf, "threemf_bytes", boom)
+    with pytest.raises(RuntimeError, match="disk full"):
+        main(["build", str(f), "-o", str(out), "-q"])
+    assert _snapshot(out / data["name"]) == before
+    assert sorted(p.name for p in out.iterdir()) == [data["name"]]  # staging folder removed
+
+
+def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
+    data = template("design3_hexagon_arc160")
+    data["inner_tube"]["od"] = 6.54  # Table II's own inner tube: it spins in the bore (C102 fails)
+    f = _write(tmp_path, data)
+    out = tmp_path / "out"
+    assert main(["build", str(f), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "FAIL C102 clearance.rotation" in err
+    assert "[1/7]" in err  # progress shown without -q
+    report = json.loads((out / data["name"] / "report.json").read_text())
+    assert any(c["code"] == "C102" and c["status"] == "fail" for c in report["checks"])
+    assert main(["check", str(f)]) == 1
+    assert "FAIL C102" in capsys.readouterr().out
+
+
+def test_quiet_build_prints_no_progress(tmp_path, capsys):
+    assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("path", TEMPLATES, ids=[p.stem for p in TEMPLATES])
+def test_every_template_passes_check_and_writes_nothing(path, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["check", str(path), "--json"]) == 0
+    results = json.loads(capsys.readouterr().out)
+    assert results and all(r["status"] in ("pass", "warn") for r in results)
+    assert list(tmp_path.iterdir()) == []
