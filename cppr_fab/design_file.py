@@ -144,18 +144,18 @@ def _material(spec, field: str, problems: list[Problem]) -> Material | None:
     )
 
 
-def _tube(data, key: str, shape, hex_od, problems) -> Tube | None:
+def _tube(data, key: str, shape, hex_od, problems) -> tuple[TubeSection, Material | None]:
+    """A tube's section, and its material (None when missing or unknown: a problem is recorded)."""
     spec = data[key]
-    mat_spec = spec.get("material", data.get("material"))
-    if mat_spec is None:
-        problems.append(Problem(f"{key}.material", "no material: give 'material' at the top level or in the tube"))
-        return None
-    mat = _material(mat_spec, f"{key}.material" if "material" in spec else "material", problems)
     section = TubeSection(shape=shape, od=spec["od"], wall=spec["wall"], hexagon_od=hex_od)
     if spec["wall"] >= section.half_extent:
         problems.append(Problem(f"{key}.wall", f"wall must be below the half extent {section.half_extent:.6g} mm "
                                 "(the tube would have no bore)", spec["wall"]))
-    return None if mat is None else Tube(section=section, material=mat)
+    mat_spec = spec.get("material", data.get("material"))
+    if mat_spec is None:
+        problems.append(Problem(f"{key}.material", "no material: give 'material' at the top level or in the tube"))
+        return section, None
+    return section, _material(mat_spec, f"{key}.material" if "material" in spec else "material", problems)
 
 
 def _curve(spec: dict) -> Curve:
@@ -189,20 +189,36 @@ def _defaults(schema_def: dict) -> dict:
 def parse_design(data: Any) -> Design:
     """Validate a decoded design file and return the :class:`Design` it describes.
 
-    Raises :class:`DesignError` listing every problem (field, value, allowed range).
+    Raises :class:`DesignError` listing every problem (field, value, allowed range). When the
+    structure is already wrong, the physics checks still run on whatever parts are well-formed, so
+    one run reports as much as it can.
     """
     problems = _schema_problems(data)
     if problems:
-        raise DesignError(problems)
-    if ".." in data["name"]:
-        raise DesignError(Problem("name", "must not contain '..'", data["name"]))
+        if isinstance(data, dict):
+            try:
+                _physics(data, physics := [])
+            except DesignError as e:
+                physics = e.problems
+            except (KeyError, TypeError, ValueError, AttributeError, IndexError, ZeroDivisionError):
+                physics = []  # too malformed to reason about; the schema problems say why
+            seen = {p.field for p in problems}
+            problems += [p for p in physics if p.field not in seen]
+        raise DesignError(_unique(problems))
+    return _physics(data, problems)
+
+
+def _physics(data: dict, problems: list[Problem]) -> Design:
+    """The checks the schema cannot express, and the Design; raises DesignError on problems."""
+    if ".." in str(data.get("name", "")):
+        problems.append(Problem("name", "must not contain '..'", data["name"]))
 
     shape = data["section"]
     if "hexagon_od" in data and shape != "hexagon":
         problems.append(Problem("hexagon_od", "only applies to section 'hexagon'", data["hexagon_od"]))
     hex_od = data.get("hexagon_od", "corners")
-    outer = _tube(data, "outer_tube", shape, hex_od, problems)
-    inner = _tube(data, "inner_tube", shape, hex_od, problems)
+    so, mo = _tube(data, "outer_tube", shape, hex_od, problems)
+    si, mi = _tube(data, "inner_tube", shape, hex_od, problems)
 
     fab = data["fabrication"]
     method = fab["method"]
@@ -210,15 +226,13 @@ def parse_design(data: Any) -> Design:
     if cut == "radial" and shape != "circle":
         problems.append(Problem("fabrication.cut", "radial cuts are defined for circular tubes only; use 'flat'", cut))
 
-    if outer is not None and inner is not None:
-        o, i = outer.section, inner.section
-        bore = o.inner_half_extent
-        if i.half_extent >= bore:
-            problems.append(Problem("inner_tube.od", f"inner tube does not fit the outer bore: its half extent "
-                                    f"{i.half_extent:.6g} mm must be below the bore's {bore:.6g} mm", i.od))
+    bore = so.inner_half_extent
+    if si.half_extent >= bore:
+        problems.append(Problem("inner_tube.od", f"inner tube does not fit the outer bore: its half extent "
+                                f"{si.half_extent:.6g} mm must be below the bore's {bore:.6g} mm", si.od))
 
     # strain limit
-    strain_max = min(t.material.strain_max for t in (outer, inner) if t is not None) if outer and inner else None
+    strain_max = min(mo.strain_max, mi.strain_max) if mo is not None and mi is not None else None
     if ("strain_design" in data) == ("safety_factor" in data):
         problems.append(Problem("strain_design|safety_factor", "give exactly one of strain_design and safety_factor"))
         eps_fs = float("nan")
@@ -235,14 +249,13 @@ def parse_design(data: Any) -> Design:
         rows = tuple(NotchRow(h=r["h"], g_outer=r["g_outer"], g_inner=r["g_inner"],
                               phi_outer=math.pi if r["phi_outer"] == "pi" else 0.0) for r in nt["rows"])
         notches = NotchTable(c=nt["c"], rows=rows)
-        if outer is not None and inner is not None:
-            for tube, key in ((outer, "g_outer"), (inner, "g_inner")):
-                limit = _cut_limit(tube.section, cut)
-                what = "the tube's circumference" if cut == "radial" else "the tube's extent across the cut"
-                for j, r in enumerate(nt["rows"]):
-                    if r[key] >= limit:
-                        problems.append(Problem(f"notches.rows[{j}].{key}", f"notch {j + 1} is deeper than the tube: "
-                                                f"allowed (0, {limit:.6g}) mm, {what}", r[key]))
+        for sec, key in ((so, "g_outer"), (si, "g_inner")):
+            limit = _cut_limit(sec, cut)
+            what = "the tube's circumference" if cut == "radial" else "the tube's extent across the cut"
+            for j, r in enumerate(nt["rows"]):
+                if r[key] >= limit:
+                    problems.append(Problem(f"notches.rows[{j}].{key}", f"notch {j + 1} is deeper than the tube: "
+                                            f"allowed (0, {limit:.6g}) mm, {what}", r[key]))
     else:
         t = data["target"]
         problems += _curve_problems(t["curve"], "target.curve")
@@ -251,8 +264,9 @@ def parse_design(data: Any) -> Design:
         problems += _curve_problems(data["desired_curve"], "desired_curve")
 
     if problems:
-        raise DesignError(problems)
+        raise DesignError(_unique(problems))
 
+    outer, inner = Tube(section=so, material=mo), Tube(section=si, material=mi)
     od = outer.od
     rid = {"enabled": method == "print", "width": round(0.1 * od, 6), "height": round(0.05 * od, 6),
            "length": round(0.15 * od, 6)}
@@ -286,6 +300,17 @@ def parse_design(data: Any) -> Design:
         fillet_radius=laser["fillet_radius_mm"],
         extras=extras,
     )
+
+
+def _unique(problems: list[Problem]) -> list[Problem]:
+    """Problems without repeats (a shared top-level material is reported once), in order."""
+    seen, out = set(), []
+    for p in problems:
+        key = (p.field, p.message)
+        if key not in seen:
+            seen.add(key)
+            out.append(p)
+    return out
 
 
 def _cut_limit(section: TubeSection, cut: str) -> float:

@@ -4,10 +4,20 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = sorted((ROOT / "templates").glob("*.json"))
+
+#: The paper's Table I notch table, typed in independently of templates/table1_nitinol.json:
+#: (h, g_outer, g_inner, phi_outer) in mm and rad, flat-cut depths; c = 3.27 mm.
+TABLE1_ROWS = (
+    (2.17, 3.63, 3.09, math.pi), (2.28, 3.70, 3.16, math.pi), (2.24, 3.68, 3.14, math.pi),
+    (2.20, 3.65, 3.12, math.pi), (2.11, 3.55, 3.01, math.pi), (2.04, 3.32, 2.77, 0.0), (2.16, 3.62, 3.09, 0.0),
+    (2.24, 3.68, 3.14, 0.0), (2.22, 3.66, 3.13, 0.0), (2.35, 3.72, 3.18, 0.0),
+)
+TABLE1_C = 3.27
 
 
 def template(name: str) -> dict:

@@ -25,15 +25,10 @@ from cppr_fab.model import (
     TubeSection,
 )
 
+from helpers import TABLE1_C, TABLE1_ROWS  # noqa: E402  (shared Table I fixture)
+
 PI = math.pi
 
-#: Table I: (h, g_outer, g_inner, phi_outer), mm and rad.
-TABLE1_ROWS = (
-    (2.17, 3.63, 3.09, PI), (2.28, 3.70, 3.16, PI), (2.24, 3.68, 3.14, PI), (2.20, 3.65, 3.12, PI),
-    (2.11, 3.55, 3.01, PI), (2.04, 3.32, 2.77, 0.0), (2.16, 3.62, 3.09, 0.0), (2.24, 3.68, 3.14, 0.0),
-    (2.22, 3.66, 3.13, 0.0), (2.35, 3.72, 3.18, 0.0),
-)
-TABLE1_C = 3.27
 
 NITINOL = Material(name="nitinol_superelastic", E=50e3, strain_max=0.02, source="tests")
 

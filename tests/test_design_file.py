@@ -99,6 +99,19 @@ def test_every_problem_is_reported_at_once():
     assert "allowed (0, 4.02)" in str(e.value)
 
 
+def test_structure_and_physics_problems_come_together():
+    data = copy.deepcopy(TABLE1)
+    data["colour"] = "red"  # a schema problem ...
+    data["material"] = "unobtainium"  # ... and physics problems in the same run
+    data["inner_tube"]["od"] = 3.8
+    data["notches"]["rows"][1]["g_outer"] = 9.0
+    with pytest.raises(DesignError) as e:
+        parse_design(data)
+    fields = [p.field for p in e.value.problems]
+    assert {"colour", "material", "inner_tube.od", "notches.rows[1].g_outer"} <= set(fields)
+    assert fields.count("material") == 1  # the shared material is reported once
+
+
 def test_not_json_is_a_clear_error(tmp_path, capsys):
     f = tmp_path / "broken.json"
     f.write_text("{ not json")

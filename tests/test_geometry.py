@@ -41,16 +41,12 @@ from cppr_fab.model import (
 from cppr_fab.outline import circle_segments, inner_polygon, outer_polygon
 from cppr_fab.sections import notch_polygons, notch_section, polygon_properties
 
+from helpers import TABLE1_ROWS  # noqa: E402  (shared Table I fixture)
+
 PI = math.pi
 REPO = Path(__file__).resolve().parents[1]
 TEMPLATES = sorted((REPO / "templates").glob("*.json"))
 
-# Paper Table I (nitinol S-curve): (h, g_outer, g_inner, phi_outer), flat-cut depths, mm.
-TABLE1_ROWS = (
-    (2.17, 3.63, 3.09, PI), (2.28, 3.70, 3.16, PI), (2.24, 3.68, 3.14, PI), (2.20, 3.65, 3.12, PI),
-    (2.11, 3.55, 3.01, PI), (2.04, 3.32, 2.77, 0.0), (2.16, 3.62, 3.09, 0.0), (2.24, 3.68, 3.14, 0.0),
-    (2.22, 3.66, 3.13, 0.0), (2.35, 3.72, 3.18, 0.0),
-)
 # Printed tubes (OD 10 wall 1 around OD 7.6 wall 1): a few notches of both orientations.
 PRINTED_ROWS = ((4.0, 6.5, 4.5, PI), (3.5, 7.0, 5.0, 0.0), (4.5, 6.0, 4.0, PI))
 # Radial (laser) cuts: removed arc lengths, mm (outer circumference 12.63 mm, inner 11.0 mm).
