@@ -14,6 +14,7 @@ chord error, and the ratio is printed.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 import time
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
 
-    import cppr_fab.geometry  # noqa: F401  (import cost excluded from the timings)
+    importlib.import_module("cppr_fab.geometry")  # import cost excluded from the timings
 
     print(f"{'design':32s} {'n':>4s} {'mesh s':>8s} {'files s':>8s} {'total s':>8s} "
           f"{'ms/notch/tube':>13s} {'triangles':>9s}")
@@ -173,20 +174,25 @@ def whole_process(repeat: int) -> None:
     import tempfile
 
     root = Path(__file__).resolve().parents[1]
-    cases = [("--version", ["--version"])]
+    no_figures = ("import sys, cppr_fab.report as r; r.write_report = lambda *a: []; "
+                  "from cppr_fab.cli import main; sys.exit(main(sys.argv[1:]))")
+    cases = [("--version", ["-m", "cppr_fab", "--version"])]
     for name in ("table1_nitinol", "design3_hexagon_arc160"):
-        cases.append((f"build {name}", ["build", str(root / "templates" / f"{name}.json"), "-q"]))
-    print("whole process (best of repeats; target: build under 1 s without the report figures, see README)")
+        t = str(root / "templates" / f"{name}.json")
+        cases.append((f"build {name}", ["-m", "cppr_fab", "build", t, "-q", "-o"]))
+        cases.append((f"build {name}, report figures off", ["-c", no_figures, "build", t, "-q", "-o"]))
+    print("whole process, best of repeats (issue 3 target: a whole build under 1 s; the report's five "
+          "matplotlib figures, added by issue 5, cost about 1 s of it)")
     with tempfile.TemporaryDirectory() as tmp:
         for label, args in cases:
             best = float("inf")
             for _ in range(max(repeat, 2)):
                 t0 = time.perf_counter()
-                out = ["-o", tmp] if args[0] == "build" else []
-                subprocess.run([sys.executable, "-m", "cppr_fab", *args, *out], check=True,
-                               stdout=subprocess.DEVNULL)
+                out = [tmp] if args[-1] == "-o" else []
+                subprocess.run([sys.executable, *args, *out], check=True, stdout=subprocess.DEVNULL)
                 best = min(best, time.perf_counter() - t0)
-            print(f"  cppr-fab {label:34s} {best:6.3f} s")
+            flag = "" if label == "--version" else ("  (over the 1 s target)" if best > 1.0 else "  (within 1 s)")
+            print(f"  cppr-fab {label:48s} {best:6.3f} s{flag}")
 
 
 if __name__ == "__main__":

@@ -135,7 +135,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
 
         files += write_report(stage.path, resolved, report, results)
         report["files"] = sorted(files + ["report.json"])
-        stage.write("report.json", (json.dumps(_jsonable(report), indent=2, ensure_ascii=False) + "\n").encode())
+        stage.write("report.json", (json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n").encode())
         stage.commit()
     failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
                 for c in results if c.status == "fail"]

@@ -94,7 +94,8 @@ RULES: dict[str, tuple[str, str]] = {
              "side (fail); warn above 90 %"),
     "C402": ("closure.inner", "the inner notch opening stays open: |κ_i| < 1/(γ̄_i + e_i) when bending toward its cut "
              "side (fail); warn above 90 %"),
-    "C403": ("self_contact", "centreline curvature |κ| < 2/OD_o over the range (paper Sec. III-C; fail); warn above "
+    "C403": ("self_contact", "centreline curvature |κ| < 1/e_o (the paper's 2/OD for circles; e_o the outer half "
+             "extent across the notch) over the range (Sec. III-C; fail); warn above "
              "90 %"),
     "C501": ("model.rigid_length", "c ≥ OD_o/2 so the uncut parts act rigid (Sec. II-A; warn)"),
     "C502": ("model.depth_outer", "outer notch depth ≥ 50 % of the tube's extent across the cut (Sec. II-A; warn)"),
@@ -116,11 +117,14 @@ RULES: dict[str, tuple[str, str]] = {
     "C607": ("fab.marks", "laser marks: length ≥ kerf and length + gap fit the uncut tube before each notch and the "
              "tip"),
     "C608": ("fab.fillet", "laser: notch-root fillet radius ≥ kerf/2 and ≤ h/2"),
+    "C609": ("fab.laser_radial_walls", "laser with a flat-cut table: the pair the laser actually cuts (radial walls "
+             "through the flat cuts' arcs) stays within ε_FS over the range (warn; the declared flat model is what "
+             "the other checks judge)"),
 }
 
 #: codes whose ``limit`` is an upper bound of ``value`` (the rest are lower bounds, or windows: C103, C506)
 UPPER_LIMIT_CODES = frozenset({"C102", "C104", "C201", "C202", "C203", "C204", "C301", "C401", "C402", "C403",
-                               "C504", "C505", "C507", "C605", "C607"})
+                               "C504", "C505", "C507", "C605", "C607", "C609"})
 _NO_UTILISATION = frozenset({"C103", "C506"})
 
 _EDGES = ("outer backbone edge (a)", "outer cut face (b)", "inner backbone edge (a)", "inner cut face (b)")
@@ -580,14 +584,15 @@ def _closure(d: Design, sw: Sweep, st: CheckSettings) -> list[Check]:
             out.append(_check(code, status, j + 1, abs(kx[k, j]), k_close[j], msg, q_mm=sw.q[k],
                               centreline_kappa=s.kappa[k, j], centreline_close=1 / e, closed_share=r,
                               turning_at_closure_rad=p.h[j] * k_close[j]))
-    limit = 2.0 / d.outer.od
+    limit = 1.0 / d.outer.section.half_extent  # 2/OD for circles and squares; 1/apothem for hexagons
     kk = np.abs(s.kappa)
     for j in range(p.n):
         k = int(np.argmax(kk[:, j]))
         v = float(kk[k, j])
         status = "fail" if v >= limit else ("warn" if v >= st.closure_warn * limit else "pass")
         msg = (f"notch {j + 1}: centreline |κ| reaches {_g(v)} 1/mm at q = {_g(sw.q[k])} mm vs the self-contact "
-               f"limit 2/OD_o = {_g(limit)} 1/mm ({_pct(v / limit)})")
+               f"limit 1/e_o = {_g(limit)} 1/mm (2/OD for a circle; e_o the outer half extent across the notch) "
+               f"({_pct(v / limit)})")
         out.append(_check("C403", status, j + 1, v, limit, msg, q_mm=sw.q[k]))
     return out
 
@@ -801,7 +806,31 @@ def run_checks(resolved: Resolved, settings: CheckSettings = DEFAULT_SETTINGS) -
     out += _closure(d, sw, settings)
     out += _model(d, sw, resolved)
     out += _fabrication(d, p)
+    out += _laser_radial_walls(d, sw, settings)
     return out
+
+
+def _laser_radial_walls(d: Design, sw: Sweep, st: CheckSettings) -> list[Check]:
+    """C609: a flat-cut table cut by a rotary laser gets radial walls (cut_conversion)."""
+    if d.fabrication.method != "laser" or d.cut != "flat" or d.shape != "circle":
+        return []
+    from .cut_conversion import radial_equivalent
+
+    pr = mech.notch_pairs(radial_equivalent(d))
+    S = mech.edge_strains(pr, mech.solve_q(pr, sw.q)).max(axis=2)  # (m, n)
+    k, j = (int(v) for v in np.unravel_index(int(np.argmax(S)), S.shape))
+    peak, eps = float(S[k, j]), d.strain_design
+    eps_max = min(d.outer.material.strain_max, d.inner.material.strain_max)
+    pull = float(mech.state_from_tension(pr, [mech.tension_at_strain(pr, eps, +1)]).q[0])
+    push = float(mech.state_from_tension(pr, [mech.tension_at_strain(pr, eps, -1)]).q[0]) if pr.n > 1 else 0.0
+    over = peak > eps * (1.0 + st.strain_rel_tol)
+    msg = (f"a rotary laser cuts radial walls through the flat cuts' arcs; that pair peaks at {_pct(peak)} "
+           f"(notch {j + 1}, q = {_g(sw.q[k])} mm) over q ∈ [{_g(sw.q_lo)}, {_g(sw.q_hi)}] mm vs ε_FS = {_pct(eps)}"
+           + (f", beyond ε_max = {_pct(eps_max)}" if peak > eps_max * (1.0 + st.strain_rel_tol) else "")
+           + f"; it reaches ε_FS at q = {_g(push)} … {_g(pull)} mm"
+           + ("; limit the actuation to that, or design for the laser with \"cut\": \"radial\"" if over else ""))
+    return [_check("C609", "warn" if over else "pass", j + 1, peak, eps, msg, q_mm=sw.q[k], q_pull_radial_mm=pull,
+                   q_push_radial_mm=push, strain_max=eps_max)]
 
 
 def exit_status(checks: Sequence[Check]) -> int:

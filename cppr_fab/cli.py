@@ -111,10 +111,14 @@ def cmd_design(args) -> int:
     from .design import resolve
     from .design_file import dumps
     from .output import write_file_atomic
+    from .prepare import validate_resolved
 
     resolved = resolve(_load(args.design))
+    validate_resolved(resolved)  # what we write must be a design 'build' accepts as is
     target = args.out / f"{resolved.design.name}.json"
     write_file_atomic(target, dumps(resolved.design).encode("utf-8"))
+    for w in resolved.warnings:
+        print(f"warning: {w}", file=sys.stderr)
     print(_notch_table(resolved))
     print(f"wrote {target}")
     return EXIT_OK
@@ -159,8 +163,10 @@ def cmd_simulate(args) -> int:
 def cmd_build(args) -> int:
     from .build import build
 
-    progress = _Progress(args.quiet, total=7)
+    progress = _Progress(args.quiet, total=6)
     result = build(_load(args.design), args.out, progress=progress, r12=args.r12)
+    for w in result.report.get("warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
     if not args.quiet:
         for f in result.failures:
             print(f"FAIL {f}", file=sys.stderr)
@@ -198,8 +204,8 @@ def main(argv: list[str] | None = None) -> int:
     except DesignError as e:
         print(f"cppr-fab: {e.format()}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
-        return _fail(str(e))
+    except OSError as e:  # unreadable design, an output path that is a file, a full disk …
+        return _fail(f"{e.strerror or e}: {e.filename}" if getattr(e, "filename", None) else str(e))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -81,12 +81,14 @@ def _solve(f, lo, hi, f_lo, f_hi, xtol=1e-13, iters=100):
 # --------------------------------------------------------------------------- sampling (eq 15)
 
 
-def sample_curvatures(curve: "curves.PlanarCurve", n: int, beta: float) -> tuple[np.ndarray, float, float]:
-    """Desired notch curvatures κ_j (n,), notch centreline length l and rigid length c (eqs 14–15).
+def sample_curvatures(curve: "curves.PlanarCurve", n: int, beta: float):
+    """Desired notch curvatures κ_j (n,), notch centreline length l, rigid length c (eqs 14–15)
+    and warnings.
 
     For each segment in turn, κ_j zeroes the error of the segment's end normal to the desired
     curve at s_{j+1}; of several roots the one nearest the heading-based guess
-    (θ_d(s_{j+1}) − θ_j) / l is taken.
+    (θ_d(s_{j+1}) − θ_j) / l is taken. When no curvature within one turn per notch length zeroes
+    it, the heading guess is used and a warning says so.
     """
     L = curve.length
     l, c = (1 - beta) * L / n, beta * L / n
@@ -95,6 +97,7 @@ def sample_curvatures(curve: "curves.PlanarCurve", n: int, beta: float) -> tuple
     th_d = curve.heading(s)
     x = z = th = 0.0
     kappa = np.zeros(n)
+    warnings = []
     grid = np.linspace(-2 * np.pi / l, 2 * np.pi / l, 801)
     for j in range(n):
         normal = np.array([np.cos(th_d[j + 1]), -np.sin(th_d[j + 1])])
@@ -112,13 +115,15 @@ def sample_curvatures(curve: "curves.PlanarCurve", n: int, beta: float) -> tuple
         guess = (th_d[j + 1] - th) / l
         if idx.size == 0:
             kappa[j] = guess
+            warnings.append(f"notch {j + 1}: no curvature puts the segment's end on the desired curve's normal at "
+                            f"s = {s[j + 1]:.4g} mm; used the heading estimate κ = {guess:.4g} 1/mm")
         else:
             roots = _solve(err, grid[idx], grid[idx + 1], e[idx], e[idx + 1])
             kappa[j] = roots[np.argmin(np.abs(roots - guess))]
         u, w, a = mech._bend(np.array(kappa[j]), np.array(l))
         c0, s0 = np.cos(th), np.sin(th)
         x, z, th = (x + c0 * u + s0 * w + c * np.sin(th + a), z - s0 * u + c0 * w + c * np.cos(th + a), th + a)
-    return kappa, l, c
+    return kappa, l, c, warnings
 
 
 # --------------------------------------------------------------------------- depths (eqs 18–21)
@@ -205,9 +210,8 @@ class _Tubes:
         return _Pair(g_o=g_o, g_i=g_i, so=so, si=si, strain=strain, tau=tau)
 
 
-def design_depths(design: Design, kappa: np.ndarray):
-    """Outer and inner cut sizes (n,) for desired curvatures κ_j, the benchmark index, τ_m (N)
-    and warnings.
+def design_depths(design: Design, kappa: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """Outer and inner cut sizes (n,) for desired curvatures κ_j, the benchmark index and τ_m (N).
 
     Raises InfeasibleDesign naming the notch when the strain limit cannot be met at any depth
     or eq 20 has no solution.
@@ -270,7 +274,6 @@ def design_depths(design: Design, kappa: np.ndarray):
     star = tubes.pair(g_star, kappa, sign)
     tau_star = np.abs(star.tau)
     m = int(np.argmin(tau_star))
-    warnings: list[str] = []
     if not limited[m]:
         raise InfeasibleDesign(Problem(f"notch {m + 1}", f"desired curvature {kappa[m]:.4g} 1/mm is too small for "
                                        "equal flexural rigidity (eq 20): even an uncut inner tube is softer than "
@@ -298,7 +301,7 @@ def design_depths(design: Design, kappa: np.ndarray):
     g_o = _solve(f_tau, lo, hi, f_lo, f_hi)
     g_o[m] = g_star[m]
     final = tubes.pair(g_o, kappa, sign)
-    return g_o, final.g_i, m, float(tau_m), tuple(warnings)
+    return g_o, final.g_i, m, float(tau_m)
 
 
 # --------------------------------------------------------------------------- the whole method
@@ -312,14 +315,14 @@ def design_from_target(design: Design) -> Resolved:
     if t is None:
         raise ValueError("design_from_target needs a target design")
     curve = curves.tabulate(t.curve)
-    kappa, l, c = sample_curvatures(curve, t.n, t.beta)
-    limit = 2.0 / design.outer.od
+    kappa, l, c, sample_warnings = sample_curvatures(curve, t.n, t.beta)
+    limit = 1.0 / design.outer.section.half_extent  # the paper's 2/OD for circles (Sec. III-C)
     over = np.nonzero(np.abs(kappa) >= limit)[0]
     if over.size:
         raise InfeasibleDesign([Problem(f"notch {j + 1}", f"desired curvature |κ| = {abs(kappa[j]):.4g} 1/mm is at "
-                                        f"or beyond self-contact 2/OD = {limit:.4g} 1/mm; lengthen the curve or "
+                                        f"or beyond self-contact 1/e = {limit:.4g} 1/mm (2/OD for a circle); lengthen the curve or "
                                         "raise n") for j in over])
-    g_o, g_i, m, tau, warnings = design_depths(design, kappa)
+    g_o, g_i, m, tau = design_depths(design, kappa)
     sign = np.where(kappa >= 0, 1.0, -1.0)
     so = notch_section(design.outer.section, design.cut, g_o)
     h = l * (1 + sign * so.gamma * kappa)  # eq 10 with γ_o = −sign γ̄_o
@@ -333,7 +336,7 @@ def design_from_target(design: Design) -> Resolved:
     strain = mech.edge_strains(p, state)[0]
     s = np.arange(t.n + 1) * (curve.length / t.n)
     return Resolved(design=resolved, kappa=kappa, q=q, tau=float(state.tau[0]), strain=strain, benchmark=m,
-                    curve=curve, samples=curve.point(s), warnings=warnings)
+                    curve=curve, samples=curve.point(s), warnings=tuple(sample_warnings))
 
 
 def resolve(design: Design) -> Resolved:

@@ -193,19 +193,35 @@ def parse_design(data: Any) -> Design:
     structure is already wrong, the physics checks still run on whatever parts are well-formed, so
     one run reports as much as it can.
     """
+    problems = _nonfinite(data, [])
+    if problems:
+        raise DesignError(problems)
     problems = _schema_problems(data)
     if problems:
-        if isinstance(data, dict):
+        # the physics checks reason from the section and the tubes: only when those are well-formed
+        basis = ("section", "hexagon_od", "outer_tube", "inner_tube", "fabrication")
+        if isinstance(data, dict) and not any(p.field.startswith(basis) for p in problems):
             try:
                 _physics(data, physics := [])
             except DesignError as e:
                 physics = e.problems
             except (KeyError, TypeError, ValueError, AttributeError, IndexError, ZeroDivisionError):
                 physics = []  # too malformed to reason about; the schema problems say why
-            seen = {p.field for p in problems}
-            problems += [p for p in physics if p.field not in seen]
+            bad = tuple(p.field for p in problems)
+            problems += [p for p in physics if not p.field.startswith(bad)]
         raise DesignError(_unique(problems))
     return _physics(data, problems)
+
+
+def _nonfinite(value, path: list) -> list[Problem]:
+    """Every NaN or infinite number in the decoded file (JSON readers accept NaN, Infinity, 1e400)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return [Problem(_path(path), "must be a finite number", value)]
+    if isinstance(value, dict):
+        return [p for k, v in value.items() for p in _nonfinite(v, [*path, k])]
+    if isinstance(value, list):
+        return [p for k, v in enumerate(value) for p in _nonfinite(v, [*path, k])]
+    return []
 
 
 def _physics(data: dict, problems: list[Problem]) -> Design:
@@ -272,7 +288,8 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
            "length": round(0.15 * od, 6)}
     rid.update(data.get("ridges", {}))
     walls = min(outer.wall, inner.wall)
-    chord = data.get("resolution", {}).get("chord_mm", min(0.01, walls / 10))
+    # default chord: the mesh sections then match the model within ~2 % in I even for thin nitinol walls
+    chord = data.get("resolution", {}).get("chord_mm", min(0.005, walls / 50))
     laser = {**_defaults(schema()["$defs"]["laser"]), **fab.get("laser", {})}
     printer = {**_defaults(schema()["$defs"]["printer"]), **fab.get("printer", {})}
     clearance = {"min": 0.4, "max": 0.6} if method == "print" else {"min": 0.05, "max": None}
@@ -322,7 +339,9 @@ def load_design(path: str | Path) -> Design:
     """Read and validate a design file. Raises DesignError (bad content) or OSError."""
     p = Path(path)
     try:
-        data = json.loads(p.read_text("utf-8"))
+        data = json.loads(p.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise DesignError(Problem("(file)", f"not UTF-8 text: {e.reason} at byte {e.start}")) from None
     except json.JSONDecodeError as e:
         raise DesignError(Problem("(file)", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}")) from None
     return parse_design(data)
@@ -389,4 +408,4 @@ def design_dict(design: Design) -> dict:
 
 def dumps(design: Design) -> str:
     """Deterministic JSON text of :func:`design_dict`."""
-    return json.dumps(design_dict(design), indent=2, ensure_ascii=False) + "\n"
+    return json.dumps(design_dict(design), indent=2, ensure_ascii=False, allow_nan=False) + "\n"

@@ -22,7 +22,7 @@ def _m(name: str, e_gpa: float, strain_max: float, source: str) -> Material:
 #: are in use for austenitic NiTi tube. Kinematics and strain do not depend on E when both tubes
 #: share it (only force does), so E is chosen to reproduce the one force the paper reports: the
 #: Table I prototype's computed actuation force of 7 N at its q = +4 mm limit. 67 GPa gives 7.0 N
-#: (tests/test_templates.py checks this), and lies in the usual austenite range.
+#: (tests/test_mechanics.py checks this), and lies in the usual austenite range.
 NITINOL_E_GPA = 67.0
 
 BUILTIN: dict[str, Material] = {

@@ -118,7 +118,7 @@ def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
     assert main(["build", str(f), "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert "FAIL C102 clearance.rotation" in err
-    assert "[1/7]" in err  # progress shown without -q
+    assert "[1/6]" in err and "[6/6]" in err  # progress shown without -q
     report = json.loads((out / data["name"] / "report.json").read_text())
     assert any(c["code"] == "C102" and c["status"] == "fail" for c in report["checks"])
     assert main(["check", str(f)]) == 1
@@ -137,3 +137,51 @@ def test_every_template_passes_check_and_writes_nothing(path, tmp_path, capsys, 
     results = json.loads(capsys.readouterr().out)
     assert results and all(r["status"] in ("pass", "warn") for r in results)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_byte_identical_across_processes_and_hash_seeds(tmp_path):
+    """Set and dict orders inside libraries follow PYTHONHASHSEED; the files must not."""
+    import os
+    import subprocess
+    import sys
+
+    snaps = []
+    for seed in ("1", "4"):
+        out = tmp_path / f"seed{seed}"
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        subprocess.run([sys.executable, "-m", "cppr_fab", "build", str(ROOT / "templates" / "table1_nitinol.json"),
+                        "-o", str(out), "-q", "--r12"], check=True, env=env, capture_output=True)
+        snaps.append(_snapshot(out / "table1_nitinol"))
+    assert snaps[0].keys() == snaps[1].keys()
+    assert [k for k in snaps[0] if snaps[0][k] != snaps[1][k]] == []
+
+
+def test_design_refuses_what_build_would_refuse(tmp_path, capsys):
+    data = template("nitinol_radial_s_curve")
+    data["fabrication"]["laser"] = {"kerf_mm": 3.0}  # wider than every notch
+    out = tmp_path / "out"
+    assert main(["design", str(_write(tmp_path, data)), "-o", str(out)]) == 2
+    assert "fabrication.laser.kerf_mm" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_outputs_get_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        assert main(["design", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path)]) == 0
+        assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path),
+                     "-q"]) == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "design1_square_base_first.json").stat().st_mode) == 0o644
+    assert stat.S_IMODE((tmp_path / "design1_square_base_first").stat().st_mode) == 0o755
+
+
+def test_output_path_that_is_a_file_exits_2(tmp_path, capsys):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("not a folder")
+    assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(blocker), "-q"]) == 2
+    assert "blocker" in capsys.readouterr().err

@@ -444,3 +444,24 @@ def test_c607_marks_and_c608_fillet(table1):
     sharp = pick(run(variant(TABLE1, lambda d: d["fabrication"].update(laser={"fillet_radius_mm": 0.005}))),
                  "C608")[0]
     assert sharp.status == "fail" and sharp.limit == pytest.approx(0.0125)
+
+
+def test_c609_laser_cutting_a_flat_table_is_judged_on_radial_walls(table1):
+    from scipy.optimize import brentq
+
+    from cppr_fab.cut_conversion import radial_equivalent
+
+    c = pick(table1, "C609")[0]
+    assert c.status == "warn" and c.notch == 10 and "beyond ε_max" in c.message
+    # independent: the radial pair's peak strain at q = +4 mm (the range end) and its ε_FS pull limit
+    pr = mech.notch_pairs(radial_equivalent(parse_design(TABLE1)))
+    peak4 = mech.peak_strain(pr, mech.solve_q(pr, [4.0]))[0]
+    assert c.value == pytest.approx(peak4, rel=1e-9)
+    q_pull = brentq(lambda q: mech.peak_strain(pr, mech.solve_q(pr, [q]))[0] - 0.02, 0.5, 3.9, xtol=1e-10)
+    assert dict(c.extra)["q_pull_radial_mm"] == pytest.approx(q_pull, abs=1e-6)
+    # kept inside the radial pair's own limits, the laser-cut part passes
+    within = run(variant(TABLE1, lambda d: d.update(actuation={"q_min": -3.0, "q_max": 2.9})))
+    assert pick(within, "C609")[0].status == "pass"
+    # radial-cut designs and printed parts are judged directly: no C609
+    assert all(x.code != "C609" for x in run(template("nitinol_radial_s_curve")))
+    assert all(x.code != "C609" for x in run(HEX))

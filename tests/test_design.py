@@ -89,7 +89,8 @@ def test_pattern_is_the_stiffest_within_the_strain_limit(designed):
 
 def test_arc_sampling_matches_an_independent_scalar_root():
     curve = curves.arc(100.0, np.radians(90.0))
-    kappa, l, c = sample_curvatures(curve, 5, 0.4)
+    kappa, l, c, warnings = sample_curvatures(curve, 5, 0.4)
+    assert warnings == []
     # independent: for segment 1 from the origin, solve the normal error with brentq
     s1 = 20.0
     pd = curve.point(s1)

@@ -62,6 +62,17 @@ BAD = [
     ("curve type unknown", ARC, ["target", "curve", "type"], "spiral", "target.curve"),
     ("arc without length", ARC, ["target", "curve", "length"], "DEL", "target.curve.length"),
     ("format version", TABLE1, ["format"], 2, "format"),
+    # JSON readers accept NaN, Infinity and 1e400 (→ inf): none may reach the physics
+    ("NaN length", TABLE1, ["base_length"], float("nan"), "base_length"),
+    ("infinite od", TABLE1, ["outer_tube", "od"], float("inf"), "outer_tube.od"),
+    ("NaN depth", TABLE1, ["notches", "rows", 2, "g_outer"], float("nan"), "notches.rows[2].g_outer"),
+    ("infinite modulus", TABLE1, ["material"], {"name": "x", "E_GPa": float("inf"), "strain_max": 0.02},
+     "material.E_GPa"),
+    ("modulus given in MPa", TABLE1, ["material"], {"name": "x", "E_GPa": 67000, "strain_max": 0.02},
+     "material.E_GPa"),
+    ("NaN strain limit", TABLE1, ["strain_design"], float("nan"), "strain_design"),
+    ("NaN actuation", TABLE1, ["actuation", "q_max"], float("nan"), "actuation.q_max"),
+    ("NaN arc angle", ARC, ["target", "curve", "tip_angle_deg"], float("nan"), "target.curve.tip_angle_deg"),
 ]
 
 
@@ -117,6 +128,21 @@ def test_not_json_is_a_clear_error(tmp_path, capsys):
     f.write_text("{ not json")
     assert main(["simulate", str(f), "--q", "1"]) == 2
     assert "not valid JSON" in capsys.readouterr().err
+
+
+def test_non_utf8_file_exits_2(tmp_path, capsys):
+    f = tmp_path / "utf16.json"
+    f.write_bytes(json.dumps(TABLE1).encode("utf-16"))
+    assert main(["simulate", str(f), "--q", "1"]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+
+
+def test_1e400_in_the_file_is_refused(tmp_path, capsys):
+    f = tmp_path / "huge.json"
+    f.write_text(json.dumps(TABLE1).replace('"base_length": 10.0', '"base_length": 1e400'))
+    assert main(["design", str(f), "-o", str(tmp_path / "out")]) == 2
+    assert "base_length: must be a finite number" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 def test_missing_file_exits_2(tmp_path, capsys):

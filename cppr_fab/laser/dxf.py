@@ -131,6 +131,11 @@ def job_dxf_bytes(job: LaserJob, *, r12: bool = False) -> bytes:
         for i, text in enumerate(lines):
             y = y_top + 1.0 + (len(lines) - 1 - i) * 1.75 * TEXT_HEIGHT_MM
             msp.add_text(text, height=TEXT_HEIGHT_MM, dxfattribs={"layer": "NOTE", "insert": (0.0, y)})
+        # ezdxf adds its required CLASSES from a set at write time, so their order would follow
+        # PYTHONHASHSEED: add them now, sorted, for byte-identical files across processes
+        if not r12:
+            doc.classes.add_required_classes(doc.dxfversion)
+            doc.classes.classes = type(doc.classes.classes)(sorted(doc.classes.classes.items()))
         stream = io.StringIO()
         doc.write(stream)
         return doc.encode(stream.getvalue())
