@@ -14,8 +14,8 @@ from .model import Material
 _GPA = 1000.0  # N/mm² per GPa
 
 
-def _m(name: str, e_gpa: float, strain_max: float, source: str) -> Material:
-    return Material(name=name, E=e_gpa * _GPA, strain_max=strain_max, source=source)
+def _m(name: str, e_gpa: float, strain_max: float, source: str, yield_mpa: float | None = None) -> Material:
+    return Material(name=name, E=e_gpa * _GPA, strain_max=strain_max, source=source, yield_stress=yield_mpa)
 
 
 #: Young's modulus for superelastic nitinol. The paper does not state it; values of 40–80 GPa
@@ -36,7 +36,10 @@ BUILTIN: dict[str, Material] = {
             NITINOL_E_GPA,
             0.02,
             "E: in the austenite range 40-80 GPa, chosen to reproduce the paper's 7 N Table I force; "
-            "strain 2 %: the paper's limit to stay in nitinol's linear range (Sec. IV-A)",
+            "strain 2 %: the paper's limit to stay in nitinol's linear range (Sec. IV-A); "
+            "stress limit 450 MPa: the loading plateau of superelastic NiTi at room temperature "
+            "(typically 400-550 MPa), where stress-induced martensite begins",
+            yield_mpa=450.0,
         ),
         _m(
             "pla",

@@ -258,9 +258,13 @@ def test_c202_inner_buckling(table1):
 
 def test_c203_c204_compressive_limit(table1):
     c = pick(table1, "C203", 1)[0]
-    assert c.status == "pass" and "no yield stress known" in c.message
-    assert c.limit == pytest.approx(67000 * 0.02)
+    assert c.status == "pass" and c.limit == 450.0  # nitinol's superelastic plateau (built-in)
     assert "yields before it buckles" in c.message  # σ_lim·A < P_cr for these short notches
+    # without a known stress limit the check falls back to E·ε_max and says so
+    plain = run(variant(TABLE1, lambda d: d.update(material={"name": "nitinol_no_yield", "E_GPa": 67,
+                                                             "strain_max": 0.02})))
+    c = pick(plain, "C203", 1)[0]
+    assert "no yield stress known" in c.message and c.limit == pytest.approx(67000 * 0.02)
     # a material block with a (low) yield stress, as a design file gives it
     res = run(variant(TABLE1, lambda d: d.update(material={"name": "weak", "E_GPa": 67, "strain_max": 0.02,
                                                            "yield_MPa": 10.0})))
