@@ -143,11 +143,14 @@ def cmd_simulate(args) -> int:
         state = mech.solve_q(p, np.array(qs))
     except ValueError as e:
         return _fail(f"--q: {e}")
+    from .checks import DEFAULT_SETTINGS
+
     sh = mech.shape(p, state, d.tip_length)
     peak = mech.peak_strain(p, state)
+    over = d.strain_design * (1 + DEFAULT_SETTINGS.strain_rel_tol)  # the strain check's own tolerance
     out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1]),
             "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
-            "peak_strain": float(peak[k]), "strain_ok": bool(peak[k] <= d.strain_design * (1 + 1e-9))}
+            "peak_strain": float(peak[k]), "strain_ok": bool(peak[k] <= over)}
            for k, q in enumerate(qs)]
     if args.json:
         print(json.dumps({"name": d.name, "strain_design": d.strain_design, "results": out}, indent=2))
