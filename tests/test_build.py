@@ -125,6 +125,20 @@ def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
     assert "FAIL C102" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("name", ["nitinol_radial_s_curve", "table1_nitinol"])
+def test_laser_templates_build_with_their_laser_files(name, tmp_path):
+    assert main(["build", str(ROOT / "templates" / f"{name}.json"), "-o", str(tmp_path), "-q", "--r12"]) == 0
+    folder = tmp_path / name
+    report = json.loads((folder / "report.json").read_text())
+    for tube in ("outer", "inner"):
+        for ext in ("dxf", "r12.dxf", "nc"):
+            assert (folder / f"{tube}.{ext}").stat().st_size > 0
+        nc = (folder / f"{tube}.nc").read_text()
+        laser_on = [ln for ln in nc.splitlines() if ln.startswith("M3 ")]
+        assert len(laser_on) == len(report["notches"]) + len(report["laser"]["tubes"][tube]["marks"])
+    assert "## Laser job" in (folder / "report.md").read_text()
+
+
 def test_quiet_build_prints_no_progress(tmp_path, capsys):
     assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q"]) == 0
     assert capsys.readouterr().err == ""
