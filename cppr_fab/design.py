@@ -339,10 +339,38 @@ def design_from_target(design: Design) -> Resolved:
                     curve=curve, samples=curve.point(s), warnings=tuple(sample_warnings))
 
 
+def fit_default_sizes(design: Design) -> Design:
+    """Shrink default ridge and laser-mark lengths to fit the shortest rigid part (mm).
+
+    The defaults scale with the tube; a dense notch pattern can have rigid parts shorter than that,
+    and a default must never make a design unbuildable. Sizes the design file gave are kept (the
+    checks then report them if they do not fit).
+    """
+    nt = design.notches
+    given = design.extras.get("given", {})
+    rigid = [design.base_length, nt.c + design.tip_length] + ([nt.c] if nt.n > 1 else [])
+    room = min(rigid)
+    out = design
+    if "length" not in given.get("ridges", ()) and out.ridges.length > 0.5 * room:
+        out = dataclasses.replace(out, ridges=dataclasses.replace(out.ridges, length=round(0.5 * room, 6)))
+    laser = out.fabrication.laser
+    if laser and "mark_length_mm" not in given.get("laser", ()):
+        fit = round(0.8 * room - laser.get("mark_gap_mm", 0.0), 6)
+        if 0 < fit < laser["mark_length_mm"]:
+            fab = dataclasses.replace(out.fabrication, laser={**laser, "mark_length_mm": fit})
+            out = dataclasses.replace(out, fabrication=fab)
+    return out
+
+
 def resolve(design: Design) -> Resolved:
-    """A notch-table design as is (design point: pull to ε_FS), or a target design designed."""
+    """A notch-table design as is (design point: pull to ε_FS), or a target design designed.
+
+    Default ridge and mark lengths are fitted to the rigid parts (:func:`fit_default_sizes`).
+    """
     if design.notches is None:
-        return design_from_target(design)
+        r = design_from_target(design)
+        return dataclasses.replace(r, design=fit_default_sizes(r.design))
+    design = fit_default_sizes(design)
     p = mech.notch_pairs(design)
     tau = mech.tension_at_strain(p, design.strain_design, +1)
     state = mech.state_from_tension(p, [tau])

@@ -295,7 +295,10 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
     clearance = {"min": 0.4, "max": 0.6} if method == "print" else {"min": 0.05, "max": None}
     clearance.update(fab.get("clearance_mm", {}))
     act = data.get("actuation", {})
-    extras = {"clearance_mm": clearance}
+    extras = {"clearance_mm": clearance,
+              # which size settings the file gave: the others are defaults, fitted to the rigid parts later
+              "given": {"ridges": tuple(sorted(data.get("ridges", {}))),
+                        "laser": tuple(sorted(fab.get("laser", {})))}}
     if "description" in data:
         extras["description"] = data["description"]
     if "desired_curve" in data:

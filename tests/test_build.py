@@ -199,3 +199,22 @@ def test_output_path_that_is_a_file_exits_2(tmp_path, capsys):
     blocker.write_text("not a folder")
     assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(blocker), "-q"]) == 2
     assert "blocker" in capsys.readouterr().err
+
+
+def test_default_ridge_and_mark_lengths_fit_short_rigid_parts(tmp_path):
+    from cppr_fab.design import resolve
+    from cppr_fab.design_file import parse_design
+
+    data = template("design3_hexagon_arc160")
+    data["target"]["n"], data["target"]["beta"] = 30, 0.2  # c = 1 mm < the 1.5 mm default ridge
+    r = resolve(parse_design(data))
+    assert r.design.ridges.length == pytest.approx(0.5 * r.design.notches.c)
+    assert main(["build", str(_write(tmp_path, data)), "-o", str(tmp_path / "out"), "-q"]) == 0
+    # a length the file gives is kept, and reported when it does not fit
+    data["ridges"] = {"length": 1.5}
+    assert resolve(parse_design(data)).design.ridges.length == 1.5
+    laser = template("nitinol_radial_s_curve")
+    laser["target"]["n"], laser["target"]["beta"] = 40, 0.05  # c ≈ 0.07 mm
+    d = resolve(parse_design(laser)).design
+    s = d.fabrication.laser
+    assert s["mark_length_mm"] + s["mark_gap_mm"] <= 0.8 * d.notches.c + 1e-9

@@ -6,6 +6,8 @@ import copy
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 from cppr_fab import curves
@@ -146,3 +148,33 @@ def test_all_templates_design_and_simulate():
         p = mech.notch_pairs(r.design)
         s = mech.solve_q(p, [r.q])
         assert mech.peak_strain(p, s)[0] == pytest.approx(r.design.strain_design, rel=1e-6), path.name
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    shape=st.sampled_from(["circle", "square", "hexagon"]),
+    length=st.floats(40.0, 200.0),
+    turn=st.floats(-200.0, 200.0).filter(lambda a: abs(a) > 5.0),
+    n=st.integers(1, 20),
+    beta=st.floats(0.2, 0.7),
+    eps=st.floats(0.01, 0.06),
+)
+def test_any_arc_target_designs_exactly_or_is_reported_infeasible(shape, length, turn, n, beta, eps):
+    """Never a traceback: either the peak strain at the design is ε_FS, or InfeasibleDesign says why."""
+    data = copy.deepcopy(ARC)
+    data["section"] = shape
+    if shape != "hexagon":
+        del data["hexagon_od"]
+    data["outer_tube"], data["inner_tube"] = {"od": 8.0, "wall": 1.0}, {"od": 5.0, "wall": 1.0}
+    data["material"] = "colorfabb_ht"
+    data["strain_design"] = eps
+    data["target"] = {"curve": {"type": "arc", "length": length, "tip_angle_deg": turn}, "n": n, "beta": beta}
+    try:
+        r = design_from_target(parse_design(data))
+    except InfeasibleDesign as e:
+        assert e.problems and all(p.field for p in e.problems)
+        return
+    assert r.strain.max() == pytest.approx(eps, rel=1e-6)
+    p = mech.notch_pairs(r.design)
+    s = mech.solve_q(p, [r.q])
+    np.testing.assert_allclose(s.kappa[0], r.kappa, rtol=1e-6)
