@@ -76,8 +76,8 @@ STATUSES: tuple[Status, ...] = ("fail", "warn", "pass")
 RULES: dict[str, tuple[str, str]] = {
     "C101": ("clearance.fit", "the inner tube's outline lies inside the outer bore (true minimum gap between the "
              "concentric outlines, tessellated at a fine chord, > 0)"),
-    "C102": ("clearance.rotation", "square/hexagon: the inner tube cannot turn a full facet (90° / 60°) in the bore; "
-             "warn when its free rotation exceeds a quarter facet"),
+    "C102": ("clearance.rotation", "square/hexagon: the inner tube cannot turn half a facet (±45° / ±30°, beyond "
+             "which it spins freely) in the bore; warn when its free rotation exceeds a quarter facet"),
     "C103": ("clearance.window", "radial clearance inside the method's window (print 0.4–0.6 mm, laser ≥ 0.05 mm, "
              "or fabrication.clearance_mm); warn outside"),
     "C104": ("clearance.curvature_loss", "estimated curvature loss from clearance δ/(|d| + δ) (Sec. IV-C); warn above "
@@ -118,8 +118,8 @@ RULES: dict[str, tuple[str, str]] = {
              "tip"),
     "C608": ("fab.fillet", "laser: notch-root fillet radius ≥ kerf/2 and ≤ h/2"),
     "C609": ("fab.laser_radial_walls", "laser with a flat-cut table: the pair the laser actually cuts (radial walls "
-             "through the flat cuts' arcs) stays within ε_FS over the range (warn; the declared flat model is what "
-             "the other checks judge)"),
+             "through the flat cuts' arcs) stays within ε_FS (warn) and ε_max (fail) over the range; the declared "
+             "flat model is what the other checks judge"),
 }
 
 #: codes whose ``limit`` is an upper bound of ``value`` (the rest are lower bounds, or windows: C103, C506)
@@ -441,17 +441,21 @@ def _clearance(d: Design, p: mech.NotchPairs, st: CheckSettings) -> list[Check]:
     if ok and o.shape in ("square", "hexagon"):
         n_facets = 4 if o.shape == "square" else 6
         facet = 2 * math.pi / n_facets
-        rot = free_rotation(inside, bore, facet)
-        deg, lim = math.degrees(rot), math.degrees(facet)
-        if rot >= facet:
-            status, msg = "fail", (f"the inner {o.shape} can turn freely in the bore (no contact within a full facet "
-                                   f"of {_g(lim)}°): its corners clear the bore's flats, so the tubes do not keep "
+        # the gap is even in the angle and periodic with the facet, so no contact within half a facet
+        # means none at all: the inner tube spins freely
+        half = facet / 2
+        rot = free_rotation(inside, bore, half)
+        deg, lim = math.degrees(rot), math.degrees(half)
+        if rot >= half:
+            status, msg = "fail", (f"the inner {o.shape} can turn freely in the bore (no contact within half a facet, "
+                                   f"±{_g(lim)}°): its corners clear the bore's flats, so the tubes do not keep "
                                    "their notches aligned")
         else:
             status = "warn" if rot > st.rotation_warn_fraction * facet else "pass"
-            msg = (f"the inner {o.shape} turns at most ±{_g(deg, 3)}° before its corners touch the bore (a facet is "
-                   f"{_g(lim)}°)")
-        out.append(_check("C102", status, None, deg, lim, msg, warn_above_deg=st.rotation_warn_fraction * lim))
+            msg = (f"the inner {o.shape} turns at most ±{_g(deg, 3)}° before its corners touch the bore (it would "
+                   f"spin freely at ±{_g(lim)}°, half a facet)")
+        out.append(_check("C102", status, None, deg, lim, msg,
+                          warn_above_deg=math.degrees(st.rotation_warn_fraction * facet)))
     win = d.extras.get("clearance_mm", {}) or {}
     lo, hi = win.get("min"), win.get("max")
     tol = chord + 1e-9  # the tessellated gap is low by at most the chord
@@ -823,14 +827,15 @@ def _laser_radial_walls(d: Design, sw: Sweep, st: CheckSettings) -> list[Check]:
     eps_max = min(d.outer.material.strain_max, d.inner.material.strain_max)
     pull = float(mech.state_from_tension(pr, [mech.tension_at_strain(pr, eps, +1)]).q[0])
     push = float(mech.state_from_tension(pr, [mech.tension_at_strain(pr, eps, -1)]).q[0]) if pr.n > 1 else 0.0
-    over = peak > eps * (1.0 + st.strain_rel_tol)
+    tol = 1.0 + st.strain_rel_tol
+    status = "fail" if peak > eps_max * tol else ("warn" if peak > eps * tol else "pass")
     msg = (f"a rotary laser cuts radial walls through the flat cuts' arcs; that pair peaks at {_pct(peak)} "
-           f"(notch {j + 1}, q = {_g(sw.q[k])} mm) over q ∈ [{_g(sw.q_lo)}, {_g(sw.q_hi)}] mm vs ε_FS = {_pct(eps)}"
-           + (f", beyond ε_max = {_pct(eps_max)}" if peak > eps_max * (1.0 + st.strain_rel_tol) else "")
-           + f"; it reaches ε_FS at q = {_g(push)} … {_g(pull)} mm"
-           + ("; limit the actuation to that, or design for the laser with \"cut\": \"radial\"" if over else ""))
-    return [_check("C609", "warn" if over else "pass", j + 1, peak, eps, msg, q_mm=sw.q[k], q_pull_radial_mm=pull,
-                   q_push_radial_mm=push, strain_max=eps_max)]
+           f"(notch {j + 1}, q = {_g(sw.q[k])} mm) over q ∈ [{_g(sw.q_lo)}, {_g(sw.q_hi)}] mm vs ε_FS = {_pct(eps)} "
+           f"(warn) and ε_max = {_pct(eps_max)} (fail); it reaches ε_FS at q = {_g(push)} … {_g(pull)} mm"
+           + ("; limit the actuation to that, or design for the laser with \"cut\": \"radial\"" if status != "pass"
+              else ""))
+    return [_check("C609", status, j + 1, peak, eps_max if status == "fail" else eps, msg, q_mm=sw.q[k],
+                   q_pull_radial_mm=pull, q_push_radial_mm=push, strain_max=eps_max)]
 
 
 def exit_status(checks: Sequence[Check]) -> int:

@@ -34,9 +34,10 @@ BUILTIN: dict[str, Material] = {
         _m(
             "nitinol_superelastic",
             NITINOL_E_GPA,
-            0.02,
+            0.06,
             "E: in the austenite range 40-80 GPa, chosen to reproduce the paper's 7 N Table I force; "
-            "strain 2 %: the paper's limit to stay in nitinol's linear range (Sec. IV-A); "
+            "strain 6 %: recoverable superelastic strain (6-8 % is usual; the low end), the damage limit; "
+            "designs keep to the paper's 2 % (strain_design 0.02), where the linear model holds (Sec. IV-A); "
             "stress limit 450 MPa: the loading plateau of superelastic NiTi at room temperature "
             "(typically 400-550 MPa), where stress-induced martensite begins",
             yield_mpa=450.0,

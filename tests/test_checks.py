@@ -187,7 +187,9 @@ def test_c102_rotation(hexagon):
     # 3.33 mm → it spins (the template uses 6.70 mm for that reason)
     paper = run(variant(HEX, lambda d: d["inner_tube"].update(od=6.54)))
     c = pick(paper, "C102")[0]
-    assert c.status == "fail" and c.value == pytest.approx(60.0) and "turn freely" in c.message
+    # the gap is even and facet-periodic in the angle: ±30° (half a facet) without contact means free
+    assert c.status == "fail" and c.value == pytest.approx(30.0) and c.limit == pytest.approx(30.0)
+    assert "turn freely" in c.message
     keyed = pick(hexagon, "C102")[0]
     assert keyed.status == "warn" and keyed.value == pytest.approx(
         math.degrees(math.pi / 6 - math.acos((10 * math.sqrt(3) / 4 - 1) / (6.7 / 2))), abs=1e-9)
@@ -279,10 +281,14 @@ def test_c203_c204_compressive_limit(table1):
 
 
 def test_c301_strain():
-    over = run(variant(TABLE1, lambda d: d["actuation"].update(q_max=5.0)))
+    # a material whose damage limit is the paper's 2 %, pulled past it
+    linear = {"name": "nitinol_linear", "E_GPa": 67, "strain_max": 0.02}
+    over = run(variant(TABLE1, lambda d: (d["actuation"].update(q_max=5.0), d.update(material=linear))))
     c = pick(over, "C301", 10)[0]
     assert c.status == "fail" and c.limit == 0.02 and c.value > 0.0202
     assert "notch 10" in c.message and "q = 5 mm" in c.message
+    # built-in superelastic nitinol (ε_max 6 %): the same pull is over ε_FS only, a warning
+    assert pick(run(variant(TABLE1, lambda d: d["actuation"].update(q_max=5.0))), "C301", 10)[0].status == "warn"
     # ε_FS below ε_max: over ε_FS is a warning
     warn = run(variant(TABLE1, lambda d: d.update(strain_design=0.015)))
     assert pick(warn, "C301", 10)[0].status == "warn"
@@ -456,7 +462,11 @@ def test_c609_laser_cutting_a_flat_table_is_judged_on_radial_walls(table1):
     from cppr_fab.cut_conversion import radial_equivalent
 
     c = pick(table1, "C609")[0]
-    assert c.status == "warn" and c.notch == 10 and "beyond ε_max" in c.message
+    assert c.status == "warn" and c.notch == 10 and "2.92 %" in c.message  # over ε_FS, under ε_max = 6 %
+    strict = run(variant(TABLE1, lambda d: d.update(material={"name": "nitinol_linear", "E_GPa": 67,
+                                                              "strain_max": 0.025})))
+    f = pick(strict, "C609")[0]
+    assert f.status == "fail" and f.limit == 0.025
     # independent: the radial pair's peak strain at q = +4 mm (the range end) and its ε_FS pull limit
     pr = mech.notch_pairs(radial_equivalent(parse_design(TABLE1)))
     peak4 = mech.peak_strain(pr, mech.solve_q(pr, [4.0]))[0]

@@ -56,7 +56,7 @@ BAD = [
     ("name with a path separator", TABLE1, ["name"], "../evil", "name"),
     ("name with ..", TABLE1, ["name"], "a..b", "name"),
     ("empty name", TABLE1, ["name"], "", "name"),
-    ("strain above the material limit", TABLE1, ["strain_design"], 0.05, "strain_design"),
+    ("strain above the material limit", TABLE1, ["strain_design"], 0.07, "strain_design"),
     ("radial cut on a hexagon", ARC, ["fabrication", "cut"], "radial", "fabrication.cut"),
     ("laser kerf not positive", TABLE1, ["fabrication", "laser"], {"kerf_mm": 0}, "fabrication.laser.kerf_mm"),
     ("curve type unknown", ARC, ["target", "curve", "type"], "spiral", "target.curve"),
