@@ -291,6 +291,8 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
     # default chord: the mesh sections then match the model within ~2 % in I even for thin nitinol walls
     chord = data.get("resolution", {}).get("chord_mm", min(0.005, walls / 50))
     laser = {**_defaults(schema()["$defs"]["laser"]), **fab.get("laser", {})}
+    if shape != "circle" and "rotary_axis" not in fab.get("laser", {}):
+        laser["rotary_axis"] = "Y"  # A = 360·Y/perimeter is only the true rotation on a circle
     printer = {**_defaults(schema()["$defs"]["printer"]), **fab.get("printer", {})}
     clearance = {"min": 0.4, "max": 0.6} if method == "print" else {"min": 0.05, "max": None}
     clearance.update(fab.get("clearance_mm", {}))

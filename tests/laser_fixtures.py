@@ -39,7 +39,9 @@ def _design(name, outer, inner, rows, c, cut, laser=None, base_length=4.0, tip_l
         name=name,
         outer=Tube(outer, NITINOL),
         inner=Tube(inner, NITINOL),
-        fabrication=Fabrication(method="laser", cut=cut, laser={**laser_defaults(), **(laser or {})}),
+        # as the loader does: polygon tubes default to surface-length rotary words
+        fabrication=Fabrication(method="laser", cut=cut, laser={
+            **laser_defaults(), **({} if outer.shape == "circle" else {"rotary_axis": "Y"}), **(laser or {})}),
         strain_design=0.02,
         base_length=base_length,
         tip_length=tip_length,

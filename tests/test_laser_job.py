@@ -324,3 +324,20 @@ def test_laser_sheet_is_json_and_matches_the_jobs():
         assert t["beam_on_time_s"] > 60 * t["cut_length_mm"] / d.fabrication.laser["feed_mm_min"]
     with pytest.raises(DesignError):
         laser_sheet(F.table1(power_pct=0))
+
+
+def test_polygon_tubes_refuse_an_a_axis_and_default_to_surface_length():
+    """A = 360·Y/perimeter is only the true rotation on a circle (a square notch would land ~0.4 mm off)."""
+    from cppr_fab.design_file import parse_design
+    from helpers import template
+
+    data = template("design1_square_base_first")
+    data["fabrication"] = {"method": "laser", "cut": "flat"}
+    from cppr_fab.design import resolve
+
+    d = resolve(parse_design(data)).design
+    assert d.fabrication.laser["rotary_axis"] == "Y"
+    assert all(p.field != "fabrication.laser.rotary_axis" for p in laser_problems(d))
+    data["fabrication"]["laser"] = {"rotary_axis": "A"}
+    d = resolve(parse_design(data)).design
+    assert any(p.field == "fabrication.laser.rotary_axis" for p in laser_problems(d))

@@ -119,8 +119,6 @@ def _header(job: LaserJob) -> list[str]:
     k = s.kerf_mm / 2
     rot = (f"A: rotary, degrees, A = 360 * Y / {P:.4f}" if s.rotary_axis == "A"
            else "Y: rotary as surface length, mm")
-    if sec.shape != "circle" and s.rotary_axis == "A":
-        rot += " - for this polygon tube A is proportional to the perimeter length, not the true rotation"
     feed = ("inverse time G93 - every G1 carries F = 1 / minutes for the block = feed / surface length of "
             "the block [X and surface Y], so the surface speed equals the feed" if s.feed_mode == "inverse_time"
             else "surface G94 - F is the surface speed in mm/min on the unwrapped surface")

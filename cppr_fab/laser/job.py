@@ -463,6 +463,10 @@ def laser_problems(design: Design) -> list[Problem]:
     known = set(LaserSettings.__dataclass_fields__)
     for key in sorted(set(s) - known):
         problems.append(Problem(f + key, "unknown laser setting; allowed: " + ", ".join(sorted(known))))
+    if design.shape != "circle" and s.get("rotary_axis") == "A":
+        problems.append(Problem(f + "rotary_axis", f"A-axis G-code is exact only for circular tubes: turning a "
+                                f"{design.shape} tube by 360·Y/perimeter does not bring perimeter position Y under "
+                                "the beam; use \"Y\" (surface length, for profile-following machines)", "A"))
     ok: dict[str, bool] = {}
     for key in _POSITIVE:
         ok[key] = _is_num(s[key]) and s[key] > 0
