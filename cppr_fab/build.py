@@ -110,7 +110,14 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
             files.append(name)
 
         for t in TUBES:
-            put(f"{t}.stl", stl_bytes(geometry.print_pose(getattr(meshes, t))))
+            flip = geometry.backbones_down(d, t)
+            put(f"{t}.stl", stl_bytes(geometry.print_pose(getattr(meshes, t), flip=flip)))
+            report["tubes"][t]["print_pose"] = {
+                "turned_over": flip,
+                "bridging_notches": geometry.bridging_notches(d, t, flip),
+                "note": "print x = tube axis; backbones of the listed notches face up and print as bridges "
+                        "over their cut (the other notches' backbones rest on the bed)",
+            }
         put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES]))
         put("design.resolved.json", dumps(d).encode("utf-8"))
         if d.fabrication.method == "laser":

@@ -491,9 +491,37 @@ def build_meshes(design: Design) -> TubeMeshes:
     )
 
 
-def print_pose(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
-    """The tube lying as printed: print (x, y, z) = design (z, −y, x), bounding box min at 0."""
-    v = np.asarray(mesh.vertices, dtype=np.float64) @ _PRINT_ROTATION.T
+def backbones_down(design: Design, which: str) -> bool:
+    """Whether the print pose should be turned over so most of ``which`` tube's backbones face the bed.
+
+    In the plain pose print z = design x, so a backbone at −x (cos φ = −1) rests on the bed and one at
+    +x is a bridge whose underside is the cut face (the edge with the peak strain). Ties keep the
+    plain pose.
+    """
+    rows = design.notches.rows
+    phis = [r.phi_outer if which == "outer" else r.phi_inner for r in rows]
+    return sum(np.cos(phis)) > 1e-9
+
+
+def bridging_notches(design: Design, which: str, flip: bool) -> list[int]:
+    """1-based notches of ``which`` tube whose backbone is up (a bridge) in the chosen print pose."""
+    rows = design.notches.rows
+    up = []
+    for j, r in enumerate(rows):
+        c = np.cos(r.phi_outer if which == "outer" else r.phi_inner)
+        if (c > 0) != flip:
+            up.append(j + 1)
+    return up
+
+
+def print_pose(mesh: trimesh.Trimesh, flip: bool = False) -> trimesh.Trimesh:
+    """The tube lying as printed: print (x, y, z) = design (z, −y, x), bounding box min at 0.
+
+    ``flip`` turns it over about the print x axis, (x, y, z) = design (z, y, −x), so backbones at
+    +x rest on the bed instead (see :func:`backbones_down`). Both are proper rotations.
+    """
+    R = _PRINT_ROTATION if not flip else np.diag([1.0, -1.0, -1.0]) @ _PRINT_ROTATION
+    v = np.asarray(mesh.vertices, dtype=np.float64) @ R.T
     v = v - v.min(axis=0)
     return trimesh.Trimesh(vertices=v, faces=np.array(mesh.faces), process=False)
 

@@ -218,3 +218,24 @@ def test_default_ridge_and_mark_lengths_fit_short_rigid_parts(tmp_path):
     d = resolve(parse_design(laser)).design
     s = d.fabrication.laser
     assert s["mark_length_mm"] + s["mark_gap_mm"] <= 0.8 * d.notches.c + 1e-9
+
+
+def test_print_pose_rests_backbones_on_the_bed():
+    import trimesh
+
+    from cppr_fab import geometry
+    from cppr_fab.design import resolve
+    from cppr_fab.design_file import parse_design
+
+    d = resolve(parse_design(template("design3_hexagon_arc160"))).design  # outer backbones −x, inner +x
+    meshes = geometry.build_meshes(d)
+    z0 = d.notches.z_bases(d.base_length)[3] + d.notches.rows[3].h / 2
+    for tube, start in (("outer", 0.0), ("inner", -d.inner_extension)):
+        flip = geometry.backbones_down(d, tube)
+        assert flip == (tube == "inner") and geometry.bridging_notches(d, tube, flip) == []
+        m = geometry.print_pose(getattr(meshes, tube), flip=flip)
+        seg = trimesh.intersections.mesh_plane(m, plane_normal=[1, 0, 0], plane_origin=[z0 - start, 0, 0])
+        # the notched section (backbone only) touches the bed: the backbone is down, not a bridge
+        assert seg[..., 2].min() == pytest.approx(0.0, abs=1e-9), tube
+    s_curve = resolve(parse_design(template("design6_square_s_shape"))).design
+    assert geometry.bridging_notches(s_curve, "outer", geometry.backbones_down(s_curve, "outer"))  # S: some bridge
