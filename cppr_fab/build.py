@@ -73,7 +73,37 @@ def base_report(resolved: Resolved) -> dict:
         "notches": notch_report(resolved),
         "warnings": list(resolved.warnings),
     }
+    fit = target_fit(resolved)
+    if fit is not None:
+        out["target_fit"] = fit
     return out
+
+
+def target_fit(resolved: Resolved) -> dict | None:
+    """How the designed robot at q_design matches the desired curve it was designed for (eq 15).
+
+    The sampling zeroes only the error normal to the curve at each sample, so both the full
+    distance and the tip heading are reported.
+    """
+    if resolved.samples is None or resolved.curve is None:
+        return None
+    d = resolved.design
+    p = mech.notch_pairs(d)
+    sh = mech.shape(p, mech.solve_q(p, [resolved.q]), 0.0)
+    pts = np.stack([sh.x[0], sh.z[0]], axis=-1)
+    err = np.linalg.norm(pts - resolved.samples, axis=1)
+    L = resolved.curve.length
+    want = float(np.degrees(resolved.curve.heading(L)))
+    got = float(np.degrees(sh.theta[0, -1]))
+    return {
+        "length_mm": L,
+        "position_error_mm": [float(e) for e in err],
+        "max_position_error_mm": float(err.max()),
+        "max_position_error_share_of_length": float(err.max() / L),
+        "tip_angle_desired_deg": want,
+        "tip_angle_design_deg": got,
+        "tip_angle_error_deg": got - want,
+    }
 
 
 def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,

@@ -132,6 +132,11 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
         ("lengths", f"outer {_f(d.outer_length)} mm, inner {_f(d.inner_length)} mm (base {_f(d.base_length)}, tip "
                     f"{_f(d.tip_length)}, inner extension {_f(d.inner_extension)})"),
     ]
+    fit = report.get("target_fit")
+    if fit:
+        rows.append(("fit to the desired curve", f"segment ends within {_f(fit['max_position_error_mm'])} mm "
+                     f"({_pct(fit['max_position_error_share_of_length'])} of L = {_f(fit['length_mm'])} mm); tip angle "
+                     f"{_f(fit['tip_angle_design_deg'], 5)}° vs desired {_f(fit['tip_angle_desired_deg'], 5)}°"))
     ends = qr.get("ends") or {}
     for key, label in (("min", "tip at q_min"), ("max", "tip at q_max")):
         e = ends.get(key)

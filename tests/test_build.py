@@ -239,3 +239,17 @@ def test_print_pose_rests_backbones_on_the_bed():
         assert seg[..., 2].min() == pytest.approx(0.0, abs=1e-9), tube
     s_curve = resolve(parse_design(template("design6_square_s_shape"))).design
     assert geometry.bridging_notches(s_curve, "outer", geometry.backbones_down(s_curve, "outer"))  # S: some bridge
+
+
+def test_report_records_the_fit_to_the_desired_curve():
+    from cppr_fab.build import target_fit
+    from cppr_fab.design import resolve
+    from cppr_fab.design_file import parse_design
+
+    fit = target_fit(resolve(parse_design(template("design3_hexagon_arc160"))))
+    assert fit["tip_angle_desired_deg"] == pytest.approx(160.0, abs=1e-9)  # an arc's heading at L is its turning
+    assert fit["max_position_error_share_of_length"] < 0.005
+    assert len(fit["position_error_mm"]) == 11 and fit["position_error_mm"][0] == 0.0  # n + 1 samples
+    # eq 15 matches positions, not headings: the 10-notch 160° arc ends about 4° short
+    assert -6.0 < fit["tip_angle_error_deg"] < 0.0
+    assert target_fit(resolve(parse_design(template("table1_nitinol")))) is None  # no desired curve
