@@ -207,6 +207,9 @@ def main(argv: list[str] | None = None) -> int:
     except DesignError as e:
         print(f"cppr-fab: {e.format()}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # output piped into e.g. head: not an error of ours
+        sys.stderr.close()
+        return EXIT_OK
     except OSError as e:  # unreadable design, an output path that is a file, a full disk …
         return _fail(f"{e.strerror or e}: {e.filename}" if getattr(e, "filename", None) else str(e))
 

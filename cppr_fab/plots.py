@@ -338,7 +338,7 @@ def _draw_sections(fig, resolved: Resolved) -> None:
                 ax.plot(sx * closed[:, 0], closed[:, 1], color="0.6", lw=0.5, ls=":")
             rings = notch_polygons(sec, d.cut, g, chord)
             ax.add_patch(PathPatch(_rings_path(rings, sx), facecolor=colour, edgecolor="k", lw=0.6, alpha=0.55,
-                                   label=f"{tube} (g = {g:.3g} mm)"))
+                                   label=f"{tube} ({'removed arc' if d.cut == 'radial' else 'g'} = {g:.3g} mm)"))
         ax.axvline(p.gamma_o[j], color="C0", ls="--", lw=1.0, label=f"outer neutral axis γ_o = {p.gamma_o[j]:.3g}")
         ax.axvline(p.gamma_i[j], color="C1", ls="--", lw=1.0, label=f"inner neutral axis γ_i = {p.gamma_i[j]:.3g}")
         ax.plot(0, 0, "k+", ms=8)

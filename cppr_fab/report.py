@@ -142,7 +142,7 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
         e = ends.get(key)
         if e:
             rows.append((label, f"x = {_f(e['tip_x'])} mm, z = {_f(e['tip_z'])} mm, θ = "
-                                f"{_f(math.degrees(e['tip_theta']), 3)}°, τ = {_f(e['tau_N'])} N"))
+                                f"{_f(math.degrees(e['tip_theta']), 5)}°, τ = {_f(e['tau_N'])} N"))
     meshes = report.get("tubes") or {}
     for tube, info in sorted(meshes.items(), key=lambda kv: (kv[0] != "outer", kv[0])):
         rows.append((f"{tube} mesh", f"{info.get('triangles', '—')} triangles, {_f(info.get('volume_mm3'))} mm³, "

@@ -139,7 +139,7 @@ def _header(job: LaserJob) -> list[str]:
         "rotates continuously through the seam [A may pass +-180 and run to about +-360], no rewind while "
         "the laser is on",
         f"feed convention: {feed}",
-        "laser: M3 S<power %> on, M5 off, S in percent 0-100; dwell G4 P<seconds>",
+        "laser: M3 S<power %> on, M5 off, S in percent 0-100; pierce dwell G4 P<seconds> (notches only: marks start without a dwell)",
         f"cut power {_g(s.power_pct)} % [M3 S{_g(s.power_pct)}], mark power {_g(s.mark_power_pct)} % "
         f"[M3 S{_g(s.mark_power_pct)}]",
         f"cut feed {_g(s.feed_mm_min)} mm/min, mark feed {_g(s.mark_feed_mm_min)} mm/min [surface speed]",
@@ -187,7 +187,6 @@ def job_gcode_text(job: LaserJob) -> str:
         for x, y in pts[1:]:
             w.cut(x, y + dy, s.feed_mm_min)
         lines.append("M5")
-    lines.append("M5")
     if w.inverse:
         lines.append("G94")
     lines.append("M30")

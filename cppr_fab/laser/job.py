@@ -529,7 +529,7 @@ def laser_problems(design: Design) -> list[Problem]:
             problems.append(Problem(f + "electropolish_mm", "allowance on both edges leaves no notch to cut", e))
     if ok["kerf_mm"] and ok["lead_in_mm"] and ok["electropolish_mm"]:
         room = h_min - 2 * e - 1.5 * kerf
-        if s["lead_in_mm"] > room:
+        if s["lead_in_mm"] > room and room > 0:  # room ≤ 0: the kerf or allowance is already reported
             problems.append(Problem(f + "lead_in_mm", f"pierce point leaves notch {j_h + 1} "
                                     f"(notches.rows[{j_h}]): the lead-in may be at most {room:.6g} mm "
                                     "(notch length − 2·electropolish − 1.5·kerf)", s["lead_in_mm"]))
