@@ -42,6 +42,8 @@ from .outline import inner_polygon, outer_polygon
 __all__ = [
     "RidgeProfile",
     "TubeMeshes",
+    "backbones_down",
+    "bridging_notches",
     "build_meshes",
     "geometry_problems",
     "mesh_figures",

@@ -25,7 +25,7 @@ from cppr_fab.model import (
     TubeSection,
 )
 
-from helpers import TABLE1_C, TABLE1_ROWS  # noqa: E402  (shared Table I fixture)
+from helpers import TABLE1_C, TABLE1_ROWS  # shared Table I fixture
 
 PI = math.pi
 

@@ -41,7 +41,7 @@ from cppr_fab.model import (
 from cppr_fab.outline import circle_segments, inner_polygon, outer_polygon
 from cppr_fab.sections import notch_polygons, notch_section, polygon_properties
 
-from helpers import TABLE1_ROWS  # noqa: E402  (shared Table I fixture)
+from helpers import TABLE1_ROWS  # shared Table I fixture
 
 PI = math.pi
 REPO = Path(__file__).resolve().parents[1]
