@@ -174,15 +174,16 @@ def whole_process(repeat: int) -> None:
     import tempfile
 
     root = Path(__file__).resolve().parents[1]
-    no_figures = ("import sys, cppr_fab.report as r; r.write_report = lambda *a: []; "
-                  "from cppr_fab.cli import main; sys.exit(main(sys.argv[1:]))")
+    no_figures = ("import sys, cppr_fab.report as r, cppr_fab.background as b; r.write_report = lambda *a, **k: []; "
+                  "b.Figures = type('NoFigures', (), {'__init__': lambda s, r: None, 'result': lambda s: {}, "
+                  "'cancel': lambda s: None}); from cppr_fab.cli import main; sys.exit(main(sys.argv[1:]))")
     cases = [("--version", ["-m", "cppr_fab", "--version"])]
     for name in ("table1_nitinol", "design3_hexagon_arc160"):
         t = str(root / "templates" / f"{name}.json")
         cases.append((f"build {name}", ["-m", "cppr_fab", "build", t, "-q", "-o"]))
         cases.append((f"build {name}, report figures off", ["-c", no_figures, "build", t, "-q", "-o"]))
     print("whole process, best of repeats (issue 3 target: a whole build under 1 s; the report's five "
-          "matplotlib figures, added by issue 5, cost about 1 s of it)")
+          "matplotlib figures, added by issue 5, take about 1 s, rendered in a background process)")
     with tempfile.TemporaryDirectory() as tmp:
         for label, args in cases:
             best = float("inf")

@@ -114,6 +114,21 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     """
     progress("designing" if design.notches is None else "resolving the notch table")
     resolved = resolve(design)
+    # start the report figures on the other core before the heavy mesh and DXF imports
+    from .background import Figures
+
+    figures = Figures(resolved)
+    try:
+        report, results = _build_into(resolved, out_dir, progress, r12, figures)
+    finally:
+        figures.cancel()
+    failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
+                for c in results if c.status == "fail"]
+    return BuildResult(folder=out_dir / resolved.design.name, files=report["files"], failures=failures, report=report)
+
+
+def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures) -> tuple[dict, list]:
+    """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder."""
     d = resolved.design
     validate_resolved(resolved)
 
@@ -170,13 +185,12 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
         progress("writing the report")
         from .report import write_report
 
-        files += write_report(stage.path, resolved, report, results)
+        files += write_report(stage.path, resolved, report, results, figures=figures.result())
         report["files"] = sorted(files + ["report.json"])
-        stage.write("report.json", (json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n").encode())
+        text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+        stage.write("report.json", text.encode())
         stage.commit()
-    failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
-                for c in results if c.status == "fail"]
-    return BuildResult(folder=dest, files=report["files"], failures=failures, report=report)
+    return report, results
 
 
 def _jsonable(x):

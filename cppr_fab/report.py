@@ -256,14 +256,21 @@ def _laser_section(laser: dict | None) -> list[str]:
     return L
 
 
-def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check]) -> list[str]:
-    """Write report.md and the PNG figures into ``folder``; returns the relative names written."""
-    from . import plots
+def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check],
+                 figures: dict[str, bytes] | None = None) -> list[str]:
+    """Write report.md and the PNG figures into ``folder``; returns the relative names written.
 
+    ``figures`` are :func:`plots.all_figures`'s PNGs when already rendered (the build renders them
+    in a background process); otherwise they are rendered here.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     sw = sweep(resolved)
-    figs = plots.all_figures(resolved, sw)
+    if figures is None:
+        from . import plots
+
+        figures = plots.all_figures(resolved, sw)
+    figs = figures
     for fname, data in figs.items():
         (folder / fname).write_bytes(data)
     text = report_markdown(resolved, report, checks, list(figs), sw)

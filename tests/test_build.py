@@ -253,3 +253,45 @@ def test_report_records_the_fit_to_the_desired_curve():
     # eq 15 matches positions, not headings: the 10-notch 160° arc ends about 4° short
     assert -6.0 < fit["tip_angle_error_deg"] < 0.0
     assert target_fit(resolve(parse_design(template("table1_nitinol")))) is None  # no desired curve
+
+
+def _no_children_left() -> bool:
+    """True when this process has no child (running or unreaped)."""
+    import os
+
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+def test_figures_rendered_in_the_background_equal_those_rendered_here(monkeypatch):
+    import os
+
+    from cppr_fab.background import Figures
+    from cppr_fab.design import resolve
+    from cppr_fab.design_file import parse_design
+
+    r = resolve(parse_design(template("table1_nitinol")))
+    forked = Figures(r)
+    assert forked.pid is not None  # POSIX: a child renders them
+    background = forked.result()
+    monkeypatch.delattr(os, "fork")  # no fork: rendered in this process
+    here = Figures(r)
+    assert here.pid is None
+    assert here.result() == background
+    assert _no_children_left()
+
+
+def test_a_failed_build_leaves_no_figure_process_behind(tmp_path, monkeypatch):
+    import cppr_fab.export.threemf as threemf
+
+    monkeypatch.setattr(threemf, "threemf_bytes", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("boom")))
+    with pytest.raises(RuntimeError, match="boom"):
+        main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q"])
+    assert _no_children_left()
+    bad = template("design6_square_s_shape")
+    bad["ridges"] = {"length": 50.0}
+    assert main(["build", str(_write(tmp_path, bad)), "-o", str(tmp_path), "-q"]) == 2
+    assert _no_children_left()
