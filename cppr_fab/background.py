@@ -3,8 +3,9 @@
 Matplotlib's import and the five figures are the longest part of a build (about 1 s of 1.8 s on
 the 2-core reference machine); meshes, print and laser files are independent of them, so a child
 forked right after the design is resolved renders them on the other core. The child sends the PNG
-bytes back through a pipe and leaves with ``os._exit``. Where ``fork`` is missing, or the child
-fails, the figures are rendered in this process instead: the bytes are the same either way.
+bytes back through a pipe and leaves with ``os._exit``. Off Linux (where forking a process with
+system frameworks loaded is unsafe), or when the child fails, the figures are rendered in this
+process instead: the bytes are the same either way.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import sys
 
 from .design import Resolved
 
@@ -23,7 +25,8 @@ class Figures:
         self.resolved = resolved
         self.pid: int | None = None
         self.fd: int | None = None
-        if not hasattr(os, "fork"):
+        # Linux only: forking a process that has loaded macOS system frameworks is not safe
+        if not (hasattr(os, "fork") and sys.platform.startswith("linux")):
             return
         r, w = os.pipe()
         pid = os.fork()
