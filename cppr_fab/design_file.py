@@ -288,8 +288,9 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
            "length": round(0.15 * od, 6)}
     rid.update(data.get("ridges", {}))
     walls = min(outer.wall, inner.wall)
-    # default chord: the mesh sections then match the model within ~2 % in I even for thin nitinol walls
-    chord = data.get("resolution", {}).get("chord_mm", min(0.005, walls / 50))
+    # default chord: mesh sections then match the model within ~2.5 % in I even for 0.15 mm nitinol walls,
+    # and the booleans stay within 2 ms per notch per tube (bench_build.py)
+    chord = data.get("resolution", {}).get("chord_mm", min(0.005, walls / 30))
     laser = {**_defaults(schema()["$defs"]["laser"]), **fab.get("laser", {})}
     if shape != "circle" and "rotary_axis" not in fab.get("laser", {}):
         laser["rotary_axis"] = "Y"  # A = 360·Y/perimeter is only the true rotation on a circle
