@@ -139,11 +139,12 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures)
     progress("building meshes")
     meshes = geometry.build_meshes(d)
     progress("running checks")
-    results = checks.run_checks(resolved)
+    sw = checks.sweep(resolved)  # one solve over the actuation range for the checks, q_range and report
+    results = checks.run_checks(resolved, sw=sw)
     report = base_report(resolved)
     report["tubes"] = {t: geometry.mesh_figures(getattr(meshes, t)) for t in TUBES}
     report["checks"] = [c.to_dict() for c in results]
-    report["q_range"] = checks.q_range_to_json(resolved)
+    report["q_range"] = checks.q_range_to_json(resolved, sw)
 
     dest = out_dir / d.name
     with StagingFolder(dest) as stage:
@@ -185,7 +186,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures)
         progress("writing the report")
         from .report import write_report
 
-        files += write_report(stage.path, resolved, report, results, figures=figures.result())
+        files += write_report(stage.path, resolved, report, results, figures=figures.result(), sw=sw)
         report["files"] = sorted(files + ["report.json"])
         text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())

@@ -799,10 +799,14 @@ def _ridges(d: Design, nozzle: float) -> Check:
     return _check("C606", "fail" if problems else "pass", None, min(rg.width, rg.length), nozzle, msg)
 
 
-def run_checks(resolved: Resolved, settings: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
-    """Every check of a resolved design, in code order (per-notch rules in notch order). Pure."""
+def run_checks(resolved: Resolved, settings: CheckSettings = DEFAULT_SETTINGS,
+               sw: Sweep | None = None) -> list[Check]:
+    """Every check of a resolved design, in code order (per-notch rules in notch order). Pure.
+
+    ``sw``: the sweep of ``resolved`` with these settings, when the caller already has it.
+    """
     d = resolved.design
-    sw = sweep(resolved, settings.q_samples, settings)
+    sw = sweep(resolved, settings.q_samples, settings) if sw is None else sw
     p = sw.pairs
     out = _clearance(d, p, settings)
     out += _buckling(d, sw)

@@ -493,27 +493,24 @@ def build_meshes(design: Design) -> TubeMeshes:
     )
 
 
-def backbones_down(design: Design, which: str) -> bool:
-    """Whether the print pose should be turned over so most of ``which`` tube's backbones face the bed.
-
-    In the plain pose print z = design x, so a backbone at −x (cos φ = −1) rests on the bed and one at
-    +x is a bridge whose underside is the cut face (the edge with the peak strain). Ties keep the
-    plain pose.
-    """
-    rows = design.notches.rows
-    phis = [r.phi_outer if which == "outer" else r.phi_inner for r in rows]
-    return sum(np.cos(phis)) > 1e-9
-
-
 def bridging_notches(design: Design, which: str, flip: bool) -> list[int]:
-    """1-based notches of ``which`` tube whose backbone is up (a bridge) in the chosen print pose."""
-    rows = design.notches.rows
+    """1-based notches of ``which`` tube whose backbone is up (a bridge) in the chosen print pose.
+
+    In the plain pose print z = design x, so a backbone at −x (cos φ = −1) rests on the bed and one
+    at +x is a bridge whose underside is the cut face (the edge with the peak strain); ``flip``
+    swaps the two.
+    """
     up = []
-    for j, r in enumerate(rows):
-        c = np.cos(r.phi_outer if which == "outer" else r.phi_inner)
+    for j, r in enumerate(design.notches.rows):
+        c = math.cos(r.phi_outer if which == "outer" else r.phi_inner)
         if (c > 0) != flip:
             up.append(j + 1)
     return up
+
+
+def backbones_down(design: Design, which: str) -> bool:
+    """Whether to turn ``which`` tube over so most of its backbones rest on the bed (ties: no)."""
+    return 2 * len(bridging_notches(design, which, flip=False)) > design.notches.n
 
 
 def print_pose(mesh: trimesh.Trimesh, flip: bool = False) -> trimesh.Trimesh:

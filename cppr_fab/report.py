@@ -257,7 +257,7 @@ def _laser_section(laser: dict | None) -> list[str]:
 
 
 def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check],
-                 figures: dict[str, bytes] | None = None) -> list[str]:
+                 figures: dict[str, bytes] | None = None, sw: Sweep | None = None) -> list[str]:
     """Write report.md and the PNG figures into ``folder``; returns the relative names written.
 
     ``figures`` are :func:`plots.all_figures`'s PNGs when already rendered (the build renders them
@@ -265,7 +265,7 @@ def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequenc
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    sw = sweep(resolved)
+    sw = sweep(resolved) if sw is None else sw
     if figures is None:
         from . import plots
 
