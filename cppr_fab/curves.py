@@ -11,12 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_simpson
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from .model import ArcCurve, Curve, CurvatureCurve, PointsCurve
+from .spline import cumulative_integral, hermite, interpolating_cubic
 
-_DENSE = 4097  # tabulation points; Simpson on this grid is exact to ~1e-12 relative for the curves used
+_DENSE = 4097  # tabulation points; the O(h⁴) running integrals on this grid are exact to ~1e-12 relative
 
 
 @dataclass(frozen=True)
@@ -35,8 +34,8 @@ class PlanarCurve:
     def point(self, s) -> np.ndarray:
         """Positions at arc lengths ``s`` (mm) → (..., 2) array of (x, z)."""
         s = np.asarray(s, dtype=float)
-        xs = CubicHermiteSpline(self.s, self.x, np.sin(self.theta))(s)
-        zs = CubicHermiteSpline(self.s, self.z, np.cos(self.theta))(s)
+        xs = hermite(self.s, self.x, np.sin(self.theta), s)
+        zs = hermite(self.s, self.z, np.cos(self.theta), s)
         return np.stack([xs, zs], axis=-1)
 
     def heading(self, s) -> np.ndarray:
@@ -44,9 +43,10 @@ class PlanarCurve:
         return np.interp(np.asarray(s, dtype=float), self.s, self.theta)
 
 
-def _from_heading(s: np.ndarray, theta: np.ndarray) -> PlanarCurve:
-    x = cumulative_simpson(np.sin(theta), x=s, initial=0.0)
-    z = cumulative_simpson(np.cos(theta), x=s, initial=0.0)
+def _from_heading(s: np.ndarray, theta: np.ndarray, kappa: np.ndarray) -> PlanarCurve:
+    """Positions ∫ (sin θ, cos θ) ds from the heading θ(s) and its derivative κ(s)."""
+    x = cumulative_integral(s, np.sin(theta), kappa * np.cos(theta))
+    z = cumulative_integral(s, np.cos(theta), -kappa * np.sin(theta))
     return PlanarCurve(s=s, x=x, z=z, theta=theta)
 
 
@@ -63,10 +63,9 @@ def arc(length: float, tip_angle: float) -> PlanarCurve:
 def from_curvature(length: float, kappa: tuple[float, ...]) -> PlanarCurve:
     """Curvature samples evenly spaced over [0, length], joined by a natural cubic spline."""
     sk = np.linspace(0.0, length, len(kappa))
-    spline = CubicSpline(sk, np.asarray(kappa, dtype=float), bc_type="natural")
+    spline = interpolating_cubic(sk, np.asarray(kappa, dtype=float))  # natural ends
     s = np.linspace(0.0, length, _DENSE)
-    theta = spline.antiderivative()(s)
-    return _from_heading(s, theta)
+    return _from_heading(s, spline.integral(s), spline(s))
 
 
 def through_points(points: tuple[tuple[float, float], ...]) -> PlanarCurve:
@@ -80,12 +79,12 @@ def through_points(points: tuple[tuple[float, float], ...]) -> PlanarCurve:
     if not np.allclose(pts[0], 0.0):
         pts = np.vstack([[0.0, 0.0], pts])
     t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    sx = CubicSpline(t, pts[:, 0], bc_type=((1, 0.0), (2, 0.0)))
-    sz = CubicSpline(t, pts[:, 1], bc_type=((1, 1.0), (2, 0.0)))
+    sx = interpolating_cubic(t, pts[:, 0], start=(1, 0.0), end=(2, 0.0))
+    sz = interpolating_cubic(t, pts[:, 1], start=(1, 1.0), end=(2, 0.0))
     tt = np.linspace(0.0, t[-1], _DENSE)
     dx, dz = sx(tt, 1), sz(tt, 1)
     speed = np.hypot(dx, dz)
-    s = cumulative_simpson(speed, x=tt, initial=0.0)
+    s = cumulative_integral(tt, speed, (dx * sx(tt, 2) + dz * sz(tt, 2)) / speed)
     theta = np.unwrap(np.arctan2(dx, dz))
     return PlanarCurve(s=s, x=sx(tt), z=sz(tt), theta=theta)
 

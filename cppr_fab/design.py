@@ -26,6 +26,7 @@ from . import mechanics as mech
 from .errors import InfeasibleDesign, Problem
 from .model import Design, NotchRow, NotchTable
 from .sections import notch_section
+from .spline import pchip
 
 if TYPE_CHECKING:
     from . import curves
@@ -165,11 +166,9 @@ class _Tubes:
         self.gi_grid = np.linspace(0.0, self.gi_max, _GRID)
         self.EIi_grid = design.inner.E * notch_section(i, cut, self.gi_grid).I  # decreasing
         self.EIi_full = self.EIi_grid[0]
-        from scipy.interpolate import PchipInterpolator  # deferred: costly to import, needed only here
-
         # x must increase for the interpolants: tabulate g against −EI
-        self._inverse_pchip = PchipInterpolator(-self.EIi_grid, self.gi_grid)
-        self._forward_pchip = PchipInterpolator(self.gi_grid, self.EIi_grid)
+        self._inverse_pchip = pchip(-self.EIi_grid, self.gi_grid)
+        self._forward_pchip = pchip(self.gi_grid, self.EIi_grid)
 
     def _inverse(self, EI):
         return self._inverse_pchip(-EI)
