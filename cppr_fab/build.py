@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from . import mechanics as mech
+from .background import Figures
 from .design import Resolved, resolve
 from .design_file import dumps
 from .model import Design
@@ -107,18 +108,17 @@ def target_fit(resolved: Resolved) -> dict | None:
 
 
 def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,
-          r12: bool = False) -> BuildResult:
+          r12: bool = False, figures: Figures | None = None) -> BuildResult:
     """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
 
-    Raises DesignError / InfeasibleDesign before anything is written.
+    ``figures``: the report figures of ``design`` already started (the CLI starts them before
+    importing this module); by default they start here. Raises DesignError / InfeasibleDesign
+    before anything is written.
     """
-    progress("designing" if design.notches is None else "resolving the notch table")
-    resolved = resolve(design)
-    # start the report figures on the other core before the heavy mesh and DXF imports
-    from .background import Figures
-
-    figures = Figures(resolved)
+    figures = Figures(design) if figures is None else figures
     try:
+        progress("designing" if design.notches is None else "resolving the notch table")
+        resolved = resolve(design)
         report, results = _build_into(resolved, out_dir, progress, r12, figures)
     finally:
         figures.cancel()
@@ -186,7 +186,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures)
         progress("writing the report")
         from .report import write_report
 
-        files += write_report(stage.path, resolved, report, results, figures=figures.result(), sw=sw)
+        files += write_report(stage.path, resolved, report, results, figures=figures.result(resolved), sw=sw)
         report["files"] = sorted(files + ["report.json"])
         text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())

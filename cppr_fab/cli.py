@@ -164,10 +164,18 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    from .build import build
+    from .background import Figures
 
-    progress = _Progress(args.quiet, total=6)
-    result = build(_load(args.design), args.out, progress=progress, r12=args.r12)
+    design = _load(args.design)
+    # the figure workers start now, loading matplotlib while this process imports numpy and designs
+    figures = Figures(design)
+    try:
+        from .build import build
+
+        progress = _Progress(args.quiet, total=6)
+        result = build(design, args.out, progress=progress, r12=args.r12, figures=figures)
+    finally:
+        figures.cancel()
     for w in result.report.get("warnings", []):
         print(f"warning: {w}", file=sys.stderr)
     if not args.quiet:

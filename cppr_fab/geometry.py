@@ -17,7 +17,7 @@ x_own < g − e over the notch length; a radial cutter is a wedge with its apex 
 removes the sector of half-angle g/(2 r₁) centred on −x_own. In the section's own frame the
 backbone lies toward +x_own; in the design frame x_own = s·x with s = sign(cos φ) (φ = φ_outer for
 the outer tube, φ_outer − π for the inner). The result is simplified within manifold's own
-tolerance and converted to a float64 :class:`trimesh.Trimesh` without processing.
+tolerance and returned as a float64 :class:`~cppr_fab.mesh.Mesh` as it is (no merging or repair).
 
 Ridges (printing aid, fabrication.md) are boxes on the outer tube's outside surface in the plane
 x = 0, on both ±y sides: one ending at each notch base z_j and running ``length`` proximally, one
@@ -33,9 +33,9 @@ from dataclasses import dataclass
 
 import manifold3d
 import numpy as np
-import trimesh
 
 from .errors import InfeasibleDesign, Problem
+from .mesh import Mesh
 from .model import Design, NotchRow, TubeSection
 from .outline import inner_polygon, outer_polygon
 
@@ -69,8 +69,8 @@ _PRINT_ROTATION = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
 class TubeMeshes:
     """Both tube meshes in the design frame (mm)."""
 
-    outer: trimesh.Trimesh
-    inner: trimesh.Trimesh
+    outer: Mesh
+    inner: Mesh
 
 
 @dataclass(frozen=True)
@@ -472,11 +472,11 @@ def _tube_manifold(design: Design, which: str) -> manifold3d.Manifold:
     return result
 
 
-def _to_trimesh(m: manifold3d.Manifold) -> trimesh.Trimesh:
+def _to_mesh(m: manifold3d.Manifold) -> Mesh:
     mesh = m.to_mesh64()
-    verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    verts = np.ascontiguousarray(np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3])
     faces = np.asarray(mesh.tri_verts, dtype=np.int64)
-    return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+    return Mesh(vertices=verts, faces=faces)
 
 
 def build_meshes(design: Design) -> TubeMeshes:
@@ -488,8 +488,8 @@ def build_meshes(design: Design) -> TubeMeshes:
     if problems:
         raise InfeasibleDesign(problems)
     return TubeMeshes(
-        outer=_to_trimesh(_tube_manifold(design, "outer")),
-        inner=_to_trimesh(_tube_manifold(design, "inner")),
+        outer=_to_mesh(_tube_manifold(design, "outer")),
+        inner=_to_mesh(_tube_manifold(design, "inner")),
     )
 
 
@@ -513,7 +513,7 @@ def backbones_down(design: Design, which: str) -> bool:
     return 2 * len(bridging_notches(design, which, flip=False)) > design.notches.n
 
 
-def print_pose(mesh: trimesh.Trimesh, flip: bool = False) -> trimesh.Trimesh:
+def print_pose(mesh: Mesh, flip: bool = False) -> Mesh:
     """The tube lying as printed: print (x, y, z) = design (z, −y, x), bounding box min at 0.
 
     ``flip`` turns it over about the print x axis, (x, y, z) = design (z, y, −x), so backbones at
@@ -522,13 +522,13 @@ def print_pose(mesh: trimesh.Trimesh, flip: bool = False) -> trimesh.Trimesh:
     R = _PRINT_ROTATION if not flip else np.diag([1.0, -1.0, -1.0]) @ _PRINT_ROTATION
     v = np.asarray(mesh.vertices, dtype=np.float64) @ R.T
     v = v - v.min(axis=0)
-    return trimesh.Trimesh(vertices=v, faces=np.array(mesh.faces), process=False)
+    return Mesh(vertices=v, faces=mesh.faces)
 
 
-def mesh_figures(mesh: trimesh.Trimesh) -> dict:
+def mesh_figures(mesh: Mesh) -> dict:
     """Report figures: triangle count, volume (mm³) and whether the mesh is watertight."""
     return {
         "triangles": int(len(mesh.faces)),
-        "volume_mm3": float(mesh.volume),
-        "watertight": bool(mesh.is_watertight and mesh.is_winding_consistent),
+        "volume_mm3": mesh.volume,
+        "watertight": mesh.is_closed,
     }

@@ -38,7 +38,10 @@ __all__ = [
     "figure_strain",
     "figure_sections",
     "figure_pattern",
+    "FIGURES",
+    "render",
     "all_figures",
+    "preload",
 ]
 
 DPI = 100
@@ -85,26 +88,24 @@ class ShapeCurves:
 
 
 def _centrelines(p: mech.NotchPairs, state: mech.State, sh: mech.Shape) -> tuple[np.ndarray, ...]:
+    """Each row's centreline (N, 2) of (x, z): notch 1's base, then every notch arc (eq 9 in the
+    notch's base frame, ``_ARC_POINTS`` samples) followed by the next notch base or the tip."""
     m, n = state.kappa.shape
-    s = np.linspace(0.0, 1.0, _ARC_POINTS)
-    lines = []
-    for k in range(m):
-        pts = [np.array([[sh.x[k, 0], sh.z[k, 0]]])]
-        for j in range(n):
-            kap, ell = state.kappa[k, j], state.l[k, j]
-            t = s * ell
-            a = kap * t
-            if abs(kap * ell) < 1e-9:
-                u, w = 0.5 * kap * t**2, t
-            else:
-                u, w = (1 - np.cos(a)) / kap, np.sin(a) / kap
-            th = sh.theta[k, j]
-            x = sh.x[k, j] + u * np.cos(th) + w * np.sin(th)
-            z = sh.z[k, j] - u * np.sin(th) + w * np.cos(th)
-            pts.append(np.column_stack([x, z]))
-            pts.append(np.array([[sh.x[k, j + 1], sh.z[k, j + 1]]]))
-        lines.append(np.vstack(pts))
-    return tuple(lines)
+    t = np.linspace(0.0, 1.0, _ARC_POINTS)[None, None, :] * state.l[..., None]  # (m, n, P)
+    kap = state.kappa[..., None]
+    a = kap * t
+    straight = np.abs(state.kappa * state.l)[..., None] < 1e-9
+    safe = np.where(straight, 1.0, kap)
+    u = np.where(straight, 0.5 * kap * t**2, (1 - np.cos(a)) / safe)
+    w = np.where(straight, t, np.sin(a) / safe)
+    th = sh.theta[:, :n, None]
+    x = sh.x[:, :n, None] + u * np.cos(th) + w * np.sin(th)
+    z = sh.z[:, :n, None] - u * np.sin(th) + w * np.cos(th)
+    arcs = np.stack([x, z], axis=-1)  # (m, n, P, 2)
+    ends = np.stack([sh.x[:, 1:], sh.z[:, 1:]], axis=-1)[:, :, None, :]  # next base or tip
+    body = np.concatenate([arcs, ends], axis=2).reshape(m, -1, 2)
+    start = np.stack([sh.x[:, :1], sh.z[:, :1]], axis=-1)
+    return tuple(np.concatenate([start, body], axis=1))
 
 
 def actuated_shapes(resolved: Resolved, qs) -> ShapeCurves:
@@ -127,13 +128,16 @@ def shape_qs(sw: Sweep, count: int = 9) -> np.ndarray:
     return np.unique(q)
 
 
-def workspace_surface(sw: Sweep, turns: int = 73) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The tip locus rotated about the base z axis (paper Fig. 4): X, Y, Z arrays (m, turns), mm.
+def workspace_surface(sw: Sweep, turns: int = 37, rows: int = 41) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tip locus rotated about the base z axis (paper Fig. 4): X, Y, Z arrays (k, turns), mm.
 
     Rotating the planar robot by ψ about its base axis moves a point (x, z) to (x cos ψ, x sin ψ, z).
+    The k ≤ ``rows`` rows are sweep samples spread evenly over the range, both ends included (a
+    drawing needs no more: 200 rows of 73 facets cost 0.05 s to render and look the same).
     """
     psi = np.linspace(0.0, 2 * np.pi, turns)
-    x, z = sw.shape.x[:, -1], sw.shape.z[:, -1]
+    k = np.unique(np.linspace(0, sw.q.size - 1, min(rows, sw.q.size)).round().astype(int))
+    x, z = sw.shape.x[k, -1], sw.shape.z[k, -1]
     return x[:, None] * np.cos(psi)[None], x[:, None] * np.sin(psi)[None], np.repeat(z[:, None], turns, axis=1)
 
 
@@ -401,13 +405,34 @@ def figure_pattern(resolved: Resolved) -> bytes:
     return _render("fig_pattern.png", _draw_pattern, resolved)
 
 
+_RENDERERS = {
+    "fig_shapes.png": lambda r, sw: figure_shapes(r, sw),
+    "fig_workspace.png": lambda r, sw: figure_workspace(r, sw),
+    "fig_strain.png": lambda r, sw: figure_strain(r, sw),
+    "fig_sections.png": lambda r, sw: figure_sections(r),
+    "fig_pattern.png": lambda r, sw: figure_pattern(r),
+}
+#: every report figure, in the report's order
+FIGURES: tuple[str, ...] = tuple(_RENDERERS)
+
+
+def render(resolved: Resolved, names=FIGURES, sw: Sweep | None = None) -> dict[str, bytes]:
+    """The named figures (a subset of :data:`FIGURES`), name → PNG bytes, in the given order."""
+    unknown = [n for n in names if n not in _RENDERERS]
+    if unknown:
+        raise ValueError(f"unknown figures {unknown}; known: {list(FIGURES)}")
+    sw = sweep(resolved) if sw is None else sw
+    return {name: _RENDERERS[name](resolved, sw) for name in names}
+
+
 def all_figures(resolved: Resolved, sw: Sweep | None = None) -> dict[str, bytes]:
     """Every report figure, name → PNG bytes, in a fixed order."""
-    sw = sweep(resolved) if sw is None else sw
-    return {
-        "fig_shapes.png": figure_shapes(resolved, sw),
-        "fig_workspace.png": figure_workspace(resolved, sw),
-        "fig_strain.png": figure_strain(resolved, sw),
-        "fig_sections.png": figure_sections(resolved),
-        "fig_pattern.png": figure_pattern(resolved),
-    }
+    return render(resolved, FIGURES, sw)
+
+
+def preload() -> None:
+    """Import the parts of matplotlib the renderers use (a worker does this before its work arrives)."""
+    import importlib
+
+    for name in ("matplotlib.figure", "matplotlib.backends.backend_agg", "matplotlib.patches", "mpl_toolkits.mplot3d"):
+        importlib.import_module(name)

@@ -43,3 +43,10 @@ def with_changes(data: dict, **changes) -> dict:
     out = copy.deepcopy(data)
     out.update(changes)
     return out
+
+
+def as_trimesh(mesh):
+    """The same triangles as a trimesh.Trimesh (no merging or repair), for trimesh's independent measures."""
+    import trimesh
+
+    return trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=False)

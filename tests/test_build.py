@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cppr_fab.cli import main
-from helpers import ROOT, TEMPLATES, template
+from helpers import ROOT, TEMPLATES, as_trimesh, template
 
 
 def _write(tmp_path, data, name="design.json"):
@@ -234,7 +234,7 @@ def test_print_pose_rests_backbones_on_the_bed():
         flip = geometry.backbones_down(d, tube)
         assert flip == (tube == "inner") and geometry.bridging_notches(d, tube, flip) == []
         m = geometry.print_pose(getattr(meshes, tube), flip=flip)
-        seg = trimesh.intersections.mesh_plane(m, plane_normal=[1, 0, 0], plane_origin=[z0 - start, 0, 0])
+        seg = trimesh.intersections.mesh_plane(as_trimesh(m), plane_normal=[1, 0, 0], plane_origin=[z0 - start, 0, 0])
         # the notched section (backbone only) touches the bed: the backbone is down, not a bridge
         assert seg[..., 2].min() == pytest.approx(0.0, abs=1e-9), tube
     s_curve = resolve(parse_design(template("design6_square_s_shape"))).design
@@ -269,18 +269,50 @@ def _no_children_left() -> bool:
 def test_figures_rendered_in_the_background_equal_those_rendered_here(monkeypatch):
     import os
 
-    from cppr_fab.background import Figures
+    from cppr_fab.background import GROUPS, Figures
+    from cppr_fab.design import resolve
+    from cppr_fab.design_file import parse_design
+    from cppr_fab.plots import FIGURES
+
+    d = parse_design(template("design3_hexagon_arc160"))  # a target: each worker designs it itself
+    r = resolve(d)
+    assert sorted(n for g in GROUPS for n in g) == sorted(FIGURES)  # every figure, once
+    forked = Figures(d)
+    assert forked.pid is not None  # Linux: the workers render them
+    background = forked.result(r)
+    assert list(background) == list(FIGURES)
+    monkeypatch.delattr(os, "fork")  # no fork: rendered in this process
+    here = Figures(d)
+    assert here.pid is None
+    assert here.result(r) == background
+    assert _no_children_left()
+
+
+def test_a_worker_that_fails_has_its_figures_rendered_here(monkeypatch):
+    import os
+
+    import cppr_fab.plots as plots
+    from cppr_fab.background import GROUPS, Figures
     from cppr_fab.design import resolve
     from cppr_fab.design_file import parse_design
 
-    r = resolve(parse_design(template("table1_nitinol")))
-    forked = Figures(r)
-    assert forked.pid is not None  # POSIX: a child renders them
-    background = forked.result()
-    monkeypatch.delattr(os, "fork")  # no fork: rendered in this process
-    here = Figures(r)
-    assert here.pid is None
-    assert here.result() == background
+    d = parse_design(template("table1_nitinol"))
+    r = resolve(d)
+    want = plots.all_figures(r)
+    me, render = os.getpid(), plots.render
+    calls = []
+
+    def flaky(resolved, names, sw=None):  # the second group's worker dies; this process does not
+        if os.getpid() != me and tuple(names) == GROUPS[1]:
+            raise RuntimeError("worker failure")
+        if os.getpid() == me:
+            calls.append(tuple(names))
+        return render(resolved, names, sw)
+
+    monkeypatch.setattr(plots, "render", flaky)
+    got = Figures(d).result(r)
+    assert got == want
+    assert calls == [GROUPS[1]]  # only the lost group was rendered here
     assert _no_children_left()
 
 

@@ -19,6 +19,7 @@ from cppr_fab.export.stl import stl_bytes
 from cppr_fab.export.threemf import MODEL_PATH, threemf_bytes
 from cppr_fab.geometry import build_meshes, print_pose
 
+from helpers import as_trimesh
 from test_geometry import HAND_MADE, TEMPLATES, _load_template
 
 NS = {"m": "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"}
@@ -73,7 +74,7 @@ def test_stl_reads_back_as_the_print_pose_mesh(meshes, name):
         # vertices: the float64 triangles rounded to float32 (exactly what float32 can hold)
         assert np.array_equal(tri, mesh.triangles.astype(np.float32))
         assert np.allclose(tri, mesh.triangles, rtol=0, atol=F32 * np.abs(mesh.vertices).max())
-        assert np.allclose(normals, mesh.face_normals, atol=1e-6)  # unit normals in float32
+        assert np.allclose(normals, as_trimesh(mesh).face_normals, atol=1e-6)  # unit normals in float32
         # a third-party reader (trimesh merges the vertices) sees the same closed solid
         back = trimesh.load(io.BytesIO(data), file_type="stl")
         assert len(back.faces) == count
@@ -94,7 +95,7 @@ def test_stl_is_byte_identical_run_to_run(meshes):
 def test_print_pose_lies_on_the_bed_along_x(meshes):
     d = HAND_MADE["printed_hexagon"]
     for which, length in (("outer", d.outer_length), ("inner", d.inner_length)):
-        p = print_pose(getattr(meshes["printed_hexagon"], which))
+        p = as_trimesh(print_pose(getattr(meshes["printed_hexagon"], which)))
         assert p.bounds[0].tolist() == [0.0, 0.0, 0.0]
         assert p.extents[0] == pytest.approx(length, rel=1e-12)  # the tube axis is print x
         assert p.extents[2] == pytest.approx(d.outer.section.across_flats if which == "outer"

@@ -41,7 +41,7 @@ from cppr_fab.model import (
 from cppr_fab.outline import circle_segments, inner_polygon, outer_polygon
 from cppr_fab.sections import notch_polygons, notch_section, polygon_properties
 
-from helpers import TABLE1_ROWS  # shared Table I fixture
+from helpers import TABLE1_ROWS, as_trimesh  # shared Table I fixture
 
 PI = math.pi
 REPO = Path(__file__).resolve().parents[1]
@@ -115,13 +115,14 @@ HAND_MADE = {
 # independent measurements
 
 
-def slice_props(mesh: trimesh.Trimesh, z: float) -> dict:
+def slice_props(mesh, z: float) -> dict:
     """Area, centroid and second moments of the mesh's section by the plane at height z.
 
     trimesh's plane intersection gives unordered segments; each is oriented so the region lies on
     its left (the intersected face's outward normal on its right), then Green's theorem integrates
     the oriented boundary. No polygon assembly, so any number of rings works.
     """
+    mesh = as_trimesh(mesh)
     segs, faces = trimesh.intersections.mesh_plane(
         mesh, plane_normal=[0.0, 0.0, 1.0], plane_origin=[0.0, 0.0, z], return_faces=True
     )
@@ -200,13 +201,18 @@ def analytic_volume(design: Design, which: str) -> float:
     return v
 
 
-def assert_sound(mesh: trimesh.Trimesh) -> None:
-    """Watertight, consistently wound, one body, positive volume, no degenerate triangles."""
+def assert_sound(mesh) -> None:
+    """Watertight, consistently wound, one body, positive volume, no degenerate triangles (trimesh's
+    measures), and our own closedness test and volume agree with trimesh's."""
     assert mesh.vertices.dtype == np.float64
+    ours, mesh = mesh, as_trimesh(mesh)
     assert mesh.is_watertight
     assert mesh.is_winding_consistent
+    assert ours.is_closed
     assert mesh.body_count == 1
     assert mesh.volume > 0
+    assert ours.volume == pytest.approx(mesh.volume, rel=1e-12)  # same sum, other origin: round-off only
+    assert np.array_equal(ours.bounds, mesh.bounds)
     # degenerate: a triangle whose height over its longest edge is below 1e-8 mm (trimesh's merge
     # tolerance; the thinnest real feature, a 0.15 mm wall, is 7 orders larger)
     assert mesh.nondegenerate_faces(height=1e-8).all()
@@ -418,6 +424,8 @@ def test_print_pose_is_a_proper_rotation_onto_the_bed(built):
     m = built["printed_hexagon"].outer
     p = print_pose(m)
     assert p.bounds[0] == pytest.approx([0.0, 0.0, 0.0], abs=0.0)
+    assert p.is_closed
+    m, p = as_trimesh(m), as_trimesh(p)
     size = m.bounds[1] - m.bounds[0]
     # print (x, y, z) = design (z, −y, x): extents permute
     assert p.extents == pytest.approx([size[2], size[1], size[0]], rel=1e-12)

@@ -183,8 +183,15 @@ def test_workspace_surface_rotates_the_tip_locus(table1):
     sw = checks.sweep(table1["resolved"])
     X, Y, Z = plots.workspace_surface(sw)
     r = np.hypot(X, Y)
-    assert r == pytest.approx(np.repeat(np.abs(sw.shape.x[:, -1:]), X.shape[1], axis=1))
-    assert np.all(Z == sw.shape.z[:, -1:])
+    # every row is one sweep sample turned about the axis: its radius |x_tip| and height z_tip
+    tips = np.column_stack([np.abs(sw.shape.x[:, -1]), sw.shape.z[:, -1]])
+    for k in range(X.shape[0]):
+        assert r[k] == pytest.approx(np.full(X.shape[1], r[k, 0]), abs=1e-12)
+        assert np.all(Z[k] == Z[k, 0])
+        assert np.min(np.hypot(*(tips - [r[k, 0], Z[k, 0]]).T)) < 1e-12
+    # from the pushed end of the range to the pulled end, a full turn (first column = last)
+    assert (r[0, 0], Z[0, 0]) == pytest.approx(tuple(tips[0])) and (r[-1, 0], Z[-1, 0]) == pytest.approx(tuple(tips[-1]))
+    assert np.allclose(X[:, 0], X[:, -1]) and np.allclose(Y[:, -1], 0.0, atol=1e-12)
 
 
 def test_notch_pattern_centres_cuts_opposite_the_backbone(table1):
