@@ -111,11 +111,13 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
           r12: bool = False, figures: Figures | None = None) -> BuildResult:
     """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
 
-    ``figures``: the report figures of ``design`` already started (the CLI starts them before
-    importing this module); by default they start here. Raises DesignError / InfeasibleDesign
-    before anything is written.
+    ``figures``: the report-figure workers, already started and sent ``design`` (the CLI starts
+    them before it reads the design file); by default they start here. Raises DesignError /
+    InfeasibleDesign before anything is written.
     """
-    figures = Figures(design) if figures is None else figures
+    if figures is None:
+        figures = Figures()
+        figures.send(design)
     try:
         progress("designing" if design.notches is None else "resolving the notch table")
         resolved = resolve(design)

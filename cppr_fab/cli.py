@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -166,10 +167,12 @@ def cmd_simulate(args) -> int:
 def cmd_build(args) -> int:
     from .background import Figures
 
-    design = _load(args.design)
-    # the figure workers start now, loading matplotlib while this process imports numpy and designs
-    figures = Figures(design)
+    # the figure workers start first: they load matplotlib while this process reads the design,
+    # imports numpy and designs
+    figures = Figures()
     try:
+        design = _load(args.design)
+        figures.send(design)
         from .build import build
 
         progress = _Progress(args.quiet, total=6)
@@ -222,5 +225,21 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"{e.strerror or e}: {e.filename}" if getattr(e, "filename", None) else str(e))
 
 
+def run() -> None:  # pragma: no cover - exercised through subprocesses
+    """The ``cppr-fab`` executable: :func:`main`, then leave without the interpreter's teardown.
+
+    Every output file is closed and renamed into place before :func:`main` returns, and no exit
+    handler is ours; tearing down numpy's, ezdxf's and manifold3d's module state would only add
+    0.06 s to a 0.9 s build. So once stdout and stderr are flushed the process ends at once.
+    """
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a reader that went away, or a stream main() closed
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

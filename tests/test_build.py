@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -277,13 +278,15 @@ def test_figures_rendered_in_the_background_equal_those_rendered_here(monkeypatc
     d = parse_design(template("design3_hexagon_arc160"))  # a target: each worker designs it itself
     r = resolve(d)
     assert sorted(n for g in GROUPS for n in g) == sorted(FIGURES)  # every figure, once
-    forked = Figures(d)
+    forked = Figures()
     assert forked.pid is not None  # Linux: the workers render them
+    forked.send(d)
     background = forked.result(r)
     assert list(background) == list(FIGURES)
     monkeypatch.delattr(os, "fork")  # no fork: rendered in this process
-    here = Figures(d)
+    here = Figures()
     assert here.pid is None
+    here.send(d)
     assert here.result(r) == background
     assert _no_children_left()
 
@@ -310,9 +313,47 @@ def test_a_worker_that_fails_has_its_figures_rendered_here(monkeypatch):
         return render(resolved, names, sw)
 
     monkeypatch.setattr(plots, "render", flaky)
-    got = Figures(d).result(r)
-    assert got == want
+    f = Figures()
+    f.send(d)
+    assert f.result(r) == want
     assert calls == [GROUPS[1]]  # only the lost group was rendered here
+    assert _no_children_left()
+    # never sent a design (or one that does not fit the pipe): everything is drawn here
+    calls.clear()
+    assert Figures().result(r) == want
+    assert calls == [tuple(plots.FIGURES)]
+    assert _no_children_left()
+
+
+def test_a_cancelled_figure_worker_group_is_gone(monkeypatch):
+    import os
+    import time
+
+    from cppr_fab.background import Figures
+    from cppr_fab.design_file import parse_design
+
+    def members(pgid):  # processes of the group, from /proc (Linux, where the workers run)
+        out = []
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid:
+                out.append(int(stat.parent.name))
+        return out
+
+    f = Figures()
+    f.send(parse_design(template("design3_hexagon_arc160")))
+    pgid = f.pid
+    for _ in range(300):  # until worker 1 has forked worker 2 (about 0.4 s)
+        if len(members(pgid)) == 2:
+            break
+        time.sleep(0.01)
+    assert len(members(pgid)) == 2
+    f.cancel()
+    with pytest.raises(ProcessLookupError):
+        os.killpg(pgid, 0)  # no process of the group is left (the reparented worker included)
     assert _no_children_left()
 
 

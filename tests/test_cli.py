@@ -67,3 +67,18 @@ def test_help_on_every_command(cmd):
 def test_version():
     r = subprocess.run([sys.executable, "-m", "cppr_fab", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == f"cppr-fab {__version__}"
+
+
+@pytest.mark.parametrize("name", ["design3_hexagon_arc160", "table1_nitinol", "nitinol_radial_s_curve"])
+def test_build_keeps_heavy_imports_out_of_the_main_process(tmp_path, name):
+    # the whole-build time budget (bench/bench_build.py) rests on this: the build process itself
+    # never imports scipy or trimesh (tests only), nor matplotlib (the figure workers do); if a
+    # worker failed, its figures would be rendered here and matplotlib would show up
+    script = ("import json, sys; from cppr_fab.cli import main; rc = main(sys.argv[1:]); "
+              "top = {m.split('.')[0] for m in sys.modules}; "
+              "print(json.dumps({'rc': rc, 'heavy': sorted(top & {'scipy', 'trimesh', 'matplotlib', 'PIL'})}))")
+    r = subprocess.run([sys.executable, "-c", script, "build", str(ROOT / "templates" / f"{name}.json"), "-q",
+                        "-o", str(tmp_path)], capture_output=True, text=True, check=True)
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out == {"rc": 0, "heavy": []}
+    assert (tmp_path / name / "fig_workspace.png").stat().st_size > 10_000
