@@ -168,32 +168,42 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def whole_process(repeat: int) -> None:
-    """Wall time of whole ``cppr-fab`` processes (start-up, imports, all files, report, exit)."""
+    """Wall time of whole ``cppr-fab`` processes (start-up, imports, all files, report, exit).
+
+    Every template is built; the verdict uses the median of the runs (this VM's timings scatter by
+    ±15 %), the best is printed beside it. The "figures off" rows stub the figure workers and the
+    report out: the rest of the build alone.
+    """
+    import statistics
     import subprocess
     import sys
     import tempfile
 
     root = Path(__file__).resolve().parents[1]
     no_figures = ("import sys, cppr_fab.report as r, cppr_fab.background as b; r.write_report = lambda *a, **k: []; "
-                  "b.Figures = type('NoFigures', (), {'__init__': lambda s, r: None, 'result': lambda s: {}, "
-                  "'cancel': lambda s: None}); from cppr_fab.cli import main; sys.exit(main(sys.argv[1:]))")
+                  "b.Figures = type('NoFigures', (), {'__init__': lambda s: None, 'send': lambda s, d: None, "
+                  "'result': lambda s, r: {}, 'cancel': lambda s: None}); from cppr_fab.cli import run; run()")
     cases = [("--version", ["-m", "cppr_fab", "--version"])]
+    for path in sorted((root / "templates").glob("*.json")):
+        cases.append((f"build {path.stem}", ["-m", "cppr_fab", "build", str(path), "-q", "-o"]))
     for name in ("table1_nitinol", "design3_hexagon_arc160"):
         t = str(root / "templates" / f"{name}.json")
-        cases.append((f"build {name}", ["-m", "cppr_fab", "build", t, "-q", "-o"]))
-        cases.append((f"build {name}, report figures off", ["-c", no_figures, "build", t, "-q", "-o"]))
-    print("whole process, best of repeats (issue 3 target: a whole build under 1 s; the report's five "
-          "matplotlib figures, added by issue 5, take about 1 s, rendered in a background process)")
+        cases.append((f"build {name}, figures off", ["-c", no_figures, "build", t, "-q", "-o"]))
+    runs = max(repeat, 5)
+    print(f"whole process, {runs} runs each (issue 3 target: a whole build under 1 s; the report's five "
+          "matplotlib figures render in two forked workers meanwhile)")
+    print(f"  {'command':58s} {'median s':>8s} {'best s':>7s}")
     with tempfile.TemporaryDirectory() as tmp:
         for label, args in cases:
-            best = float("inf")
-            for _ in range(max(repeat, 2)):
+            times = []
+            for _ in range(runs):
                 t0 = time.perf_counter()
                 out = [tmp] if args[-1] == "-o" else []
                 subprocess.run([sys.executable, *args, *out], check=True, stdout=subprocess.DEVNULL)
-                best = min(best, time.perf_counter() - t0)
-            flag = "" if label == "--version" else ("  (over the 1 s target)" if best > 1.0 else "  (within 1 s)")
-            print(f"  cppr-fab {label:48s} {best:6.3f} s{flag}")
+                times.append(time.perf_counter() - t0)
+            med = statistics.median(times)
+            flag = "" if label == "--version" else ("  over the 1 s target" if med > 1.0 else "  within 1 s")
+            print(f"  cppr-fab {label:49s} {med:8.3f} {min(times):7.3f}{flag}")
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ GROUPS: tuple[tuple[str, ...], ...] = (
     ("fig_shapes.png", "fig_strain.png", "fig_pattern.png"),
 )
 # Room in the design pipe, so that sending never waits for a worker still importing matplotlib
-# (a 500-notch table pickles to about 60 kB; Linux allows pipes of up to 1 MiB by default).
+# (a 500-notch table pickles to 28 kB, within even the default 64 kB; Linux allows up to 1 MiB).
 _PIPE_BYTES = 1 << 20
 # How long cancel() waits for worker 1 to stop its children and itself, in 10 ms polls.
 _STOP_POLLS = 200
