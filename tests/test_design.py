@@ -109,6 +109,20 @@ def test_arc_sampling_matches_an_independent_scalar_root():
     assert np.all(kappa > 0)
 
 
+def test_sampling_falls_back_to_the_heading_estimate_when_no_curvature_reaches_the_normal():
+    # a tabulated "curve" whose points run 10 % farther than its arc length, heading +x at the end:
+    # every end point of a segment (length l + c = L/n) has z ≤ L/n, so no curvature puts it on the
+    # target's normal line z = 1.1 L/n; the heading estimate is used instead, with a warning
+    L, n, beta = 10.0, 1, 0.3
+    s = np.linspace(0.0, L, 101)
+    theta = np.linspace(0.0, np.pi / 2, 101)
+    bad = curves.PlanarCurve(s=s, x=np.zeros_like(s), z=1.1 * s, theta=theta)
+    kappa, l, c, warnings = sample_curvatures(bad, n, beta)
+    assert (l, c) == pytest.approx(((1 - beta) * L, beta * L))
+    assert kappa[0] == pytest.approx((np.pi / 2) / l, rel=1e-12)  # (θ_d(s₁) − θ₀) / l
+    assert len(warnings) == 1 and warnings[0].startswith("notch 1: no curvature puts the segment's end")
+
+
 def test_designed_file_round_trips_through_the_loader():
     r = design_from_target(parse_design(ARC))
     import json
