@@ -11,12 +11,18 @@ worker before it has even read the design file:
 :meth:`Figures.send` hands the workers the loaded :class:`~cppr_fab.model.Design` (a few kB
 through a pipe; they design the robot themselves, which is deterministic and takes milliseconds).
 Each worker renders its share of :data:`GROUPS` and sends the PNG bytes back through its own pipe.
-:meth:`Figures.cancel` asks worker 1 to stop, and it kills and reaps worker 2 before it goes (so no
-orphan is left for an init that may not reap it); if it does not answer, the whole process group
-is killed. Whatever the workers do
-not deliver (one failed, the design was never sent, or this is not Linux, where forking a process
-with system frameworks loaded is unsafe) is rendered in this process instead: the bytes are the
-same either way. Workers never print: a failure shows only as figures rendered here.
+Every message is length-prefixed, so no reader depends on a pipe being closed by every process
+that might hold it.
+
+The workers keep out of the way: their stdin, stdout and stderr are ``/dev/null`` (a worker in
+its own process group that wrote to the terminal could be stopped by it), they close every file
+descriptor they inherited except their pipes, and they leave with ``os._exit``.
+:meth:`Figures.cancel` asks worker 1 to stop; it kills and reaps worker 2 before it goes (and it
+always waits for worker 2 before it ends), so no orphan is left for an init that may not reap it;
+if it does not answer, the whole process group is killed. Whatever the workers do not deliver (one failed, the
+design was never sent, the fork failed, a worker took longer than :data:`RESULT_TIMEOUT_S`, or
+this is not Linux, where forking a process with system frameworks loaded is unsafe) is rendered
+in this process instead: the bytes are the same either way.
 
 Only the standard library is imported here, so the fork happens before any heavy import.
 """
@@ -26,7 +32,9 @@ from __future__ import annotations
 import gc
 import os
 import pickle
+import select
 import signal
+import struct
 import sys
 import time
 from typing import TYPE_CHECKING
@@ -41,15 +49,59 @@ GROUPS: tuple[tuple[str, ...], ...] = (
     ("fig_workspace.png", "fig_sections.png"),
     ("fig_shapes.png", "fig_strain.png", "fig_pattern.png"),
 )
+#: How long :meth:`Figures.result` waits for the workers before it renders here (they take about
+#: 1 s for the templates and a few seconds for 500 notches; this only bounds a worker that hangs).
+RESULT_TIMEOUT_S = 120.0
 # Room in the design pipe, so that sending never waits for a worker still importing matplotlib
 # (a 500-notch table pickles to 28 kB, within even the default 64 kB; Linux allows up to 1 MiB).
 _PIPE_BYTES = 1 << 20
 # How long cancel() waits for worker 1 to stop its children and itself, in 10 ms polls.
 _STOP_POLLS = 200
+_HEADER = struct.Struct("<Q")  # message length, bytes
 
 
 def _can_fork() -> bool:
-    return hasattr(os, "fork") and sys.platform.startswith("linux")
+    return (hasattr(os, "fork") and sys.platform.startswith("linux")
+            # with SIGCHLD ignored the kernel reaps children itself and waitpid cannot wait for them
+            and signal.getsignal(signal.SIGCHLD) != signal.SIG_IGN)
+
+
+def _reap(pid: int, flags: int = 0) -> bool:
+    """waitpid: whether ``pid`` has ended (and is reaped); an unknown child counts as ended."""
+    try:
+        return os.waitpid(pid, flags)[0] != 0
+    except ChildProcessError:
+        return True
+
+
+def _close(fd: int) -> None:
+    try:
+        os.close(fd)
+    except OSError:
+        pass
+
+
+def _read_exactly(fd: int, n: int, deadline: float) -> bytes | None:
+    buf = bytearray()
+    while len(buf) < n:
+        left = deadline - time.monotonic()
+        if left <= 0 or not select.select([fd], [], [], left)[0]:
+            return None
+        chunk = os.read(fd, min(n - len(buf), 1 << 20))
+        if not chunk:
+            return None
+        buf += chunk
+    return bytes(buf)
+
+
+def _read_message(fd: int, deadline: float) -> bytes | None:
+    """One length-prefixed message from ``fd``; None at EOF before its end or at the deadline."""
+    head = _read_exactly(fd, _HEADER.size, deadline)
+    return None if head is None else _read_exactly(fd, _HEADER.unpack(head)[0], deadline)
+
+
+def _message(payload: bytes) -> bytes:
+    return _HEADER.pack(len(payload)) + payload
 
 
 class Figures:
@@ -63,15 +115,28 @@ class Figures:
         self.send_fd: int | None = None
         if not _can_fork():
             return
-        design_r, design_w = os.pipe()
-        pipes = [os.pipe() for _ in groups]
-        pid = os.fork()
+        opened: list[int] = []
+        try:
+            design_r, design_w = os.pipe()
+            opened += [design_r, design_w]
+            pipes = []
+            for _ in groups:
+                pipes.append(os.pipe())
+                opened += pipes[-1]
+            parent = os.getpid()
+            pid = os.fork()
+        except OSError:  # no pipes or no process to spare: everything is rendered here
+            for fd in opened:
+                _close(fd)
+            return
         if pid == 0:
-            os.close(design_w)
-            _worker(design_r, groups, pipes)  # never returns
-        os.close(design_r)
+            try:
+                _worker(parent, design_r, groups, pipes)  # never returns
+            finally:
+                os._exit(1)
+        _close(design_r)
         for _, w in pipes:
-            os.close(w)
+            _close(w)
         try:
             os.setpgid(pid, pid)  # also done by the worker: whichever runs first makes the group
         except OSError:
@@ -87,17 +152,17 @@ class Figures:
 
         fd, self.send_fd = self.send_fd, None
         try:
-            data = pickle.dumps(design)
+            data = _message(pickle.dumps(design))
             try:
                 fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
             except (AttributeError, OSError):  # an older kernel or a lower limit: 64 kB it is
                 pass
             os.set_blocking(fd, False)
-            os.write(fd, data)  # all of it, or the worker cannot unpickle a part and gives up
+            os.write(fd, data)  # all of it, or the worker reads a short message and gives up
         except Exception:  # noqa: BLE001 - any failure here only means the figures are drawn here
             pass
         finally:
-            os.close(fd)
+            _close(fd)
 
     def result(self, resolved: Resolved) -> dict[str, bytes]:
         """Figure name → PNG bytes for every figure in the report's order (waits for the workers).
@@ -108,19 +173,26 @@ class Figures:
         from .plots import FIGURES, render
 
         self._close_send()
+        deadline = time.monotonic() + RESULT_TIMEOUT_S
         got: dict[str, bytes] = {}
-        for fd, names in zip(self.fds, self.groups):
-            with os.fdopen(fd, "rb") as f:
-                data = f.read()
+        late = False
+        for names in self.groups[:len(self.fds)]:
+            fd = self.fds.pop(0)
+            try:
+                data = _read_message(fd, deadline)
+            finally:
+                _close(fd)
+            late = late or (data is None and time.monotonic() >= deadline)
             try:
                 part = pickle.loads(data) if data else None
-            except Exception:  # a worker killed mid-write: render its share here
+            except Exception:  # noqa: BLE001 - a damaged message: render its share here
                 part = None
             if isinstance(part, dict) and list(part) == list(names):
                 got.update(part)
-        self.fds = []
-        if self.pid is not None:
-            os.waitpid(self.pid, 0)
+        if late:
+            self.cancel()
+        elif self.pid is not None:
+            _reap(self.pid)
             self.pid = None
         missing = [n for n in FIGURES if n not in got]
         if missing:
@@ -131,48 +203,60 @@ class Figures:
         """Stop the workers (a build that fails before its report); harmless after :meth:`result`."""
         self._close_send()
         if self.pid is not None:
+            pid, self.pid = self.pid, None
             try:
-                os.kill(self.pid, signal.SIGTERM)
+                os.kill(pid, signal.SIGTERM)
             except OSError:
                 pass
             for _ in range(_STOP_POLLS):
-                if os.waitpid(self.pid, os.WNOHANG)[0]:
+                if _reap(pid, os.WNOHANG):
                     break
                 time.sleep(0.01)
             else:  # not answering: end the whole group
                 try:
-                    os.killpg(self.pid, signal.SIGKILL)
+                    os.killpg(pid, signal.SIGKILL)
                 except OSError:
                     pass
-                os.waitpid(self.pid, 0)
-            self.pid = None
-        for fd in self.fds:
-            os.close(fd)
-        self.fds = []
+                _reap(pid)
+        while self.fds:
+            _close(self.fds.pop())
 
     def _close_send(self) -> None:
         if self.send_fd is not None:
-            os.close(self.send_fd)
-            self.send_fd = None
+            fd, self.send_fd = self.send_fd, None
+            _close(fd)
 
 
-def _worker(design_fd: int, groups, pipes) -> None:
+def _quiet_and_alone(keep: set[int]) -> None:
+    """stdin, stdout, stderr → /dev/null; close every other inherited descriptor not in ``keep``."""
+    null = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(null, fd)
+    keep = keep | {0, 1, 2}
+    for name in os.listdir("/proc/self/fd"):
+        fd = int(name)
+        if fd not in keep:
+            _close(fd)
+
+
+def _worker(parent: int, design_fd: int, groups, pipes) -> None:
     """Worker 1 (and, through fork, the others): import, receive the design, render one group,
     send it, leave.
 
     Leaves with ``os._exit`` so that no exit handler, buffered output or traceback of the parent's
-    runs twice.
+    runs twice, and only after the workers it started have ended (it reaps them; on SIGTERM it
+    kills them first).
     """
-    code = 1
+    code, own = 1, None
     children: list[int] = []
 
     def stop(signum, frame):  # SIGTERM from cancel(): take the other workers along, then go
         for pid in children:
             try:
                 os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
             except OSError:
                 pass
+            _reap(pid)
         os._exit(1)
 
     try:
@@ -181,20 +265,22 @@ def _worker(design_fd: int, groups, pipes) -> None:
         # of the import and 0.06 s of the rendering.
         gc.disable()
         signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle (it cancels)
         os.setpgid(0, 0)
-        for r, _ in pipes:
-            os.close(r)
+        _quiet_and_alone({design_fd, *(w for _, w in pipes)})
         from . import plots
         from .checks import sweep
         from .design import resolve
 
         plots.preload()
-        with os.fdopen(design_fd, "rb") as f:
-            design = pickle.loads(f.read())  # EOF without a design: the error ends this worker
+        design = pickle.loads(_read_message(design_fd, time.monotonic() + RESULT_TIMEOUT_S) or b"")
+        _close(design_fd)
         resolved = resolve(design)
         sw = sweep(resolved)
         mine = 0
         for k in range(1, len(groups)):
+            if os.getppid() != parent:  # the build is gone: nobody will read the figures
+                return
             # SIGTERM waits while forking, so that a new worker is always in `children` first
             signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
             pid = os.fork()
@@ -207,13 +293,20 @@ def _worker(design_fd: int, groups, pipes) -> None:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
             if pid == 0:
                 break
+        own = pipes[mine][1]
         for k, (_, w) in enumerate(pipes):
             if k != mine:
-                os.close(w)
-        with os.fdopen(pipes[mine][1], "wb") as f:
-            f.write(pickle.dumps(plots.render(resolved, groups[mine], sw)))
-        for pid in children:
-            os.waitpid(pid, 0)
+                _close(w)
+        data = _message(pickle.dumps(plots.render(resolved, groups[mine], sw)))
+        with os.fdopen(own, "wb") as f:
+            own = None
+            f.write(data)
         code = 0
     finally:
+        if own is not None:  # failed before sending: the parent reads end-of-file at once
+            _close(own)
+        # the other workers deliver their own groups, failure here or not; cancel() ends the wait
+        while children:
+            _reap(children[0])
+            children.pop(0)
         os._exit(code)

@@ -232,12 +232,20 @@ def run() -> None:  # pragma: no cover - exercised through subprocesses
     handler is ours; tearing down numpy's, ezdxf's and manifold3d's module state would only add
     0.06 s to a 0.9 s build. So once stdout and stderr are flushed the process ends at once.
     """
+    import signal
+
+    if signal.getsignal(signal.SIGCHLD) == signal.SIG_IGN:  # inherited: it would stop our workers
+        signal.signal(signal.SIGCHLD, signal.SIG_DFL)
     code = main()
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (OSError, ValueError):  # a reader that went away, or a stream main() closed
+        except BrokenPipeError:  # a reader that went away (main() treats it as success too)
             pass
+        except ValueError:  # a stream main() closed after a broken pipe
+            pass
+        except OSError:  # the output was lost (a full disk …): Python's own exit status for it
+            code = code or 120
     os._exit(code)
 
 

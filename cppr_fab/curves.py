@@ -84,7 +84,9 @@ def through_points(points: tuple[tuple[float, float], ...]) -> PlanarCurve:
     tt = np.linspace(0.0, t[-1], _DENSE)
     dx, dz = sx(tt, 1), sz(tt, 1)
     speed = np.hypot(dx, dz)
-    s = cumulative_integral(tt, speed, (dx * sx(tt, 2) + dz * sz(tt, 2)) / speed)
+    # d(speed)/dt; where the spline stops (speed 0, a cusp) the integrand's slope is taken as 0
+    dspeed = np.divide(dx * sx(tt, 2) + dz * sz(tt, 2), speed, out=np.zeros_like(speed), where=speed > 0)
+    s = cumulative_integral(tt, speed, dspeed)
     theta = np.unwrap(np.arctan2(dx, dz))
     return PlanarCurve(s=s, x=sx(tt), z=sz(tt), theta=theta)
 

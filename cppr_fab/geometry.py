@@ -476,6 +476,7 @@ def _to_mesh(m: manifold3d.Manifold) -> Mesh:
     mesh = m.to_mesh64()
     verts = np.ascontiguousarray(np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3])
     faces = np.asarray(mesh.tri_verts, dtype=np.int64)
+    verts.flags.writeable = faces.flags.writeable = False  # ours alone: Mesh need not copy them
     return Mesh(vertices=verts, faces=faces)
 
 
@@ -522,6 +523,7 @@ def print_pose(mesh: Mesh, flip: bool = False) -> Mesh:
     R = _PRINT_ROTATION if not flip else np.diag([1.0, -1.0, -1.0]) @ _PRINT_ROTATION
     v = np.asarray(mesh.vertices, dtype=np.float64) @ R.T
     v = v - v.min(axis=0)
+    v.flags.writeable = False
     return Mesh(vertices=v, faces=mesh.faces)
 
 

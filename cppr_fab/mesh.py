@@ -22,11 +22,14 @@ class Mesh:
     faces: np.ndarray
 
     def __post_init__(self):
-        # read-only views: a value's arrays cannot be changed behind its back (the caller's stay writable)
+        # a value: writable input is copied and the stored arrays are read-only (an array that is
+        # read-only already, such as another Mesh's faces, is shared as it is)
         for name, dtype in (("vertices", np.float64), ("faces", np.int64)):
-            view = np.asarray(getattr(self, name), dtype=dtype).view()
-            view.flags.writeable = False
-            object.__setattr__(self, name, view)
+            a = np.asarray(getattr(self, name), dtype=dtype)
+            if a.flags.writeable:
+                a = a.copy()
+                a.flags.writeable = False
+            object.__setattr__(self, name, a)
 
     @property
     def triangles(self) -> np.ndarray:
@@ -53,13 +56,17 @@ class Mesh:
     def is_closed(self) -> bool:
         """Watertight with consistent winding: every edge is used by exactly two faces, once in each
         direction. (An edge used by one face is a hole; two faces running the same way along an
-        edge are wound inconsistently; three or more is a non-manifold edge.)"""
+        edge are wound inconsistently; three or more is a non-manifold edge.) A mesh with a face
+        that repeats a vertex or names one that does not exist is not closed either."""
         f = self.faces
-        if f.size == 0:
+        n_v = self.vertices.shape[0]
+        if f.size == 0 or f.min() < 0 or f.max() >= n_v:
+            return False
+        if np.any((f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])):
             return False
         a = f.reshape(-1)
         b = np.roll(f, -1, axis=1).reshape(-1)
-        n = np.int64(self.vertices.shape[0])
+        n = np.int64(n_v)
         forward = np.sort(a * n + b)
         if np.any(forward[1:] == forward[:-1]):  # a directed edge used twice
             return False

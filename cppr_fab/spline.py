@@ -60,7 +60,7 @@ def interpolating_cubic(t, y, start: tuple[int, float] = (2, 0.0),
     ``start`` / ``end`` are (order, value): order 1 fixes y′ there, order 2 fixes y″; the default
     (2, 0) at both ends is the natural spline. Solved for the knot second derivatives M (the
     moment equations h_{i−1} M_{i−1} + 2(h_{i−1} + h_i) M_i + h_i M_{i+1} = 6(Δ_i − Δ_{i−1}),
-    Δ_i the slope of chord i); at least two knots.
+    Δ_i the slope of chord i; tridiagonal, solved in O(k)); at least two knots.
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -69,23 +69,43 @@ def interpolating_cubic(t, y, start: tuple[int, float] = (2, 0.0),
         raise ValueError("need at least two strictly increasing knots with one value each")
     h = np.diff(t)
     slope = np.diff(y) / h
-    A = np.zeros((k, k))
-    b = np.zeros(k)
-    for i in range(1, k - 1):
-        A[i, i - 1:i + 2] = h[i - 1], 2 * (h[i - 1] + h[i]), h[i]
-        b[i] = 6 * (slope[i] - slope[i - 1])
-    for row, (order, value), near in ((0, start, 1), (k - 1, end, k - 2)):
+    # the tridiagonal system: sub[i] M[i−1] + diag[i] M[i] + sup[i] M[i+1] = rhs[i]
+    sub, diag, sup, rhs = np.zeros(k), np.ones(k), np.zeros(k), np.zeros(k)
+    sub[1:-1], diag[1:-1], sup[1:-1] = h[:-1], 2 * (h[:-1] + h[1:]), h[1:]
+    rhs[1:-1] = 6 * (slope[1:] - slope[:-1])
+    for row, (order, value) in ((0, start), (k - 1, end)):
         if order == 2:
-            A[row, row], b[row] = 1.0, value
+            rhs[row] = value
         elif order == 1:
             hh = h[0] if row == 0 else h[-1]
-            A[row, row], A[row, near] = 2 * hh, hh
-            b[row] = 6 * (slope[0] - value) if row == 0 else 6 * (value - slope[-1])
+            diag[row] = 2 * hh
+            if row == 0:
+                sup[0], rhs[0] = hh, 6 * (slope[0] - value)
+            else:
+                sub[-1], rhs[-1] = hh, 6 * (value - slope[-1])
         else:
             raise ValueError(f"end condition order must be 1 or 2, not {order}")
-    M = np.linalg.solve(A, b)
+    M = _tridiagonal(sub, diag, sup, rhs)
     c = np.stack([y[:-1], slope - h * (2 * M[:-1] + M[1:]) / 6, M[:-1] / 2, (M[1:] - M[:-1]) / (6 * h)])
     return PiecewiseCubic(t=t, c=c)
+
+
+def _tridiagonal(sub, diag, sup, rhs) -> np.ndarray:
+    """Solve a tridiagonal system by elimination without pivoting (the Thomas algorithm): O(k).
+
+    Stable here: every row of the spline's system is diagonally dominant (2(h₀ + h₁) > h₀ + h₁
+    inside, 2h > h or 1 > 0 at the ends).
+    """
+    a, b, c, d = (np.asarray(v, dtype=float).tolist() for v in (sub, diag, sup, rhs))  # floats: fast scalar loops
+    k = len(b)
+    c[0], d[0] = c[0] / b[0], d[0] / b[0]
+    for i in range(1, k):
+        m = b[i] - a[i] * c[i - 1]
+        c[i] = c[i] / m
+        d[i] = (d[i] - a[i] * d[i - 1]) / m
+    for i in range(k - 2, -1, -1):
+        d[i] -= c[i] * d[i + 1]
+    return np.array(d)
 
 
 def hermite_cubic(t, y, dy) -> PiecewiseCubic:
@@ -117,7 +137,7 @@ def pchip(t, y) -> PiecewiseCubic:
     d = np.zeros_like(y)
     w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
     same = (np.sign(m[:-1]) * np.sign(m[1:])) > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # 1/0 or 1/tiny → slope 0, as scipy
         harmonic = (w1 + w2) / (w1 / m[:-1] + w2 / m[1:])
     d[1:-1] = np.where(same, harmonic, 0.0)
     for end, (h0, h1, m0, m1) in ((0, (h[0], h[1], m[0], m[1])), (-1, (h[-1], h[-2], m[-1], m[-2]))):

@@ -50,3 +50,33 @@ def as_trimesh(mesh):
     import trimesh
 
     return trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, process=False)
+
+
+def no_children_left() -> bool:
+    """True when this process has no child (running or unreaped)."""
+    import os
+
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+def group_members(pgid: int) -> list[int]:
+    """Processes in process group ``pgid`` (Linux /proc), zombies included."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def open_fds() -> set[int]:
+    import os
+
+    return {int(n) for n in os.listdir("/proc/self/fd")}

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import copy
 import json
-from pathlib import Path
 
 import jsonschema
 import numpy as np
 import pytest
 
 from cppr_fab.cli import main
-from helpers import ROOT, TEMPLATES, as_trimesh, template
+from helpers import ROOT, TEMPLATES, as_trimesh, no_children_left, template
 
 
 def _write(tmp_path, data, name="design.json"):
@@ -256,115 +255,14 @@ def test_report_records_the_fit_to_the_desired_curve():
     assert target_fit(resolve(parse_design(template("table1_nitinol")))) is None  # no desired curve
 
 
-def _no_children_left() -> bool:
-    """True when this process has no child (running or unreaped)."""
-    import os
-
-    try:
-        os.waitpid(-1, os.WNOHANG)
-    except ChildProcessError:
-        return True
-    return False
-
-
-def test_figures_rendered_in_the_background_equal_those_rendered_here(monkeypatch):
-    import os
-
-    from cppr_fab.background import GROUPS, Figures
-    from cppr_fab.design import resolve
-    from cppr_fab.design_file import parse_design
-    from cppr_fab.plots import FIGURES
-
-    d = parse_design(template("design3_hexagon_arc160"))  # a target: each worker designs it itself
-    r = resolve(d)
-    assert sorted(n for g in GROUPS for n in g) == sorted(FIGURES)  # every figure, once
-    forked = Figures()
-    assert forked.pid is not None  # Linux: the workers render them
-    forked.send(d)
-    background = forked.result(r)
-    assert list(background) == list(FIGURES)
-    monkeypatch.delattr(os, "fork")  # no fork: rendered in this process
-    here = Figures()
-    assert here.pid is None
-    here.send(d)
-    assert here.result(r) == background
-    assert _no_children_left()
-
-
-def test_a_worker_that_fails_has_its_figures_rendered_here(monkeypatch):
-    import os
-
-    import cppr_fab.plots as plots
-    from cppr_fab.background import GROUPS, Figures
-    from cppr_fab.design import resolve
-    from cppr_fab.design_file import parse_design
-
-    d = parse_design(template("table1_nitinol"))
-    r = resolve(d)
-    want = plots.all_figures(r)
-    me, render = os.getpid(), plots.render
-    calls = []
-
-    def flaky(resolved, names, sw=None):  # the second group's worker dies; this process does not
-        if os.getpid() != me and tuple(names) == GROUPS[1]:
-            raise RuntimeError("worker failure")
-        if os.getpid() == me:
-            calls.append(tuple(names))
-        return render(resolved, names, sw)
-
-    monkeypatch.setattr(plots, "render", flaky)
-    f = Figures()
-    f.send(d)
-    assert f.result(r) == want
-    assert calls == [GROUPS[1]]  # only the lost group was rendered here
-    assert _no_children_left()
-    # never sent a design (or one that does not fit the pipe): everything is drawn here
-    calls.clear()
-    assert Figures().result(r) == want
-    assert calls == [tuple(plots.FIGURES)]
-    assert _no_children_left()
-
-
-def test_a_cancelled_figure_worker_group_is_gone(monkeypatch):
-    import os
-    import time
-
-    from cppr_fab.background import Figures
-    from cppr_fab.design_file import parse_design
-
-    def members(pgid):  # processes of the group, from /proc (Linux, where the workers run)
-        out = []
-        for stat in Path("/proc").glob("[0-9]*/stat"):
-            try:
-                fields = stat.read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == pgid:
-                out.append(int(stat.parent.name))
-        return out
-
-    f = Figures()
-    f.send(parse_design(template("design3_hexagon_arc160")))
-    pgid = f.pid
-    for _ in range(300):  # until worker 1 has forked worker 2 (about 0.4 s)
-        if len(members(pgid)) == 2:
-            break
-        time.sleep(0.01)
-    assert len(members(pgid)) == 2
-    f.cancel()
-    with pytest.raises(ProcessLookupError):
-        os.killpg(pgid, 0)  # no process of the group is left (the reparented worker included)
-    assert _no_children_left()
-
-
 def test_a_failed_build_leaves_no_figure_process_behind(tmp_path, monkeypatch):
     import cppr_fab.export.threemf as threemf
 
     monkeypatch.setattr(threemf, "threemf_bytes", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("boom")))
     with pytest.raises(RuntimeError, match="boom"):
         main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q"])
-    assert _no_children_left()
+    assert no_children_left()
     bad = template("design6_square_s_shape")
     bad["ridges"] = {"length": 50.0}
     assert main(["build", str(_write(tmp_path, bad)), "-o", str(tmp_path), "-q"]) == 2
-    assert _no_children_left()
+    assert no_children_left()

@@ -46,10 +46,25 @@ def test_hole_flipped_face_and_non_manifold_edge_are_not_closed():
     assert not Mesh(vertices=np.zeros((0, 3)), faces=np.zeros((0, 3), dtype=np.int64)).is_closed
 
 
-def test_mesh_arrays_are_read_only_views():
-    v = np.array(box().vertices)
-    m = Mesh(vertices=v, faces=box().faces)
+def test_faces_naming_missing_or_repeated_vertices_are_not_closed():
+    m = box()
+    assert not Mesh(vertices=m.vertices, faces=np.array([[0, 0, 1]])).is_closed  # trimesh: not watertight
+    assert not trimesh.Trimesh(m.vertices, np.array([[0, 0, 1]]), process=False).is_watertight
+    out = m.faces.copy()
+    out[0, 0] = 8  # no vertex 8
+    assert not Mesh(vertices=m.vertices, faces=out).is_closed
+    out[0, 0] = -1
+    assert not Mesh(vertices=m.vertices, faces=out).is_closed
+
+
+def test_mesh_is_a_value():
+    v, f = np.array(box().vertices), np.array(box().faces)
+    m = Mesh(vertices=v, faces=f)
     with pytest.raises(ValueError):
         m.vertices[0, 0] = 1.0
-    v[0, 0] = 7.0  # the caller's array stays writable (and the view follows it)
-    assert m.vertices[0, 0] == 7.0
+    with pytest.raises(ValueError):
+        m.faces[0, 0] = 1
+    v[0, 0], f[0, 0] = 7.0, 5  # the caller's arrays stay writable and the mesh does not change
+    assert m.vertices[0, 0] == 0.0 and m.faces[0, 0] != 5
+    again = Mesh(vertices=m.vertices, faces=m.faces)  # read-only arrays are shared, not copied
+    assert again.faces is m.faces

@@ -133,7 +133,9 @@ def test_pchip_matches_scipy(data):
 
     steps, y = data
     t = np.concatenate([[0.0], np.cumsum(steps)])
-    ours, theirs = pchip(t, y), PchipInterpolator(t, y)
+    ours = pchip(t, y)
+    with np.errstate(over="ignore"):  # scipy's own 1/slope for subnormal slopes
+        theirs = PchipInterpolator(t, y)
     x = np.linspace(t[0], t[-1], 301)
     for nu in (0, 1):
         assert np.allclose(ours(x, nu), theirs(x, nu), rtol=1e-12, atol=1e-10), nu
