@@ -67,6 +67,7 @@ _RC = {
     "figure.facecolor": "white",
 }
 _ARC_POINTS = 25  # samples along each notch arc (drawing only)
+_NAMED_NOTCHES = 20  # notches named one by one in legends and labels; more get a colour bar or every k-th label
 
 
 # --------------------------------------------------------------------------- data
@@ -299,8 +300,10 @@ def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
     peak = sw.strain.max(axis=2)  # (m, n)
     n = peak.shape[1]
     cmap = colormaps["viridis"]
+    named = n <= _NAMED_NOTCHES  # beyond that a legend entry per notch no longer fits: a colour bar
     for j in range(n):
-        ax.plot(sw.q, 100 * peak[:, j], color=cmap(j / max(n - 1, 1)), lw=1.2, label=f"notch {j + 1}")
+        ax.plot(sw.q, 100 * peak[:, j], color=cmap(j / max(n - 1, 1)), lw=1.2,
+                label=f"notch {j + 1}" if named else None)
     lims = sorted({d.outer.material.strain_max, d.inner.material.strain_max})
     for v in lims:
         ax.axhline(100 * v, color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} %")
@@ -314,6 +317,12 @@ def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
     ax.set_ylim(0.0, 100 * max(float(peak.max()) if peak.size else 0.0, lims[-1]) * 1.1)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5)
     fig.subplots_adjust(left=0.08, right=0.8)
+    if not named:
+        from matplotlib.cm import ScalarMappable
+        from matplotlib.colors import Normalize
+
+        bar = fig.add_axes((0.82, 0.11, 0.02, 0.5))
+        fig.colorbar(ScalarMappable(Normalize(1, n), cmap), cax=bar, label="notch")
 
 
 def figure_strain(resolved: Resolved, sw: Sweep | None = None) -> bytes:
@@ -380,15 +389,19 @@ def figure_sections(resolved: Resolved) -> bytes:
 
 
 def _draw_pattern(fig, resolved: Resolved) -> None:
+    from matplotlib.collections import PatchCollection
     from matplotlib.patches import Rectangle
 
     d = resolved.design
+    n = d.notches.n
+    stride = -(-n // _NAMED_NOTCHES)  # label notch 1, 1 + stride, … and the last
     axes = [fig.add_subplot(2, 1, 1)]
     axes.append(fig.add_subplot(2, 1, 2, sharex=axes[0]))
     for ax, tube, colour in zip(axes, ("outer", "inner"), ("C0", "C1")):
         pat = notch_pattern(resolved, tube)
         P = pat["perimeter"]
         ax.add_patch(Rectangle((pat["z0"], 0.0), pat["z1"] - pat["z0"], P, facecolor="0.93", edgecolor="k", lw=0.8))
+        cuts = []
         for j, z, h, sc, arc in pat["cuts"]:
             lo, hi = sc - arc / 2, sc + arc / 2
             pieces = [(lo, hi)]
@@ -396,10 +409,11 @@ def _draw_pattern(fig, resolved: Resolved) -> None:
                 pieces = [(0.0, hi), (P + lo, P)]
             elif hi > P:
                 pieces = [(lo, P), (0.0, hi - P)]
-            for a, b in pieces:
-                ax.add_patch(Rectangle((z, a), h, b - a, facecolor=colour, edgecolor="k", lw=0.4))
-            a, b = max(pieces, key=lambda ab: ab[1] - ab[0])
-            ax.text(z + h / 2, 0.5 * (a + b), str(j), ha="center", va="center", fontsize=6, color="w")
+            cuts += [Rectangle((z, a), h, b - a) for a, b in pieces]
+            if (j - 1) % stride == 0 or j == n:
+                a, b = max(pieces, key=lambda ab: ab[1] - ab[0])
+                ax.text(z + h / 2, 0.5 * (a + b), str(j), ha="center", va="center", fontsize=6, color="w")
+        ax.add_collection(PatchCollection(cuts, facecolor=colour, edgecolor="k", lw=0.4))  # one artist
         for frac in (0.25, 0.75):
             ax.axhline(frac * P, color="0.4", ls=":", lw=0.7)
         ax.set_ylim(-0.03 * P, 1.03 * P)

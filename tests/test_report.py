@@ -236,3 +236,35 @@ def test_report_json_validates(table1, hexagon):
     bad = json.loads(json.dumps(table1["report"]))
     bad["checks"][0]["status"] = "ok"
     assert not v.is_valid(bad)
+
+
+def _drawn(draw, resolved, *args):
+    """The matplotlib Figure a renderer draws (before it becomes PNG bytes)."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    with matplotlib.rc_context(plots._RC):
+        fig = Figure(figsize=(8, 5))
+        draw(fig, resolved, *args)
+    return fig
+
+
+def test_many_notches_get_a_colour_bar_and_sparse_labels():
+    from helpers import uniform_design
+
+    few, many = (resolve(parse_design(uniform_design(n))) for n in (12, 45))
+    # strain: one legend entry per notch up to 20 notches; beyond, a colour bar and only the limits
+    f = _drawn(plots._draw_strain, few, checks.sweep(few))
+    labels = [t.get_text() for t in f.axes[0].get_legend().get_texts()]
+    assert len(f.axes) == 1 and labels[:12] == [f"notch {j}" for j in range(1, 13)]
+    f = _drawn(plots._draw_strain, many, checks.sweep(many))
+    labels = [t.get_text() for t in f.axes[0].get_legend().get_texts()]
+    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch" and not any("notch" in t for t in labels)
+    assert f.axes[1].get_ylim() == (1.0, 45.0)
+    # pattern: every cut drawn, at most 20 numbered plus the last: 1, 4, 7, …, 43, 45
+    f = _drawn(plots._draw_pattern, many)
+    # every cut drawn: the outer ones are centred on the seam ψ = 0 (φ_o = π) and come in two pieces
+    for ax, pieces in zip(f.axes, (90, 45)):
+        numbers = [int(t.get_text()) for t in ax.texts]
+        assert numbers == list(range(1, 45, 3)) + [45]
+        assert sum(len(c.get_paths()) for c in ax.collections) == pieces
