@@ -18,8 +18,9 @@ The workers keep out of the way: their stdin, stdout and stderr are ``/dev/null`
 its own process group that wrote to the terminal could be stopped by it), they close every file
 descriptor they inherited except their pipes, and they leave with ``os._exit``.
 :meth:`Figures.cancel` asks worker 1 to stop; it kills and reaps worker 2 before it goes (and it
-always waits for worker 2 before it ends), so no orphan is left for an init that may not reap it;
-if it does not answer, the whole process group is killed. Whatever the workers do not deliver (one failed, the
+always waits for worker 2 before it ends), so no orphan is left for an init that may not reap it.
+Whatever is left of the group then (nothing, unless worker 1 died abruptly or did not answer in
+2 s) is killed before worker 1 is reaped. Whatever the workers do not deliver (one failed, the
 design was never sent, the fork failed, a worker took longer than :data:`RESULT_TIMEOUT_S`, or
 this is not Linux, where forking a process with system frameworks loaded is unsafe) is rendered
 in this process instead: the bytes are the same either way.
@@ -62,8 +63,18 @@ _HEADER = struct.Struct("<Q")  # message length, bytes
 
 def _can_fork() -> bool:
     return (hasattr(os, "fork") and sys.platform.startswith("linux")
-            # with SIGCHLD ignored the kernel reaps children itself and waitpid cannot wait for them
-            and signal.getsignal(signal.SIGCHLD) != signal.SIG_IGN)
+            # ignored, the kernel reaps children itself; handled, the host may reap ours: either
+            # way waitpid could not wait for them, and a pid we signal might have been reused
+            and signal.getsignal(signal.SIGCHLD) == signal.SIG_DFL)
+
+
+def _exited(pid: int, block: bool = False) -> bool:
+    """Whether child ``pid`` has ended, without reaping it: while it is a zombie its pid (and
+    process group id) cannot be reused, so it is still safe to signal the group."""
+    try:
+        return os.waitid(os.P_PID, pid, os.WEXITED | os.WNOWAIT | (0 if block else os.WNOHANG)) is not None
+    except ChildProcessError:
+        return True
 
 
 def _reap(pid: int, flags: int = 0) -> bool:
@@ -81,23 +92,34 @@ def _close(fd: int) -> None:
         pass
 
 
-def _read_exactly(fd: int, n: int, deadline: float) -> bytes | None:
-    buf = bytearray()
-    while len(buf) < n:
+def _read_messages(fds: list[int], deadline: float) -> list[bytes | None]:
+    """One length-prefixed message from each of ``fds``, read side by side (so no writer waits on
+    another's reader); None for a pipe that ends before its message does or is late."""
+    buf = {fd: bytearray() for fd in fds}
+    size: dict[int, int] = {}
+    done: dict[int, bytes] = {}
+    pending = set(fds)
+    while pending:
         left = deadline - time.monotonic()
-        if left <= 0 or not select.select([fd], [], [], left)[0]:
-            return None
-        chunk = os.read(fd, min(n - len(buf), 1 << 20))
-        if not chunk:
-            return None
-        buf += chunk
-    return bytes(buf)
+        if left <= 0:
+            break
+        for fd in select.select(sorted(pending), [], [], left)[0]:
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:  # end of file before the whole message
+                pending.discard(fd)
+                continue
+            b = buf[fd]
+            b += chunk
+            if fd not in size and len(b) >= _HEADER.size:
+                size[fd] = _HEADER.size + _HEADER.unpack_from(b)[0]
+            if fd in size and len(b) >= size[fd]:
+                done[fd] = bytes(b[_HEADER.size:size[fd]])
+                pending.discard(fd)
+    return [done.get(fd) for fd in fds]
 
 
 def _read_message(fd: int, deadline: float) -> bytes | None:
-    """One length-prefixed message from ``fd``; None at EOF before its end or at the deadline."""
-    head = _read_exactly(fd, _HEADER.size, deadline)
-    return None if head is None else _read_exactly(fd, _HEADER.unpack(head)[0], deadline)
+    return _read_messages([fd], deadline)[0]
 
 
 def _message(payload: bytes) -> bytes:
@@ -173,27 +195,26 @@ class Figures:
         from .plots import FIGURES, render
 
         self._close_send()
-        deadline = time.monotonic() + RESULT_TIMEOUT_S
-        got: dict[str, bytes] = {}
-        late = False
-        for names in self.groups[:len(self.fds)]:
-            fd = self.fds.pop(0)
-            try:
-                data = _read_message(fd, deadline)
-            finally:
+        fds, self.fds = self.fds, []
+        try:
+            datas = _read_messages(fds, time.monotonic() + RESULT_TIMEOUT_S)
+        finally:
+            for fd in fds:
                 _close(fd)
-            late = late or (data is None and time.monotonic() >= deadline)
+        got: dict[str, bytes] = {}
+        for data, names in zip(datas, self.groups):
             try:
                 part = pickle.loads(data) if data else None
             except Exception:  # noqa: BLE001 - a damaged message: render its share here
                 part = None
             if isinstance(part, dict) and list(part) == list(names):
                 got.update(part)
-        if late:
-            self.cancel()
-        elif self.pid is not None:
-            _reap(self.pid)
-            self.pid = None
+        if self.pid is not None:
+            if all(d is not None for d in datas):
+                _exited(self.pid, block=True)
+                self._end_group()
+            else:  # a worker failed or is late: make sure none is left running
+                self.cancel()
         missing = [n for n in FIGURES if n not in got]
         if missing:
             got.update(render(resolved, missing))
@@ -202,24 +223,36 @@ class Figures:
     def cancel(self) -> None:
         """Stop the workers (a build that fails before its report); harmless after :meth:`result`."""
         self._close_send()
-        if self.pid is not None:
-            pid, self.pid = self.pid, None
-            try:
-                os.kill(pid, signal.SIGTERM)
-            except OSError:
-                pass
-            for _ in range(_STOP_POLLS):
-                if _reap(pid, os.WNOHANG):
-                    break
-                time.sleep(0.01)
-            else:  # not answering: end the whole group
+        try:
+            if self.pid is not None:
                 try:
-                    os.killpg(pid, signal.SIGKILL)
+                    os.kill(self.pid, signal.SIGTERM)
                 except OSError:
                     pass
-                _reap(pid)
-        while self.fds:
-            _close(self.fds.pop())
+                for _ in range(_STOP_POLLS):
+                    if _exited(self.pid):
+                        break
+                    time.sleep(0.01)
+        finally:
+            self._end_group()
+            while self.fds:
+                _close(self.fds.pop())
+
+    def _end_group(self) -> None:
+        """Kill whatever is left of the workers' group, then reap worker 1.
+
+        Normally nothing is left: worker 1 has reaped worker 2. If worker 1 died abruptly (the
+        OOM killer) this stops worker 2; if it did not answer SIGTERM in time, both are killed,
+        and worker 2 is left to init to reap (the one case with an orphan).
+        """
+        if self.pid is None:
+            return
+        try:
+            os.killpg(self.pid, signal.SIGKILL)  # worker 1 is unreaped: the group id is still ours
+        except OSError:
+            pass
+        _reap(self.pid)
+        self.pid = None
 
     def _close_send(self) -> None:
         if self.send_fd is not None:
@@ -237,6 +270,10 @@ def _quiet_and_alone(keep: set[int]) -> None:
         fd = int(name)
         if fd not in keep:
             _close(fd)
+    # Python's own streams too: they may wrap other descriptors than 0–2 (a host that captures
+    # output, as pytest does), which were just closed
+    sys.stdin = open(0, closefd=False)
+    sys.stdout = sys.stderr = open(1, "w", closefd=False)
 
 
 def _worker(parent: int, design_fd: int, groups, pipes) -> None:
@@ -245,7 +282,8 @@ def _worker(parent: int, design_fd: int, groups, pipes) -> None:
 
     Leaves with ``os._exit`` so that no exit handler, buffered output or traceback of the parent's
     runs twice, and only after the workers it started have ended (it reaps them; on SIGTERM it
-    kills them first).
+    kills them first). A pid leaves ``children`` only once that child is reaped, so the SIGTERM
+    handler never signals a pid that may have been reused.
     """
     code, own = 1, None
     children: list[int] = []
@@ -307,6 +345,8 @@ def _worker(parent: int, design_fd: int, groups, pipes) -> None:
             _close(own)
         # the other workers deliver their own groups, failure here or not; cancel() ends the wait
         while children:
-            _reap(children[0])
-            children.pop(0)
+            _exited(children[0], block=True)  # a SIGTERM meanwhile: stop() kills and reaps it
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+            _reap(children.pop(0))  # a zombie already: at once
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
         os._exit(code)

@@ -96,7 +96,9 @@ def test_ignored_sigchld_means_no_workers(hexagon, hexagon_figures, here):
 
 
 def test_a_design_never_sent_is_drawn_here(hexagon, hexagon_figures, here):
+    t0 = time.monotonic()
     assert Figures().result(hexagon[1]) == hexagon_figures
+    assert time.monotonic() - t0 < 15.0  # the worker sees the closed pipe at once, no timeout
     assert here == [tuple(plots.FIGURES)]
     assert no_children_left()
 
@@ -131,21 +133,26 @@ def test_a_worker_that_fails_is_replaced_here_and_leaves_no_orphan(hexagon, hexa
     assert group_members(pgid) == [] and no_children_left()
 
 
-def test_workers_write_nothing_to_the_terminal(hexagon, capfd, monkeypatch):
-    me, render = os.getpid(), plots.render
+def test_workers_write_nothing_to_the_terminal(hexagon, hexagon_figures, capfd, monkeypatch):
+    me, render, rendered_here = os.getpid(), plots.render, []
 
-    def chatty(resolved, names, sw=None):  # a library warning in a worker, say
+    def chatty(resolved, names, sw=None):  # a library warning in a worker, say, by any route
         if os.getpid() != me:
-            print("worker says hello", flush=True)
-            os.write(2, b"worker writes to stderr\n")
+            print("worker prints", flush=True)
+            print("worker warns", file=sys.stderr, flush=True)
+            os.write(1, b"worker writes to fd 1\n")
+            os.write(2, b"worker writes to fd 2\n")
+        else:
+            rendered_here.append(tuple(names))
         return render(resolved, names, sw)
 
     monkeypatch.setattr(plots, "render", chatty)
     f = Figures()
     f.send(hexagon[0])
-    f.result(hexagon[1])
+    assert f.result(hexagon[1]) == hexagon_figures
     out, err = capfd.readouterr()
     assert "worker" not in out + err
+    assert rendered_here == []  # the workers printed and still delivered
 
 
 def test_cancel_stops_both_workers(hexagon):
@@ -166,13 +173,13 @@ def test_cancel_stops_both_workers(hexagon):
 def test_an_interrupt_while_collecting_cancels_cleanly(hexagon, monkeypatch):
     before = open_fds()
 
-    def interrupted(fd, deadline):
+    def interrupted(fds, deadline):
         raise KeyboardInterrupt
 
     f = Figures()
     f.send(hexagon[0])
     pgid = f.pid
-    monkeypatch.setattr(background, "_read_message", interrupted)
+    monkeypatch.setattr(background, "_read_messages", interrupted)
     with pytest.raises(KeyboardInterrupt):
         f.result(hexagon[1])
     f.cancel()  # what build's `finally` does: no EBADF from a descriptor result() already closed
@@ -198,3 +205,88 @@ def test_a_worker_that_hangs_is_given_up_on(hexagon, hexagon_figures, here, monk
     assert time.monotonic() - t0 < 10.0
     assert here == [GROUPS[1]]
     assert group_members(pgid) == [] and no_children_left()
+
+
+def test_a_worker_that_times_out_does_not_cost_the_other_group(hexagon, hexagon_figures, here, monkeypatch):
+    me, render = os.getpid(), plots.render
+
+    def stuck(resolved, names, sw=None):  # worker 1's own group hangs; worker 2 delivers meanwhile
+        if os.getpid() != me and tuple(names) == GROUPS[0]:
+            time.sleep(60)
+        return render(resolved, names, sw)
+
+    monkeypatch.setattr(plots, "render", stuck)
+    monkeypatch.setattr(background, "RESULT_TIMEOUT_S", 4.0)
+    f = Figures()
+    pgid = f.pid
+    f.send(hexagon[0])
+    assert f.result(hexagon[1]) == hexagon_figures
+    assert here == [GROUPS[0]]  # worker 2's group, waiting in its pipe past the deadline, was used
+    assert group_members(pgid) == [] and no_children_left()
+
+
+def test_worker_2_does_not_outlive_a_worker_1_that_was_killed(hexagon, monkeypatch):
+    me, render = os.getpid(), plots.render
+
+    def stuck(resolved, names, sw=None):
+        if os.getpid() != me:
+            time.sleep(60)
+        return render(resolved, names, sw)
+
+    monkeypatch.setattr(plots, "render", stuck)
+    f = Figures()
+    pgid = f.pid
+    f.send(hexagon[0])
+    for _ in range(300):
+        if len(group_members(pgid)) == 2:
+            break
+        time.sleep(0.01)
+    os.kill(pgid, signal.SIGKILL)  # worker 1 dies abruptly (the OOM killer, say)
+    f.cancel()
+    time.sleep(0.2)
+    # worker 2 was killed with the group; as an orphan, init reaps it (this sandbox's PID 1 never
+    # does, hence the zombie state is allowed here)
+    assert [p for p in group_members(pgid) if _state(p) != "Z"] == []
+    assert no_children_left()
+
+
+def _state(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "gone"
+
+
+def test_an_interrupt_while_cancelling_still_ends_the_workers(hexagon, monkeypatch):
+    before = open_fds()
+    f = Figures()
+    f.send(hexagon[0])
+    pgid = f.pid
+    monkeypatch.setattr(background, "_exited", lambda pid, block=False: False)  # worker 1 "not answering"
+
+    def interrupted(seconds):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(background.time, "sleep", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        f.cancel()
+    monkeypatch.undo()
+    assert f.pid is None and f.fds == [] and open_fds() == before
+    assert no_children_left()
+    assert [p for p in group_members(pgid) if _state(p) != "Z"] == []
+
+
+def test_a_design_too_big_for_the_pipe_never_blocks_the_build(here, monkeypatch):
+    from helpers import uniform_design
+
+    d = parse_design(uniform_design(200))  # pickles to ~12 kB
+    monkeypatch.setattr(background, "_PIPE_BYTES", 4096)  # a pipe of one page
+    f = Figures()
+    t0 = time.monotonic()
+    f.send(d)  # the worker is still importing matplotlib: a blocking write would wait for it
+    assert time.monotonic() - t0 < 0.1
+    r = resolve(d)
+    assert f.result(r) == plots.all_figures(r)
+    assert here[0] == tuple(plots.FIGURES)  # the worker got a short message and gave up
+    assert no_children_left()
