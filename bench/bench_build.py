@@ -144,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
             d = getattr(r, "design", r)
             mesh_s, files_s, tris = time_design(d, args.repeat)
             n = d.notches.n
+            worst = max(worst, 1e3 * (mesh_s + files_s) / (2 * n))
             print(f"{'template ' + path.stem:32s} {n:4d} {mesh_s:8.3f} {files_s:8.3f} "
                   f"{mesh_s + files_s:8.3f} {1e3 * (mesh_s + files_s) / (2 * n):13.3f} {tris:9d}")
 
@@ -162,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"CadQuery outer tube, {n} notches: {cq_s:.3f} s ({cq_tris} triangles, "
               f"{cq_vol:.4f} mm³) vs ours {ours_s:.3f} s ({len(ours.faces)} triangles, "
               f"{ours.volume:.4f} mm³): CadQuery/ours = {cq_s / ours_s:.1f}×")
-    print(f"worst ms/notch/tube: {worst:.3f}")
+    print(f"worst ms/notch/tube (families and templates): {worst:.3f}")
     whole_process(args.repeat)
     return 0
 
