@@ -77,12 +77,12 @@ def _exited(pid: int, block: bool = False) -> bool:
         return True
 
 
-def _reap(pid: int, flags: int = 0) -> bool:
-    """waitpid: whether ``pid`` has ended (and is reaped); an unknown child counts as ended."""
+def _reap(pid: int) -> None:
+    """Wait for child ``pid`` and reap it (one reaped already, by us or a host, is fine)."""
     try:
-        return os.waitpid(pid, flags)[0] != 0
+        os.waitpid(pid, 0)
     except ChildProcessError:
-        return True
+        pass
 
 
 def _close(fd: int) -> None:
