@@ -63,15 +63,15 @@ def no_children_left() -> bool:
     return False
 
 
-def group_members(pgid: int) -> list[int]:
-    """Processes in process group ``pgid`` (Linux /proc), zombies included."""
+def group_members(pgid: int, live: bool = False) -> list[int]:
+    """Processes in process group ``pgid`` (Linux /proc): zombies included, unless ``live``."""
     out = []
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
+            fields = stat.read_text().rsplit(")", 1)[1].split()  # state, ppid, pgrp, …
         except OSError:
             continue
-        if int(fields[2]) == pgid:
+        if int(fields[2]) == pgid and not (live and fields[0] == "Z"):
             out.append(int(stat.parent.name))
     return out
 

@@ -48,6 +48,26 @@ def here(monkeypatch):
     return calls
 
 
+def in_workers(monkeypatch, action) -> None:
+    """Run ``action(names)`` before each render in a worker process (not in this one)."""
+    me, render = os.getpid(), plots.render
+
+    def patched(resolved, names, sw=None):
+        if os.getpid() != me:
+            action(tuple(names))
+        return render(resolved, names, sw)
+
+    monkeypatch.setattr(plots, "render", patched)
+
+
+def wait_for_both_workers(pgid: int) -> None:
+    for _ in range(300):  # until worker 1 has forked worker 2 (about 0.4 s)
+        if len(group_members(pgid)) == 2:
+            return
+        time.sleep(0.01)
+    assert len(group_members(pgid)) == 2
+
+
 def test_workers_render_every_figure_exactly_as_this_process_does(hexagon, hexagon_figures, here):
     d, r = hexagon
     assert sorted(n for g in GROUPS for n in g) == sorted(plots.FIGURES)  # every figure, once
@@ -117,14 +137,11 @@ def test_two_figure_sets_alive_at_once_do_not_wait_for_each_other(hexagon, hexag
 
 
 def test_a_worker_that_fails_is_replaced_here_and_leaves_no_orphan(hexagon, hexagon_figures, here, monkeypatch):
-    me, render = os.getpid(), plots.render
-
-    def flaky(resolved, names, sw=None):  # worker 1's own group fails, after it forked worker 2
-        if os.getpid() != me and tuple(names) == GROUPS[0]:
+    def flaky(names):  # worker 1's own group fails, after it forked worker 2
+        if names == GROUPS[0]:
             raise RuntimeError("worker failure")
-        return render(resolved, names, sw)
 
-    monkeypatch.setattr(plots, "render", flaky)
+    in_workers(monkeypatch, flaky)
     f = Figures()
     pgid = f.pid
     f.send(hexagon[0])
@@ -133,37 +150,27 @@ def test_a_worker_that_fails_is_replaced_here_and_leaves_no_orphan(hexagon, hexa
     assert group_members(pgid) == [] and no_children_left()
 
 
-def test_workers_write_nothing_to_the_terminal(hexagon, hexagon_figures, capfd, monkeypatch):
-    me, render, rendered_here = os.getpid(), plots.render, []
+def test_workers_write_nothing_to_the_terminal(hexagon, hexagon_figures, here, capfd, monkeypatch):
+    def chatty(names):  # a library warning in a worker, say, by any route
+        print("worker prints", flush=True)
+        print("worker warns", file=sys.stderr, flush=True)
+        os.write(1, b"worker writes to fd 1\n")
+        os.write(2, b"worker writes to fd 2\n")
 
-    def chatty(resolved, names, sw=None):  # a library warning in a worker, say, by any route
-        if os.getpid() != me:
-            print("worker prints", flush=True)
-            print("worker warns", file=sys.stderr, flush=True)
-            os.write(1, b"worker writes to fd 1\n")
-            os.write(2, b"worker writes to fd 2\n")
-        else:
-            rendered_here.append(tuple(names))
-        return render(resolved, names, sw)
-
-    monkeypatch.setattr(plots, "render", chatty)
+    in_workers(monkeypatch, chatty)
     f = Figures()
     f.send(hexagon[0])
     assert f.result(hexagon[1]) == hexagon_figures
     out, err = capfd.readouterr()
     assert "worker" not in out + err
-    assert rendered_here == []  # the workers printed and still delivered
+    assert here == []  # the workers printed and still delivered
 
 
 def test_cancel_stops_both_workers(hexagon):
     f = Figures()
     f.send(hexagon[0])
     pgid = f.pid
-    for _ in range(300):  # until worker 1 has forked worker 2 (about 0.4 s)
-        if len(group_members(pgid)) == 2:
-            break
-        time.sleep(0.01)
-    assert len(group_members(pgid)) == 2
+    wait_for_both_workers(pgid)
     f.cancel()
     assert group_members(pgid) == []  # worker 2 was reaped by worker 1, not left to init
     assert no_children_left()
@@ -187,15 +194,14 @@ def test_an_interrupt_while_collecting_cancels_cleanly(hexagon, monkeypatch):
     assert group_members(pgid) == [] and no_children_left()
 
 
-def test_a_worker_that_hangs_is_given_up_on(hexagon, hexagon_figures, here, monkeypatch):
-    me, render = os.getpid(), plots.render
-
-    def stuck(resolved, names, sw=None):
-        if os.getpid() != me and tuple(names) == GROUPS[1]:
+@pytest.mark.parametrize("k", [0, 1], ids=["worker 1 hangs", "worker 2 hangs"])
+def test_a_worker_that_hangs_is_given_up_on_and_costs_only_its_own_group(hexagon, hexagon_figures, here,
+                                                                         monkeypatch, k):
+    def stuck(names):
+        if names == GROUPS[k]:
             time.sleep(60)
-        return render(resolved, names, sw)
 
-    monkeypatch.setattr(plots, "render", stuck)
+    in_workers(monkeypatch, stuck)
     monkeypatch.setattr(background, "RESULT_TIMEOUT_S", 4.0)
     f = Figures()
     pgid = f.pid
@@ -203,59 +209,24 @@ def test_a_worker_that_hangs_is_given_up_on(hexagon, hexagon_figures, here, monk
     t0 = time.monotonic()
     assert f.result(hexagon[1]) == hexagon_figures
     assert time.monotonic() - t0 < 10.0
-    assert here == [GROUPS[1]]
-    assert group_members(pgid) == [] and no_children_left()
-
-
-def test_a_worker_that_times_out_does_not_cost_the_other_group(hexagon, hexagon_figures, here, monkeypatch):
-    me, render = os.getpid(), plots.render
-
-    def stuck(resolved, names, sw=None):  # worker 1's own group hangs; worker 2 delivers meanwhile
-        if os.getpid() != me and tuple(names) == GROUPS[0]:
-            time.sleep(60)
-        return render(resolved, names, sw)
-
-    monkeypatch.setattr(plots, "render", stuck)
-    monkeypatch.setattr(background, "RESULT_TIMEOUT_S", 4.0)
-    f = Figures()
-    pgid = f.pid
-    f.send(hexagon[0])
-    assert f.result(hexagon[1]) == hexagon_figures
-    assert here == [GROUPS[0]]  # worker 2's group, waiting in its pipe past the deadline, was used
+    # only the stuck group is rendered here; the other one, waiting in its pipe, was used
+    assert here == [GROUPS[k]]
     assert group_members(pgid) == [] and no_children_left()
 
 
 def test_worker_2_does_not_outlive_a_worker_1_that_was_killed(hexagon, monkeypatch):
-    me, render = os.getpid(), plots.render
-
-    def stuck(resolved, names, sw=None):
-        if os.getpid() != me:
-            time.sleep(60)
-        return render(resolved, names, sw)
-
-    monkeypatch.setattr(plots, "render", stuck)
+    in_workers(monkeypatch, lambda names: time.sleep(60))
     f = Figures()
     pgid = f.pid
     f.send(hexagon[0])
-    for _ in range(300):
-        if len(group_members(pgid)) == 2:
-            break
-        time.sleep(0.01)
+    wait_for_both_workers(pgid)
     os.kill(pgid, signal.SIGKILL)  # worker 1 dies abruptly (the OOM killer, say)
     f.cancel()
     time.sleep(0.2)
     # worker 2 was killed with the group; as an orphan, init reaps it (this sandbox's PID 1 never
     # does, hence the zombie state is allowed here)
-    assert [p for p in group_members(pgid) if _state(p) != "Z"] == []
+    assert group_members(pgid, live=True) == []
     assert no_children_left()
-
-
-def _state(pid: int) -> str:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return "gone"
 
 
 def test_an_interrupt_while_cancelling_still_ends_the_workers(hexagon, monkeypatch):
@@ -274,7 +245,7 @@ def test_an_interrupt_while_cancelling_still_ends_the_workers(hexagon, monkeypat
     monkeypatch.undo()
     assert f.pid is None and f.fds == [] and open_fds() == before
     assert no_children_left()
-    assert [p for p in group_members(pgid) if _state(p) != "Z"] == []
+    assert group_members(pgid, live=True) == []
 
 
 def test_a_design_too_big_for_the_pipe_never_blocks_the_build(here, monkeypatch):

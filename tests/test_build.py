@@ -23,6 +23,14 @@ def _snapshot(folder):
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+def _earlier_build(tmp_path, data):
+    """Build ``data`` into tmp_path/out: (design file, out folder, snapshot of the build's files)."""
+    f = _write(tmp_path, data)
+    out = tmp_path / "out"
+    assert main(["build", str(f), "-o", str(out), "-q"]) == 0
+    return f, out, _snapshot(out / data["name"])
+
+
 @pytest.fixture(scope="module")
 def table1_build(tmp_path_factory):
     out = tmp_path_factory.mktemp("out")
@@ -78,10 +86,7 @@ def test_same_design_gives_byte_identical_folders(table1_build, tmp_path):
 
 def test_infeasible_geometry_exits_2_and_keeps_the_earlier_build(tmp_path, capsys):
     data = template("design6_square_s_shape")
-    f = _write(tmp_path, data)
-    out = tmp_path / "out"
-    assert main(["build", str(f), "-o", str(out), "-q"]) == 0
-    before = _snapshot(out / data["name"])
+    _, out, before = _earlier_build(tmp_path, data)
     bad = copy.deepcopy(data)
     bad["ridges"] = {"length": 50.0}  # longer than every rigid part
     assert main(["build", str(_write(tmp_path, bad)), "-o", str(out), "-q"]) == 2
@@ -93,10 +98,7 @@ def test_infeasible_geometry_exits_2_and_keeps_the_earlier_build(tmp_path, capsy
 
 def test_a_failure_while_writing_leaves_the_earlier_build_untouched(tmp_path, monkeypatch):
     data = template("design3_hexagon_arc160")
-    f = _write(tmp_path, data)
-    out = tmp_path / "out"
-    assert main(["build", str(f), "-o", str(out), "-q"]) == 0
-    before = _snapshot(out / data["name"])
+    f, out, before = _earlier_build(tmp_path, data)
 
     import cppr_fab.export.threemf as threemf
 

@@ -227,6 +227,16 @@ def check_volume(design: Design, meshes) -> None:
         assert mesh.volume == pytest.approx(analytic_volume(design, which), rel=1e-9), which
 
 
+def sound_meshes(design: Design):
+    """Build both tubes of a design the geometry accepts; each sound and of exact volume."""
+    assert geometry_problems(design) == []
+    meshes = build_meshes(design)
+    for which in ("outer", "inner"):
+        assert_sound(getattr(meshes, which))
+    check_volume(design, meshes)
+    return meshes
+
+
 def mid_planes(design: Design):
     zb = design.notches.z_bases(design.base_length)
     return [z + row.h / 2 for z, row in zip(zb, design.notches.rows)]
@@ -504,11 +514,7 @@ def random_designs(draw):
           suppress_health_check=[HealthCheck.too_slow])
 @given(random_designs())
 def test_random_designs_build_sound_meshes_of_exact_volume(design):
-    assert geometry_problems(design) == []
-    meshes = build_meshes(design)
-    for which in ("outer", "inner"):
-        assert_sound(getattr(meshes, which))
-    check_volume(design, meshes)
+    meshes = sound_meshes(design)
     # one notch slice against the tessellated polygon
     sec, g, sign = tube_parts(design, "outer")
     got = slice_props(meshes.outer, mid_planes(design)[0])
@@ -619,11 +625,7 @@ def test_there_are_templates():
 @pytest.mark.parametrize("path", TEMPLATES, ids=[p.stem for p in TEMPLATES])
 def test_template_builds_sound_meshes(path):
     d = _load_template(path)
-    assert geometry_problems(d) == []
-    meshes = build_meshes(d)
-    for which in ("outer", "inner"):
-        assert_sound(getattr(meshes, which))
-    check_volume(d, meshes)
+    meshes = sound_meshes(d)
     sec, g, sign = tube_parts(d, "outer")
     for zj, gj, s in zip(mid_planes(d), g, sign):
         got = slice_props(meshes.outer, zj)
