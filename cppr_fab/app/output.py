@@ -22,6 +22,10 @@ that an older cppr-fab wrote (its report.json names the design and lists every e
 replaced by the link in one atomic exchange (Linux ``renameat2(RENAME_EXCHANGE)``); where the
 platform has no atomic exchange it is refused too, with what to do.
 
+An OSError while building (a full disk, a folder one may not write) names the place under
+``DIR/<name>`` the user asked for, e.g. ``DIR/<name>/seg1/outer.stl``, never the hidden version
+folder, with the OS's reason; the new folder is removed and the earlier output stays.
+
 The guarantee covers crashes of the process; files are not fsynced, so a power cut may still lose
 the newest build (the file system then keeps the earlier link or the new one, not a mix).
 
@@ -83,15 +87,20 @@ class StagingFolder:
         self.dest = dest
         self.prefix = f".{dest.name}@"
         dest.parent.mkdir(parents=True, exist_ok=True)
-        self._lock = _lock(dest.parent / f"{self.prefix}lock")
+        try:
+            self._lock = _lock(dest.parent / f"{self.prefix}lock")
+        except OSError as e:  # an -o folder we may not write: name DIR/<name>, not the lock file
+            raise self._public(e) from None
         try:
             self._current = self._inspect()
             self._clean()
             self.path = Path(tempfile.mkdtemp(prefix=self.prefix, dir=dest.parent))
             os.chmod(self.path, 0o777 & ~_umask())  # mkdtemp makes 0700
             checkpoint("staging created")
-        except BaseException:
+        except BaseException as e:
             os.close(self._lock)
+            if isinstance(e, OSError):
+                raise self._public(e) from None
             raise
 
     # ------------------------------------------------------------------ what is there now
@@ -129,11 +138,9 @@ class StagingFolder:
     # ------------------------------------------------------------------ writing and committing
 
     def write(self, name: str, data: bytes) -> Path:
+        """Write ``self.path / name``; an OSError names ``dest / name`` (see :meth:`__exit__`)."""
         p = self.path / name
-        try:
-            p.write_bytes(data)
-        except OSError as e:  # a full disk …: name the file the user asked for, not our hidden folder
-            raise OSError(e.errno, e.strerror, str(self.dest / name)) from None
+        _write(p, data)
         checkpoint(f"wrote {name}")
         return p
 
@@ -161,11 +168,40 @@ class StagingFolder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
+        """Remove the new folder unless committed, release the lock, and turn an OSError that left
+        the block (a full disk, a permission) into one naming what the user asked for."""
         try:
             if not self._committed:
                 shutil.rmtree(self.path, ignore_errors=True)
         finally:
             os.close(self._lock)
+        if isinstance(exc, OSError):
+            public = self._public(exc)
+            if public is not exc:
+                raise public from None
+
+    # ------------------------------------------------------------------ errors as the user sees them
+
+    def _shown(self, name):
+        """``name`` as the user knows it: a path among this output's hidden entries (version
+        folder, link, lock: ``DIR/.<name>@…``) becomes the same place under ``DIR/<name>``."""
+        if not isinstance(name, (str, os.PathLike)) or not isinstance(os.fspath(name), str):
+            return name
+        rel = Path(os.path.relpath(os.path.abspath(name), os.path.abspath(self.dest.parent)))
+        if not rel.parts or not rel.parts[0].startswith(self.prefix):
+            return name
+        return str(self.dest.joinpath(*rel.parts[1:]))
+
+    def _public(self, e: OSError) -> OSError:
+        """``e`` with its paths :meth:`_shown`; one that names no file (a full disk on ``write(2)``)
+        is of the output folder being written. The OS's reason and the exception type are kept."""
+        if e.errno is None:
+            return e
+        first = getattr(self, "path", self.dest) if e.filename is None else e.filename
+        names = (self._shown(first), self._shown(e.filename2))
+        if names == (e.filename, e.filename2):
+            return e
+        return OSError(e.errno, e.strerror, names[0], None, names[1])
 
 
 class PlainFolder:
@@ -184,13 +220,26 @@ class PlainFolder:
         pass  # the enclosing staging folder removes everything if the build fails
 
     def write(self, name: str, data: bytes) -> Path:
+        """Write ``self.path / name``; an OSError names that file (the enclosing staging folder
+        turns it into the same file under the robot's DIR/<name>)."""
         p = self.path / name
-        p.write_bytes(data)
+        _write(p, data)
         checkpoint(f"wrote {self.dest.name}/{name}")
         return p
 
     def commit(self) -> None:
         pass
+
+
+def _write(path: Path, data: bytes) -> None:
+    """``path.write_bytes(data)`` whose OSError always names ``path`` (a full disk, reported by
+    ``write(2)`` or ``close(2)``, comes without a file name)."""
+    try:
+        path.write_bytes(data)
+    except OSError as e:
+        if e.filename is not None or e.errno is None:
+            raise
+        raise OSError(e.errno, e.strerror, str(path)) from None
 
 
 def _lock(path: Path) -> int:
