@@ -66,6 +66,64 @@ def test_bad_fea_options_are_refused_before_anything_is_written(args, words, cap
     assert not (tmp_path / "out").exists()
 
 
+BAD_LISTS = ["0", "3", "-1", "x", "", " ", "1,", "1,,2", "1.0", "1_0", "+1", "1,1", "2, 1,2"]
+
+
+def _no_meshes(monkeypatch):
+    """Make building a mesh fail the test: a bad notch list must be refused before any mesh work."""
+    from cppr_fab.fabrication import meshes
+
+    def build_meshes(*_a, **_k):
+        pytest.fail("a mesh was built for a build the bad --fea-notches refuses")
+
+    monkeypatch.setattr(meshes, "build_meshes", build_meshes)
+
+
+@needs_fea  # without the extra, 'build --fea' says what to install first (the test above)
+@pytest.mark.parametrize("notches", BAD_LISTS)
+def test_a_bad_fea_notch_list_exits_2_before_any_mesh_is_built(notches, monkeypatch, capsys, tmp_path):
+    design = _design(tmp_path, "bad_list", h=1.5, c=10.5, g_o=1.8, g_i=1.3)
+    _no_meshes(monkeypatch)
+    code, _ = _build(tmp_path, design, "--fea", "--fea-notches", notches)
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "--fea-notches: " in err and "1..2 or 'all'" in err and repr(notches) in err, err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("notches", ["0", "11", "1,1", "a"])
+def test_build_refuses_a_bad_notch_list_of_a_designed_target_before_any_mesh(notches, monkeypatch, tmp_path):
+    """A target design's notch count is known only once it is designed: the list is checked then
+    (through the library's build, which needs no FEA extra to refuse it)."""
+    from cppr_fab.app.build import build
+    from cppr_fab.app.design_file import load_design
+    from cppr_fab.model.design import resolve
+    from cppr_fab.model.errors import DesignError
+
+    design = load_design(ROOT / "templates" / "design1_square_base_first.json")
+    assert design.notches is None  # a target: designed by build
+    n = resolve(design).design.notches.n  # independently: the designed notch count
+    assert n == 10
+    _no_meshes(monkeypatch)
+    with pytest.raises(DesignError) as e:
+        build(design, tmp_path / "out", figures=False, fea=notches)
+    (problem,) = e.value.problems
+    assert problem.field == "--fea-notches" and f"1..{n} or 'all'" in problem.message
+    assert not (tmp_path / "out").exists()
+
+
+def test_notch_lists_are_read_exactly():
+    from cppr_fab.app.fea_cli import notch_indices
+
+    assert notch_indices("3, 1,2", 5, 0) == [0, 1, 2]  # sorted, 0-based, spaces allowed
+    assert notch_indices(" all ", 3, 0) == [0, 1, 2]
+    assert notch_indices(None, 5, 3) == [3]  # the benchmark notch
+    for bad in BAD_LISTS:
+        with pytest.raises(ValueError, match=r"1\.\.2 or 'all'"):
+            notch_indices(bad, 2, 0)
+
+
 def test_build_fea_refuses_a_multi_segment_design(capsys, tmp_path):
     code, _ = _build(tmp_path, ROBOT_TEMPLATES[0], "--fea")
     assert code == 2

@@ -120,6 +120,10 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     """
     progress("designing" if design.notches is None else "resolving the notch table")
     resolved = resolve(design)
+    if fea is not None:  # a bad --fea-notches is refused now, not after the meshes are built
+        from cppr_fab.app.fea_cli import build_notches
+
+        fea = build_notches(resolved, fea)
     report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea)
     failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
                 for c in results if c.status == "fail"]
@@ -134,10 +138,11 @@ def tracking_qs(resolved: Resolved, q_range: dict, count: int = 9) -> np.ndarray
 
 
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,
-                fea: str | None = None, folder=StagingFolder) -> tuple[dict, list, object]:
+                fea: list[int] | None = None, folder=StagingFolder) -> tuple[dict, list, object]:
     """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder
-    (``folder=PlainFolder``: written in place, inside a robot's staging folder). Returns the report,
-    the check results and the tube meshes (a robot's assembly reuses them)."""
+    (``folder=PlainFolder``: written in place, inside a robot's staging folder). ``fea``: the 0-based
+    notches to solve by FEA, if any. Returns the report, the check results and the tube meshes (a
+    robot's assembly reuses them)."""
     d = resolved.design
     validate_resolved(resolved)
 

@@ -26,20 +26,37 @@ def missing_extra(what: str) -> str | None:
 
 
 def notch_indices(spec: str | None, n: int, benchmark: int) -> list[int]:
-    """0-based notches from a 1-based list ``"1,4,7"`` or ``"all"``; None: the benchmark notch.
+    """0-based notches, in order, from a 1-based list ``"1,4,7"`` or ``"all"``; None: the benchmark notch.
 
-    Raises ValueError naming the allowed range."""
+    Raises ValueError naming the allowed range for anything else: an empty list or item, a
+    number that is not a plain decimal integer, one outside 1..n, one listed twice."""
     if spec is None:
         return [benchmark]
     if spec.strip() == "all":
         return list(range(n))
+    allowed = f"1..{n} or 'all'"
+    items = [t.strip() for t in spec.split(",")]
+    if not all(t.isascii() and t.isdigit() for t in items):  # int() would take "1_0", "٣" or "+2"
+        raise ValueError(f"comma-separated notch numbers {allowed}, got {spec!r}")
+    numbers = [int(t) for t in items]
+    if not all(1 <= k <= n for k in numbers):
+        raise ValueError(f"notch numbers must be in {allowed}, got {spec!r}")
+    twice = sorted({k for k in numbers if numbers.count(k) > 1})
+    if twice:
+        raise ValueError(f"notch {twice[0]} is listed twice; give each of {allowed} once, got {spec!r}")
+    return sorted(k - 1 for k in numbers)
+
+
+def build_notches(resolved, spec: str) -> list[int]:
+    """The 0-based notches ``build --fea`` solves: ``spec`` is "benchmark", "all" or a 1-based
+    list. Raises DesignError naming ``--fea-notches``; called as soon as the design is resolved
+    (the notch count is known only then), before any mesh is built or file written."""
+    from cppr_fab.model.errors import DesignError, Problem
+
     try:
-        idx = sorted({int(t) - 1 for t in spec.split(",")})
-    except ValueError:
-        raise ValueError(f"comma-separated notch numbers 1..{n} or 'all', got {spec!r}") from None
-    if not idx or idx[0] < 0 or idx[-1] >= n:
-        raise ValueError(f"notch numbers must be in 1..{n}, got {spec!r}")
-    return idx
+        return notch_indices(None if spec == "benchmark" else spec, resolved.design.notches.n, resolved.benchmark)
+    except ValueError as e:
+        raise DesignError(Problem("--fea-notches", str(e))) from None
 
 
 def add_build_options(b) -> None:
@@ -60,25 +77,21 @@ def build_request(args, robot) -> tuple[str | None, str | None]:
     if robot.m > 1:
         return (f"--fea takes one tube pair; the file has {robot.m} segments (run 'cppr-fab fea' on a "
                 "segment's own design file)"), None
-    return missing_extra("build --fea"), (args.fea_notches or "benchmark")
+    # an empty --fea-notches "" is a bad list (refused once the notch count is known), not the default
+    return missing_extra("build --fea"), ("benchmark" if args.fea_notches is None else args.fea_notches)
 
 
-def design_check(resolved, spec: str, progress, *, fine: bool = True) -> tuple[dict, list]:
+def design_check(resolved, idx: list[int], progress, *, fine: bool = True) -> tuple[dict, list]:
     """The FEA check of a resolved design for ``build --fea``: (report.json's ``fea``, C508 results).
 
-    ``spec``: "benchmark", "all" or a 1-based list. Raises DesignError for a bad list or a cell the
-    swept mesh cannot describe (both before anything is written)."""
+    ``idx``: 0-based notches (:func:`build_notches`). Raises DesignError for a cell the swept mesh
+    cannot describe (before anything is written)."""
     from cppr_fab.checks.validity import fea_neutral_axis
     from cppr_fab.fea.design_check import check_design
     from cppr_fab.model.errors import DesignError, Problem
 
-    d = resolved.design
     try:
-        idx = notch_indices(None if spec == "benchmark" else spec, d.notches.n, resolved.benchmark)
-    except ValueError as e:
-        raise DesignError(Problem("--fea-notches", str(e))) from None
-    try:
-        res = check_design(d, resolved.q, idx, fine=fine, progress=progress)
+        res = check_design(resolved.design, resolved.q, idx, fine=fine, progress=progress)
     except ValueError as e:  # a cell the swept mesh cannot describe (a flat cut past the bore)
         raise DesignError(Problem("--fea", str(e))) from None
     return res, fea_neutral_axis(res["notches"])
