@@ -83,6 +83,24 @@ def test_picture_meshes_are_the_parts_coarser(name):
         assert coarse < 0.6 * full if d.shape == "circle" else coarse <= full
 
 
+def test_picture_draws_the_print_meshes_while_small_and_rebuilds_big_ones(monkeypatch):
+    """Under the bound the picture is of the print meshes themselves (the same objects); over it,
+    the tubes are rebuilt at the coarse chord (Table I's circles: fewer triangles than printed)."""
+    from cppr_fab.fabrication.meshes import build_meshes
+
+    d = resolve(load_design(ROOT / "templates" / "table1_nitinol.json")).design
+    fine = build_meshes(d)
+    total = len(fine.outer.faces) + len(fine.inner.faces)
+    assert total <= parts.PICTURE_MAX_TRIANGLES
+    assert parts.picture_meshes(d, fine) is fine
+    monkeypatch.setattr(parts, "PICTURE_MAX_TRIANGLES", total - 1)
+    coarse = parts.picture_meshes(d, fine)
+    assert coarse is not fine and len(coarse.outer.faces) + len(coarse.inner.faces) < 0.6 * total
+    assert parts.figure_parts(d, fine) == parts.figure_parts(d, coarse)  # over the bound: the same picture
+    monkeypatch.setattr(parts, "PICTURE_MAX_TRIANGLES", total)
+    assert parts.figure_parts(d, fine) != parts.figure_parts(d, coarse)  # the print meshes' own picture
+
+
 def test_filament_figures():
     f = filament(12_345.0, 1.2)
     assert f == {"volume_mm3": 12_345.0, "volume_cm3": 12.345, "density_g_cm3": 1.2,

@@ -275,9 +275,10 @@ def _outside_range(q: float, qr: dict) -> str:
 
 
 def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check],
-                 figures: bool = True, sw: Sweep | None = None) -> list[str]:
+                 figures: bool = True, sw: Sweep | None = None, meshes=None) -> list[str]:
     """Write report.md and, unless ``figures`` is False, the PNG figures into ``folder``; returns
-    the relative names written. The figures are rendered here (matplotlib is imported only then)."""
+    the relative names written. The figures are rendered here (matplotlib is imported only then);
+    ``meshes``: the build's tube meshes (design frame), which the parts picture may draw."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     sw = sweep(resolved) if sw is None else sw
@@ -288,7 +289,7 @@ def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequenc
         from cppr_fab.report.parts import FIGURE, figure_parts
 
         figs = plots.all_figures(resolved, sw)
-        (folder / FIGURE).write_bytes(figure_parts(resolved.design))
+        (folder / FIGURE).write_bytes(figure_parts(resolved.design, meshes))
     for fname, data in figs.items():
         (folder / fname).write_bytes(data)
     parts = "fig_parts.png" if figures else None

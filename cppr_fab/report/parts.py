@@ -6,13 +6,14 @@ the top and bottom silhouettes and the centreline ridges (outer tube, plane x = 
 viewer. Plot axes: horizontal = tube axis z, depth = y, up = x (the notch direction), all in the
 design frame, mm, with equal scales.
 
-The pictures are drawn from meshes built again at a coarse chord error (:data:`PICTURE_CHORD_WALLS`
-of the thinnest wall instead of the print files' fine one): the same notches, cuts and ridges
-with a few thousand triangles instead of tens of thousands, which keeps the render to a fraction
-of a second. The view is orthographic: faces turned toward the viewer, painted far to near, shaded flat by
-a fixed light (Lambert, with an ambient floor), on a 2-D matplotlib axes with equal scales (the
-3-D axes cannot give a 20:1 part the figure's width). Bytes are
-deterministic as the report figures are (:mod:`cppr_fab.report.figures`).
+The pictures are drawn from the print meshes themselves while they are small enough
+(:data:`PICTURE_MAX_TRIANGLES`), else from meshes built again at a coarse chord error
+(:data:`PICTURE_CHORD_WALLS` of the thinnest wall instead of the print files' fine one): the same
+notches, cuts and ridges with a few thousand triangles, which keeps the render to a fraction of a
+second. The view is orthographic: faces turned toward the viewer, painted far to near, shaded flat
+by a fixed light (Lambert, with an ambient floor), on a 2-D matplotlib axes with equal scales (the
+3-D axes cannot give a 20:1 part the figure's width). Bytes are deterministic as the report
+figures are (:mod:`cppr_fab.report.figures`).
 """
 
 from __future__ import annotations
@@ -24,12 +25,16 @@ import numpy as np
 from cppr_fab.model.values import Design
 from cppr_fab.report import figures as plots
 
-__all__ = ["FIGURE", "PICTURE_CHORD_WALLS", "figure_parts", "picture_meshes", "project", "shade"]
+__all__ = ["FIGURE", "PICTURE_CHORD_WALLS", "PICTURE_MAX_TRIANGLES", "figure_parts", "picture_meshes", "project",
+           "shade"]
 
 FIGURE = "fig_parts.png"
 #: Chord error of the picture meshes as a share of the thinnest wall: below the meshes' own
 #: chord_mm < wall/4 rule, and coarse enough for a picture (a 10 mm tube gets ~11 facets).
 PICTURE_CHORD_WALLS = 0.2
+#: Most triangles (both tubes) the picture draws from the print meshes as they are: ~2.5 µs each
+#: to project and draw, so at most ~0.3 s.
+PICTURE_MAX_TRIANGLES = 120_000
 #: The viewer's direction, plot coordinates (tube axis, depth y, up x): from the −y side, 20°
 #: above and 15° toward the tip, so the cut faces and the ridges' ends show.
 _EYE = np.array([np.sin(np.radians(15)) * np.cos(np.radians(20)), -np.cos(np.radians(15)) * np.cos(np.radians(20)),
@@ -40,8 +45,18 @@ _COLOURS = {"outer": np.array([0.35, 0.62, 0.95]), "inner": np.array([1.0, 0.68,
 _SIZE = (13.0, 6.0)
 
 
-def picture_meshes(design: Design):
-    """Both tubes at the picture's coarse chord error (design frame, mm)."""
+def picture_meshes(design: Design, built=None):
+    """The meshes the picture draws, both tubes in the design frame (mm).
+
+    ``built``: the print meshes the build already made (anything with ``outer``/``inner`` meshes).
+    While they have at most :data:`PICTURE_MAX_TRIANGLES` triangles together they are drawn
+    themselves (the picture is then of the very triangles in the print files); otherwise, or with
+    ``built`` None, both tubes are built again at the coarse chord error of
+    :data:`PICTURE_CHORD_WALLS`. Drawing 82 000 triangles costs less than rebuilding a robot
+    segment's 204 transmission cuts a second time; a 500-notch tube's million does not.
+    """
+    if built is not None and len(built.outer.faces) + len(built.inner.faces) <= PICTURE_MAX_TRIANGLES:
+        return built
     from cppr_fab.fabrication.meshes import build_meshes
 
     chord = PICTURE_CHORD_WALLS * min(design.outer.wall, design.inner.wall)
@@ -83,7 +98,8 @@ def project(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _panel(ax, parts, title: str, xlim, ylim) -> None:
-    from matplotlib.collections import PolyCollection
+    from matplotlib.collections import TriMesh
+    from matplotlib.tri import Triangulation
 
     tris, cols = [], []
     for name, mesh in parts:
@@ -92,8 +108,17 @@ def _panel(ax, parts, title: str, xlim, ylim) -> None:
         cols.append(shade(t, _COLOURS[name]))
     tri, col = np.concatenate(tris), np.concatenate(cols)
     screen, order, _ = project(tri)
-    # a hairline edge in the face colour closes the anti-aliasing seams between triangles
-    ax.add_collection(PolyCollection(screen, facecolors=col[order], edgecolors=col[order], linewidths=0.3))
+    # One Gouraud-triangle artist, each triangle's three corners in its own flat colour: Agg draws
+    # them in one call, in order (far to near), each dilated by half a pixel so no anti-aliasing
+    # seam shows between neighbours. A PolyCollection of the same faces made one Path per triangle
+    # and took 2.5x as long on a robot segment's 38 000 faces.
+    k = len(screen)
+    xy = screen.reshape(-1, 2)
+    rgba = np.ones((3 * k, 4))
+    rgba[:, :3] = np.repeat(col[order], 3, axis=0)
+    faces = TriMesh(Triangulation(xy[:, 0], xy[:, 1], np.arange(3 * k).reshape(k, 3)))
+    faces.set_facecolor(rgba)
+    ax.add_collection(faces, autolim=False)  # the limits are set below, for all panels alike
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")
@@ -104,14 +129,14 @@ def _panel(ax, parts, title: str, xlim, ylim) -> None:
 def figure_parts(design: Design, meshes=None) -> bytes:
     """PNG of the outer tube, the inner tube and the assembly (see the module docstring).
 
-    ``meshes``: both tubes in the design frame (anything with ``outer``/``inner`` meshes having
-    ``vertices`` and ``faces``); by default :func:`picture_meshes`.
+    ``meshes``: the built tubes in the design frame (anything with ``outer``/``inner`` meshes having
+    ``vertices`` and ``faces``), drawn as :func:`picture_meshes` decides; None builds them.
     """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    meshes = picture_meshes(design) if meshes is None else meshes
+    meshes = picture_meshes(design, meshes)
     every = np.concatenate([_plot_coords(np.asarray(m.vertices, dtype=np.float64)[np.asarray(m.faces)])
                             for m in (meshes.outer, meshes.inner)])
     screen, _, _ = project(every)

@@ -19,6 +19,7 @@ from cppr_fab.model.workspace import Workspace
 DPI = 100
 _RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
        "grid.alpha": 0.3, "path.simplify": False, "savefig.facecolor": "white", "figure.facecolor": "white"}
+_DOT_3D, _DOT_2D = (1.0 + 1.0) ** 2, (0.5 ** 0.5 + 1.0) ** 2  # marker areas, pt²
 _POSE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e")
 
 
@@ -63,7 +64,10 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
         t, d = w.tips, w.directions
         colour = np.degrees(np.arccos(np.clip(d[:, 2], -1, 1)))
         ax = fig.add_subplot(1, 4, 1, projection="3d")
-        sc = ax.scatter(t[:, 0], t[:, 1], t[:, 2], c=colour, s=1.0, cmap="viridis", depthshade=False)
+        # dots without an edge stroke, sized as the dots with the default 1 pt edge looked
+        # ((√s + 1 pt)²): stroking every one of the 4 × 8 192 dots doubled their render time
+        sc = ax.scatter(t[:, 0], t[:, 1], t[:, 2], c=colour, s=_DOT_3D, linewidths=0, cmap="viridis",
+                        depthshade=False)
         k = slice(None, None, max(1, len(t) // 150))
         L = 0.08 * float(np.ptp(t[:, 2]) + np.ptp(t[:, 0]))
         ax.quiver(t[k, 0], t[k, 1], t[k, 2], d[k, 0], d[k, 1], d[k, 2], length=L, color="0.3", linewidth=0.4)
@@ -73,7 +77,7 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
         ax.set_title(f"workspace: {len(t)} tip points")
         for i, (a, b, name) in enumerate(((0, 2, "x–z"), (1, 2, "y–z"), (0, 1, "x–y (top)"))):
             axs = fig.add_subplot(1, 4, i + 2)
-            axs.scatter(t[:, a], t[:, b], c=colour, s=0.5, cmap="viridis")
+            axs.scatter(t[:, a], t[:, b], c=colour, s=_DOT_2D, linewidths=0, cmap="viridis")
             axs.set_xlabel("xyz"[a] + " mm")
             axs.set_ylabel("xyz"[b] + " mm")
             axs.set_title(f"side view {name}" if i < 2 else name)
