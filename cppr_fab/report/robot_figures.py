@@ -8,15 +8,14 @@ the same design gives the same files. Data comes from :mod:`cppr_fab.model.works
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 from cppr_fab.model import kinematics as kin
 from cppr_fab.model.robot import ResolvedRobot
 from cppr_fab.model.workspace import Workspace
+from cppr_fab.report import figures as plots
 
-DPI = 100
+DPI = plots.DPI
 _RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
        "grid.alpha": 0.3, "path.simplify": False, "savefig.facecolor": "white", "figure.facecolor": "white"}
 _DOT_3D, _DOT_2D = (1.0 + 1.0) ** 2, (0.5 ** 0.5 + 1.0) ** 2  # marker areas, pt²
@@ -36,12 +35,6 @@ def poses(rr: ResolvedRobot) -> kin.Joints:
     q[4] = hi
     th[4, 1:] = np.pi / 2
     return kin.joints(0.0, q, th)
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
-    return buf.getvalue()
 
 
 def _equal(ax, pts: np.ndarray, dims: tuple[int, int]) -> None:
@@ -84,7 +77,7 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
             _equal(axs, t, (a, b))
         fig.colorbar(sc, ax=fig.axes[-1], label="tip angle from base z, deg")
         fig.subplots_adjust(left=0.03, right=0.97, wspace=0.35)
-        return _png(fig)
+        return plots._png(fig)
 
 
 def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
@@ -122,4 +115,4 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
             _equal(v, allp, (a, b))
         fig.legend(loc="lower center", ncol=2, fontsize=7, frameon=False)
         fig.subplots_adjust(left=0.03, right=0.98, bottom=0.22, wspace=0.3)
-        return _png(fig)
+        return plots._png(fig)
