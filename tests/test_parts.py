@@ -2,7 +2,8 @@
 
 The projection is checked on a unit cube, whose orthographic silhouette area from a view e is
 |e_x| + |e_y| + |e_z| (each visible face projects to its area times |n · e|); the picture's bytes
-are deterministic; the print section shows what report.json says, with the filament mass from
+are deterministic; the painting order is held, point by point, to the front-most face by exact
+depth; the print section shows what report.json says, with the filament mass from
 the built-in density.
 """
 
@@ -99,6 +100,66 @@ def test_picture_draws_the_print_meshes_while_small_and_rebuilds_big_ones(monkey
     assert parts.figure_parts(d, fine) == parts.figure_parts(d, coarse)  # over the bound: the same picture
     monkeypatch.setattr(parts, "PICTURE_MAX_TRIANGLES", total)
     assert parts.figure_parts(d, fine) != parts.figure_parts(d, coarse)  # the print meshes' own picture
+
+
+def _hits(screen: np.ndarray, pts: np.ndarray, depth: np.ndarray | None = None):
+    """For each point, the index (into ``screen``) of the triangle covering it that is front-most
+    by exact depth at the point (``depth``: per-vertex depths), or painted last (None); −1: none."""
+    best = np.full(len(pts), -np.inf)
+    who = np.full(len(pts), -1)
+    for k in range(0, len(screen), 2000):
+        a, b, c = screen[k:k + 2000, 0], screen[k:k + 2000, 1], screen[k:k + 2000, 2]
+        v0, v1 = b - a, c - a
+        den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+        ok = np.abs(den) > 1e-15
+        den = np.where(ok, den, 1.0)[None]
+        p = pts[:, None, :] - a[None]
+        l1 = (p[..., 0] * v1[None, :, 1] - p[..., 1] * v1[None, :, 0]) / den
+        l2 = (v0[None, :, 0] * p[..., 1] - v0[None, :, 1] * p[..., 0]) / den
+        inside = (l1 >= 0) & (l2 >= 0) & (l1 + l2 <= 1) & ok[None]
+        if depth is None:  # painter: the last triangle drawn over the point wins
+            last = inside.shape[1] - 1 - inside[:, ::-1].argmax(axis=1)
+            hit = inside.any(axis=1)
+            who[hit] = k + last[hit]
+            continue
+        d = depth[k:k + 2000]
+        z = d[None, :, 0] + l1 * (d[None, :, 1] - d[None, :, 0]) + l2 * (d[None, :, 2] - d[None, :, 0])
+        z = np.where(inside, z, -np.inf)
+        j = z.argmax(axis=1)
+        zj = z[np.arange(len(pts)), j]
+        nearer = zj > best
+        best[nearer], who[nearer] = zj[nearer], k + j[nearer]
+    return who
+
+
+@pytest.mark.parametrize("name", ["table1_nitinol", "design5_hexagon_retroflexion"])
+def test_painting_order_shows_the_front_most_face(name):
+    """At 3 000 random points of the assembly picture (the print meshes, whose booleans leave long
+    slivers), the face painted last is the one nearest the viewer by exact depth at that point
+    (barycentric, computed here independently of the painter). Tube: always; face: all but 0.5 %
+    (within one tube half the order is by mean depth, exact only for faces that do not interleave).
+    Mean depth alone gets the tube wrong at some points, so the test can tell."""
+    from cppr_fab.fabrication.meshes import build_meshes
+
+    d = resolve(load_design(ROOT / "templates" / f"{name}.json")).design
+    m = build_meshes(d)
+    tris = [parts._plot_coords(np.asarray(x.vertices)[np.asarray(x.faces)]) for x in (m.outer, m.inner)]
+    tube = np.concatenate([np.zeros(len(tris[0]), int), np.ones(len(tris[1]), int)])
+    every = np.concatenate(tris)
+    screen, order, _ = parts.project(every, parts.nested_layers(tris))
+    e = parts._EYE / np.linalg.norm(parts._EYE)
+    flat = screen.reshape(-1, 2)
+    lo, hi = flat.min(axis=0), flat.max(axis=0)
+    pts = lo + (hi - lo) * np.random.default_rng(1).random((3000, 2))
+    truth = _hits(screen, pts, every[order] @ e)
+    covered = truth >= 0
+    assert covered.sum() > 500
+    painted = _hits(screen, pts)
+    assert np.array_equal(tube[order[painted[covered]]], tube[order[truth[covered]]])
+    assert (painted[covered] != truth[covered]).sum() <= 0.005 * covered.sum()
+    s_old, o_old, _ = parts.project(every)  # mean depth only
+    old = _hits(s_old, pts)
+    assert (tube[o_old[old[covered]]] != tube[order[truth[covered]]]).sum() > 0
 
 
 def test_filament_figures():

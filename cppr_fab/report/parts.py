@@ -10,7 +10,8 @@ The pictures are drawn from the print meshes themselves while they are small eno
 (:data:`PICTURE_MAX_TRIANGLES`), else from meshes built again at a coarse chord error
 (:data:`PICTURE_CHORD_WALLS` of the thinnest wall instead of the print files' fine one): the same
 notches, cuts and ridges with a few thousand triangles, which keeps the render to a fraction of a
-second. The view is orthographic: faces turned toward the viewer, painted far to near, shaded flat
+second. The view is orthographic: faces turned toward the viewer, painted far to near (the tubes'
+far halves outside in, then their near halves inside out, :func:`nested_layers`), shaded flat
 by a fixed light (Lambert, with an ambient floor), on a 2-D matplotlib axes with equal scales (the
 3-D axes cannot give a 20:1 part the figure's width). Bytes are deterministic as the report
 figures are (:mod:`cppr_fab.report.figures`).
@@ -25,8 +26,8 @@ import numpy as np
 from cppr_fab.model.values import Design
 from cppr_fab.report import figures as plots
 
-__all__ = ["FIGURE", "PICTURE_CHORD_WALLS", "PICTURE_MAX_TRIANGLES", "figure_parts", "picture_meshes", "project",
-           "shade"]
+__all__ = ["FIGURE", "PICTURE_CHORD_WALLS", "PICTURE_MAX_TRIANGLES", "figure_parts", "nested_layers",
+           "picture_meshes", "project", "shade"]
 
 FIGURE = "fig_parts.png"
 #: Chord error of the picture meshes as a share of the thinnest wall: below the meshes' own
@@ -78,23 +79,52 @@ def _plot_coords(v: np.ndarray) -> np.ndarray:
     return v[..., [2, 1, 0]]
 
 
-def project(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _unit_eye() -> np.ndarray:
+    return _EYE / np.linalg.norm(_EYE)
+
+
+def nested_layers(parts: list[np.ndarray]) -> np.ndarray:
+    """Painting layer of each triangle of concentric tubes, plot coordinates, outermost tube first.
+
+    The plane through the tube axis (plot x, at y = up = 0) square to the view splits every ray:
+    along a ray toward the viewer the distance in front of that plane only grows, so a face wholly
+    in front of it is nearer than one behind it wherever both cover a pixel. In front, the ray
+    also nears the axis, so an outer tube's material (r ≥ its bore) comes before an inner one's; behind,
+    the reverse. For k tubes the layers are therefore the far halves outermost to innermost
+    (0 … k−1), then the near halves innermost to outermost (k … 2k−1): exact whatever a triangle's
+    length, where a mean depth misorders the long slivers of a boolean's output. A face is put on
+    the side of its centroid.
+    """
+    e = _unit_eye().copy()
+    e[0] = 0.0  # the axial part moves along the axis, not toward it
+    k = len(parts)
+    layers = []
+    for i, t in enumerate(parts):
+        near = t.mean(axis=1) @ e > 0
+        layers.append(np.where(near, 2 * k - 1 - i, i))
+    return np.concatenate(layers) if layers else np.zeros(0, dtype=int)
+
+
+def project(triangles: np.ndarray,
+            layers: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthographic view of plot-coordinate triangles (m, 3, 3) from :data:`_EYE`.
 
     Returns the screen triangles (k, 3, 2) of the faces turned toward the viewer (a closed mesh's
-    back faces are hidden behind its front ones), far to near for painting, and those faces'
-    indices into ``triangles`` and depths.
+    back faces are hidden behind its front ones), in painting order, and those faces' indices into
+    ``triangles`` and depths. The order is far to near by mean depth, within each of the
+    ``layers`` (one integer per triangle, painted in increasing order; e.g. :func:`nested_layers`).
     """
-    e = _EYE / np.linalg.norm(_EYE)
+    e = _unit_eye()
     right = np.cross([0.0, 0.0, 1.0], e)
     right /= np.linalg.norm(right)
     up = np.cross(e, right)
     n = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
     front = np.flatnonzero(n @ e > 0)
     depth = (triangles[front] @ e).mean(axis=1)
-    order = front[np.argsort(depth, kind="stable")]
+    rank = np.lexsort((depth, np.zeros(len(front)) if layers is None else layers[front]))
+    order = front[rank]
     screen = np.stack([triangles[order] @ right, triangles[order] @ up], axis=-1)
-    return screen, order, np.sort(depth, kind="stable")
+    return screen, order, depth[rank]
 
 
 def _panel(ax, parts, title: str, xlim, ylim) -> None:
@@ -107,7 +137,7 @@ def _panel(ax, parts, title: str, xlim, ylim) -> None:
         tris.append(t)
         cols.append(shade(t, _COLOURS[name]))
     tri, col = np.concatenate(tris), np.concatenate(cols)
-    screen, order, _ = project(tri)
+    screen, order, _ = project(tri, nested_layers(tris))  # parts are listed outermost first
     # One Gouraud-triangle artist, each triangle's three corners in its own flat colour: Agg draws
     # them in one call, in order (far to near), each dilated by half a pixel so no anti-aliasing
     # seam shows between neighbours. A PolyCollection of the same faces made one Path per triangle
