@@ -49,8 +49,9 @@ def _contents(folder: pathlib.Path) -> dict[str, bytes]:
 
 @pytest.mark.parametrize("design,rel,how,shown", [
     (TABLE1, "inner.stl", "full disk", "inner.stl"),  # through StagingFolder.write
-    (TABLE1, "report.md", "refused", "report.md"),  # the report writer writes into the folder itself
-    (TABLE1, "report.md", "full disk", ""),  # no file name from the OS nor from that writer: the folder
+    (TABLE1, "report.md", "refused", "report.md"),  # the report writer, through the same write
+    (TABLE1, "report.md", "full disk", "report.md"),  # no file name from the OS: the write names it
+    (TABLE1, "fig_parts.png", "full disk", "fig_parts.png"),  # a figure (built with figures)
     (ROBOT, f"{SEG1}/outer.stl", "full disk", f"{SEG1}/outer.stl"),  # a segment's PlainFolder.write
     (ROBOT, f"{SEG1}/outer.stl", "refused", f"{SEG1}/outer.stl"),
     (ROBOT, f"{SEG1}/report.md", "refused", f"{SEG1}/report.md"),
@@ -60,7 +61,8 @@ def test_an_unwritable_file_is_named_under_the_output_folder_and_the_earlier_out
         design, rel, how, shown, tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
     name = design.stem
-    args = ["build", str(design), "-q", "--no-figures", "-o", str(out)]
+    figures = [] if rel.endswith(".png") else ["--no-figures"]
+    args = ["build", str(design), "-q", *figures, "-o", str(out)]
     assert main(args) == 0
     dest = out / name
     link, before = os.readlink(dest), _contents(dest)
@@ -71,7 +73,7 @@ def test_an_unwritable_file_is_named_under_the_output_folder_and_the_earlier_out
     assert main(args) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     reason = FULL_DISK if how == "full disk" else REFUSED
-    expected = dest / shown if shown else dest
+    expected = dest / shown
     assert err.strip() == f"cppr-fab: {reason}: {expected}", err
     assert f".{name}@" not in err and "Traceback" not in err
     monkeypatch.undo()

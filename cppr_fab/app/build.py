@@ -234,7 +234,8 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         progress("writing the report")
         from cppr_fab.report.markdown import write_report
 
-        files += write_report(stage.path, resolved, report, results, figures=figures, sw=sw, meshes=meshes)
+        files += write_report(stage.path, resolved, report, results, figures=figures, sw=sw, meshes=meshes,
+                              write=stage.write)
         report["files"] = sorted(files + ["report.json"])
         text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from cppr_fab.model import mechanics as mech
 from cppr_fab.checks import RULES, STATUSES, Check, Sweep, exit_status, q_range_to_json, sweep, utilisation
@@ -275,12 +275,20 @@ def _outside_range(q: float, qr: dict) -> str:
 
 
 def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequence[Check],
-                 figures: bool = True, sw: Sweep | None = None, meshes=None) -> list[str]:
+                 figures: bool = True, sw: Sweep | None = None, meshes=None,
+                 write: Callable[[str, bytes], object] | None = None) -> list[str]:
     """Write report.md and, unless ``figures`` is False, the PNG figures into ``folder``; returns
     the relative names written. The figures are rendered here (matplotlib is imported only then);
-    ``meshes``: the build's tube meshes (design frame), which the parts picture may draw."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    ``meshes``: the build's tube meshes (design frame), which the parts picture may draw.
+    ``write(name, data)``: how a file is written (a build's staging folder, which names the file
+    the user asked for on an error); by default straight into ``folder``."""
+    if write is None:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+
+        def write(name: str, data: bytes) -> None:
+            (folder / name).write_bytes(data)
+
     sw = sweep(resolved) if sw is None else sw
     figs: dict[str, bytes] = {}
     if figures:
@@ -289,10 +297,10 @@ def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequenc
         from cppr_fab.report.parts import FIGURE, figure_parts
 
         figs = plots.all_figures(resolved, sw)
-        (folder / FIGURE).write_bytes(figure_parts(resolved.design, meshes))
+        write(FIGURE, figure_parts(resolved.design, meshes))
     for fname, data in figs.items():
-        (folder / fname).write_bytes(data)
+        write(fname, data)
     parts = "fig_parts.png" if figures else None
     text = report_markdown(resolved, report, checks, list(figs), sw, parts=parts)
-    (folder / "report.md").write_bytes(text.encode("utf-8"))
+    write("report.md", text.encode("utf-8"))
     return ["report.md", *figs, *([parts] if parts else [])]
