@@ -88,6 +88,7 @@ def test_a_bad_fea_notch_list_exits_2_before_any_mesh_is_built(notches, monkeypa
     assert code == 2
     err = capsys.readouterr().err
     assert "--fea-notches: " in err and "1..2 or 'all'" in err and repr(notches) in err, err
+    assert err.startswith("cppr-fab: invalid option: ") and "invalid design" not in err, err
     assert "Traceback" not in err
     assert not (tmp_path / "out").exists()
 
@@ -99,14 +100,14 @@ def test_build_refuses_a_bad_notch_list_of_a_designed_target_before_any_mesh(not
     from cppr_fab.app.build import build
     from cppr_fab.app.design_file import load_design
     from cppr_fab.model.design import resolve
-    from cppr_fab.model.errors import DesignError
+    from cppr_fab.model.errors import OptionError
 
     design = load_design(ROOT / "templates" / "design1_square_base_first.json")
     assert design.notches is None  # a target: designed by build
     n = resolve(design).design.notches.n  # independently: the designed notch count
     assert n == 10
     _no_meshes(monkeypatch)
-    with pytest.raises(DesignError) as e:
+    with pytest.raises(OptionError) as e:
         build(design, tmp_path / "out", figures=False, fea=notches)
     (problem,) = e.value.problems
     assert problem.field == "--fea-notches" and f"1..{n} or 'all'" in problem.message

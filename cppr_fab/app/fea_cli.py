@@ -49,14 +49,14 @@ def notch_indices(spec: str | None, n: int, benchmark: int) -> list[int]:
 
 def build_notches(resolved, spec: str) -> list[int]:
     """The 0-based notches ``build --fea`` solves: ``spec`` is "benchmark", "all" or a 1-based
-    list. Raises DesignError naming ``--fea-notches``; called as soon as the design is resolved
+    list. Raises OptionError naming ``--fea-notches``; called as soon as the design is resolved
     (the notch count is known only then), before any mesh is built or file written."""
-    from cppr_fab.model.errors import DesignError, Problem
+    from cppr_fab.model.errors import OptionError, Problem
 
     try:
         return notch_indices(None if spec == "benchmark" else spec, resolved.design.notches.n, resolved.benchmark)
     except ValueError as e:
-        raise DesignError(Problem("--fea-notches", str(e))) from None
+        raise OptionError(Problem("--fea-notches", str(e))) from None
 
 
 def add_build_options(b) -> None:

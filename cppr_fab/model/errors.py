@@ -39,6 +39,13 @@ class DesignError(Exception):
         return "\n".join(lines)
 
 
+class OptionError(DesignError):
+    """A command-line option is invalid for this design (e.g. a notch list past its notch count):
+    reported and exited on as a design problem, but named as the option it is."""
+
+    kind = "invalid option"
+
+
 class InfeasibleDesign(DesignError):
     """The design is well-formed but cannot be realised (strain, self-contact, fit, geometry)."""
 
