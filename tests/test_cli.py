@@ -161,3 +161,29 @@ def test_quiet_build_prints_only_failures_and_the_folder(tmp_path, capsys):
     assert any(ln.startswith("[1/6]") for ln in err2)
     counts = _summary_counts(err2[-1].removeprefix("checks: "))
     assert counts["fail"] == len(err)
+
+
+@pytest.mark.parametrize("argv,paused", [
+    (["check", str(ROOT / "templates" / "table1_nitinol.json")], True),
+    (["build", str(ROOT / "templates" / "table1_nitinol.json"), "--no-figures", "-q"], True),
+    (["build", str(ROOT / "templates" / "table1_nitinol.json"), "--fea", "-q"], False),
+    (["fea", str(ROOT / "templates" / "table1_nitinol.json")], False),
+])
+def test_the_cyclic_collector_is_paused_for_a_command_and_restored(argv, paused, monkeypatch, tmp_path):
+    """Paused while a bounded command runs, kept for the finite-element solves, and as it was after
+    (on or off), whatever the command returns."""
+    import gc
+
+    from cppr_fab.app import cli
+
+    seen = []
+    monkeypatch.setitem(cli.COMMANDS, argv[0], lambda args: seen.append(gc.isenabled()) or 0)
+    assert gc.isenabled()
+    assert cli.main(argv + (["-o", str(tmp_path)] if argv[0] == "build" else [])) == 0
+    assert seen == [not paused] and gc.isenabled()
+    gc.disable()
+    try:
+        cli.main(argv + (["-o", str(tmp_path)] if argv[0] == "build" else []))
+        assert seen[-1] is False and not gc.isenabled()  # a caller's choice is left alone
+    finally:
+        gc.enable()

@@ -9,6 +9,8 @@ Exit codes: see :mod:`cppr_fab.app.exits`.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import json
 import os
 import sys
@@ -400,17 +402,42 @@ def cmd_compare(args) -> int:
     return EXIT_OK
 
 
+COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
+            "ik": cmd_ik, "compare": cmd_compare}
 
 
-COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check, "ik": cmd_ik,
-            "compare": cmd_compare}
+@contextlib.contextmanager
+def cyclic_gc_paused(paused: bool):
+    """Python's cyclic garbage collector off while ``paused`` (restored after, as it was).
+
+    A command imports scipy, trimesh, ezdxf and matplotlib, and draws figures of thousands of
+    artists: the collector's full passes scan every one of those objects again, 0.07 s of Table I's
+    0.9 s ``build --no-figures`` and 0.14 s of the radial S-curve's 1.9 s ``build`` (measured with
+    ``gc.callbacks``); without them those processes took 8 % and 12 % less wall time (the robot 4 %). What it would have freed, mostly
+    the figures' reference cycles, is 15–30 MB (sec5 robot: 275 → 307 MB peak), returned when
+    the command ends. Plain reference counting still frees everything else (arrays, meshes).
+    """
+    was = gc.isenabled()
+    if paused:
+        gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one command; its exit status (module docstring). Never raises for the user's input."""
+    """Run one command; its exit status (module docstring). Never raises for the user's input.
+
+    The cyclic garbage collector is paused (:func:`cyclic_gc_paused`) except for the
+    finite-element solves (``fea``, ``build --fea``): minutes long and bounded by memory, they
+    keep it."""
     argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
     args = _parser().parse_args(argv)
-    return outcome(args, _command)
+    solves_fea = args.command == "fea" or bool(getattr(args, "fea", False))
+    with cyclic_gc_paused(not solves_fea):
+        return outcome(args, _command)
 
 
 def _command(args) -> int:
