@@ -187,3 +187,20 @@ def test_the_cyclic_collector_is_paused_for_a_command_and_restored(argv, paused,
         assert seen[-1] is False and not gc.isenabled()  # a caller's choice is left alone
     finally:
         gc.enable()
+
+
+def test_a_command_before_exit_freezes_what_it_allocated_instead_of_collecting_it(monkeypatch, tmp_path):
+    """The executable's last command leaves its objects to the exit (gc.freeze), so turning the
+    collector back on does not first scan them all; a library caller's command does not freeze."""
+    import gc
+
+    from cppr_fab.app import cli
+
+    monkeypatch.setitem(cli.COMMANDS, "check", lambda args: [[] for _ in range(1000)] and 0)
+    argv = ["check", str(TABLE1)]
+    gc.unfreeze()
+    try:
+        assert cli.main(argv) == 0 and gc.get_freeze_count() == 0
+        assert cli.main(argv, then_exit=True) == 0 and gc.get_freeze_count() > 0 and gc.isenabled()
+    finally:
+        gc.unfreeze()

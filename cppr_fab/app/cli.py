@@ -407,15 +407,20 @@ COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate"
 
 
 @contextlib.contextmanager
-def cyclic_gc_paused(paused: bool):
-    """Python's cyclic garbage collector off while ``paused`` (restored after, as it was).
+def cyclic_gc_paused(paused: bool, then_exit: bool = False):
+    """Python's cyclic garbage collector off while ``paused``, then as it was.
 
     A command imports scipy, trimesh, ezdxf and matplotlib, and draws figures of thousands of
     artists: the collector's full passes scan every one of those objects again, 0.07 s of Table I's
     0.9 s ``build --no-figures`` and 0.14 s of the radial S-curve's 1.9 s ``build`` (measured with
-    ``gc.callbacks``); without them those processes took 8 % and 12 % less wall time (the robot 4 %). What it would have freed, mostly
-    the figures' reference cycles, is 15–30 MB (sec5 robot: 275 → 307 MB peak), returned when
-    the command ends. Plain reference counting still frees everything else (arrays, meshes).
+    ``gc.callbacks``). What it would have freed, mostly the figures' reference cycles, is 15–30 MB
+    (sec5 robot: 275 → 307 MB peak); plain reference counting still frees everything else (arrays,
+    meshes). Turned back on, it first collects all that the command allocated (~0.09 s after a
+    build): worth it in a long-lived caller (tests, a notebook), not in a process about to end, so
+    ``then_exit`` freezes those objects (``gc.freeze``) instead, and the exit frees them (the
+    interpreter's own last full pass then has nothing to scan either). Whole processes, interleaved
+    runs: the radial S-curve's ``build`` 1.92 → 1.65 s, Table I's ``build --no-figures`` 0.98 →
+    0.74 s, ``check`` and ``simulate`` of design 6 0.51 → 0.43 s and 0.48 → 0.40 s.
     """
     was = gc.isenabled()
     if paused:
@@ -423,20 +428,22 @@ def cyclic_gc_paused(paused: bool):
     try:
         yield
     finally:
+        if then_exit:
+            gc.freeze()
         if was:
             gc.enable()
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, then_exit: bool = False) -> int:
     """Run one command; its exit status (module docstring). Never raises for the user's input.
 
     The cyclic garbage collector is paused (:func:`cyclic_gc_paused`) except for the
     finite-element solves (``fea``, ``build --fea``): minutes long and bounded by memory, they
-    keep it."""
+    keep it. ``then_exit``: the process ends after this command (the executable, :func:`run`)."""
     argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
     args = _parser().parse_args(argv)
     solves_fea = args.command == "fea" or bool(getattr(args, "fea", False))
-    with cyclic_gc_paused(not solves_fea):
+    with cyclic_gc_paused(not solves_fea, then_exit):
         return outcome(args, _command)
 
 
@@ -461,7 +468,7 @@ def run() -> None:  # pragma: no cover - exercised through subprocesses
     # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
     # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    code = main()
+    code = main(then_exit=True)
     try:
         sys.stdout.flush()
     except OSError:  # already reported by main(): let the interpreter's own last flush find
