@@ -189,18 +189,28 @@ def test_the_cyclic_collector_is_paused_for_a_command_and_restored(argv, paused,
         gc.enable()
 
 
-def test_a_command_before_exit_freezes_what_it_allocated_instead_of_collecting_it(monkeypatch, tmp_path):
-    """The executable's last command leaves its objects to the exit (gc.freeze), so turning the
-    collector back on does not first scan them all; a library caller's command does not freeze."""
+def test_the_last_command_of_a_process_leaves_the_collector_off(monkeypatch):
+    """The executable's command (then_exit) does not turn the collector back on, which would first
+    scan all the command made; a library caller's command does."""
     import gc
 
     from cppr_fab.app import cli
 
-    monkeypatch.setitem(cli.COMMANDS, "check", lambda args: [[] for _ in range(1000)] and 0)
+    monkeypatch.setitem(cli.COMMANDS, "check", lambda args: 0)
     argv = ["check", str(TABLE1)]
-    gc.unfreeze()
     try:
-        assert cli.main(argv) == 0 and gc.get_freeze_count() == 0
-        assert cli.main(argv, then_exit=True) == 0 and gc.get_freeze_count() > 0 and gc.isenabled()
+        assert cli.main(argv) == 0 and gc.isenabled()
+        assert cli.main(argv, then_exit=True) == 0 and not gc.isenabled()
     finally:
-        gc.unfreeze()
+        gc.enable()
+
+
+@pytest.mark.parametrize("argv", [["build", str(TABLE1), "-q", "--no-figures"], ["check", str(TABLE1)]])
+def test_the_executable_exits_with_nothing_on_stderr(argv, tmp_path):
+    """A whole process with the collector off to the end: the interpreter's last pass still frees
+    every cycle, so manifold3d's bindings report no leaked objects (they did when the objects were
+    frozen instead)."""
+    extra = ["-o", str(tmp_path)] if argv[0] == "build" else []
+    proc = subprocess.run([sys.executable, "-m", "cppr_fab", *argv, *extra], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""

@@ -417,10 +417,10 @@ def cyclic_gc_paused(paused: bool, then_exit: bool = False):
     (sec5 robot: 275 → 307 MB peak); plain reference counting still frees everything else (arrays,
     meshes). Turned back on, it first collects all that the command allocated (~0.09 s after a
     build): worth it in a long-lived caller (tests, a notebook), not in a process about to end, so
-    ``then_exit`` freezes those objects (``gc.freeze``) instead, and the exit frees them (the
-    interpreter's own last full pass then has nothing to scan either). Whole processes, interleaved
-    runs: the radial S-curve's ``build`` 1.92 → 1.65 s, Table I's ``build --no-figures`` 0.98 →
-    0.74 s, ``check`` and ``simulate`` of design 6 0.51 → 0.43 s and 0.48 → 0.40 s.
+    with ``then_exit`` it stays off; the interpreter's own last pass at exit still frees every cycle
+    (freezing the objects instead would skip that pass too, but leaves manifold3d's nanobind types
+    unfreed, and nanobind prints a leak report on every exit). Whole processes, interleaved runs:
+    see :func:`run`.
     """
     was = gc.isenabled()
     if paused:
@@ -428,9 +428,7 @@ def cyclic_gc_paused(paused: bool, then_exit: bool = False):
     try:
         yield
     finally:
-        if then_exit:
-            gc.freeze()
-        if was:
+        if was and not then_exit:
             gc.enable()
 
 
@@ -439,7 +437,8 @@ def main(argv: list[str] | None = None, *, then_exit: bool = False) -> int:
 
     The cyclic garbage collector is paused (:func:`cyclic_gc_paused`) except for the
     finite-element solves (``fea``, ``build --fea``): minutes long and bounded by memory, they
-    keep it. ``then_exit``: the process ends after this command (the executable, :func:`run`)."""
+    keep it. ``then_exit``: the process ends after this command (the executable, :func:`run`): the
+    collector is left off."""
     argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
     args = _parser().parse_args(argv)
     solves_fea = args.command == "fea" or bool(getattr(args, "fea", False))
