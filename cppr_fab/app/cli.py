@@ -419,8 +419,9 @@ def cyclic_gc_paused(paused: bool, then_exit: bool = False):
     build): worth it in a long-lived caller (tests, a notebook), not in a process about to end, so
     with ``then_exit`` it stays off; the interpreter's own last pass at exit still frees every cycle
     (freezing the objects instead would skip that pass too, but leaves manifold3d's nanobind types
-    unfreed, and nanobind prints a leak report on every exit). Whole processes, interleaved runs:
-    see :func:`run`.
+    unfreed, and nanobind prints a leak report on every exit). Whole processes, interleaved runs
+    with and without the pause (medians of 7): the radial S-curve's ``build`` 2.06 → 1.91 s, Table
+    I's ``build --no-figures`` 0.93 → 0.87 s and ``check`` 0.50 → 0.45 s; the robot's build 1 %.
     """
     was = gc.isenabled()
     if paused:

@@ -33,8 +33,8 @@ FIGURE = "fig_parts.png"
 #: Chord error of the picture meshes as a share of the thinnest wall: below the meshes' own
 #: chord_mm < wall/4 rule, and coarse enough for a picture (a 10 mm tube gets ~11 facets).
 PICTURE_CHORD_WALLS = 0.2
-#: Most triangles (both tubes) the picture draws from the print meshes as they are: ~2.5 µs each
-#: to project and draw, so at most ~0.3 s.
+#: Most triangles (both tubes) the picture draws from the print meshes as they are: ~3 µs each
+#: to project and draw (82 000 in 0.24 s), so at most ~0.35 s.
 PICTURE_MAX_TRIANGLES = 120_000
 #: The viewer's direction, plot coordinates (tube axis, depth y, up x): from the −y side, 20°
 #: above and 15° toward the tip, so the cut faces and the ridges' ends show.
@@ -88,9 +88,9 @@ def nested_layers(parts: list[np.ndarray]) -> np.ndarray:
 
     The plane through the tube axis (plot x, at y = up = 0) square to the view splits every ray:
     along a ray toward the viewer the distance in front of that plane only grows, so a face wholly
-    in front of it is nearer than one behind it wherever both cover a pixel. In front, the ray
-    also nears the axis, so an outer tube's material (r ≥ its bore) comes before an inner one's; behind,
-    the reverse. For k tubes the layers are therefore the far halves outermost to innermost
+    in front of it is nearer than one behind it wherever both cover a pixel. In front of it the
+    distance from the axis grows toward the viewer too, so there an outer tube's material (r ≥ its
+    bore) is nearer than an inner one's; behind it, the reverse. For k tubes the layers are therefore the far halves outermost to innermost
     (0 … k−1), then the near halves innermost to outermost (k … 2k−1): exact whatever a triangle's
     length, where a mean depth misorders the long slivers of a boolean's output. A face is put on
     the side of its centroid.
