@@ -76,6 +76,32 @@ def test_nesting_is_validated_with_the_field():
     assert any(p.startswith("segments[1].outer_tube.od") and "nest" in p for p in _problems(d))
 
 
+@pytest.mark.parametrize("shape", ["square", "hexagon"])
+def test_a_robot_of_non_circular_tubes_is_refused_naming_the_section(shape, tmp_path, capsys):
+    """The transmission's section model (cut half-angle, moments, extreme fibre) is the circle's:
+    a square or hexagonal robot is refused at the file, not built with a circle's numbers."""
+    d = template("sec5_two_segment_nitinol")
+    d["section"] = shape
+    d["fabrication"] = {"method": "print", "cut": "flat"}
+    probs = _problems(d)
+    assert any(p.startswith("section:") and "circular tubes" in p and repr(shape) in p for p in probs), probs
+    f = tmp_path / "robot.json"
+    f.write_text(json.dumps(d))
+    assert main(["check", str(f)]) == 2
+    assert "section: a robot of more than one segment needs circular tubes" in capsys.readouterr().err
+    one = copy.deepcopy(d)
+    one["segments"] = one["segments"][:1]  # one segment: no transmission, any section
+    assert not any(p.startswith("section:") for p in _safe_problems(one))
+
+
+def _safe_problems(data) -> list[str]:
+    try:
+        parse_robot(data)
+    except DesignError as e:
+        return [str(p) for p in e.problems]
+    return []
+
+
 def test_segment_problems_name_the_segment():
     d = template("sec5_two_segment_nitinol")
     d["segments"][1]["outer_tube"]["wall"] = 2.0

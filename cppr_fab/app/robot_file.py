@@ -104,6 +104,11 @@ def parse_robot(data: Any) -> Robot:
         if "transmission" in seg and k == 0:
             problems.append(Problem("segments[0].transmission", "only segments after the first run through "
                                     "another segment's bending region"))
+    shapes = {d.outer.section.shape for d in designs[1:] if d is not None}
+    if shapes - {"circle"}:  # every segment after the first carries a transmission
+        problems.append(Problem("section", "a robot of more than one segment needs circular tubes: the "
+                                "transmission each later segment carries through an earlier one's bending region "
+                                "(pairs of opposite cuts) is modelled for circles only", data.get("section")))
     for k in range(1, len(designs)):
         a, b = designs[k - 1], designs[k]
         if a is None or b is None:
