@@ -104,11 +104,14 @@ def parse_robot(data: Any) -> Robot:
         if "transmission" in seg and k == 0:
             problems.append(Problem("segments[0].transmission", "only segments after the first run through "
                                     "another segment's bending region"))
-    shapes = {d.outer.section.shape for d in designs[1:] if d is not None}
-    if shapes - {"circle"}:  # every segment after the first carries a transmission
-        problems.append(Problem("section", "a robot of more than one segment needs circular tubes: the "
-                                "transmission each later segment carries through an earlier one's bending region "
-                                "(pairs of opposite cuts) is modelled for circles only", data.get("section")))
+    later = [d for d in designs[1:] if d is not None]  # every segment after the first carries a transmission
+    shapes = sorted({d.outer.section.shape for d in later} - {"circle"})
+    if shapes and any(d.fabrication.method == "laser" for d in later):
+        problems.append(Problem("fabrication.method", f"a laser-cut robot of more than one segment needs circular "
+                                f"tubes, not {' or '.join(shapes)}: the laser files lay each transmission cut out by "
+                                "the removed perimeter of a cut across flats, which a flat cut turned onto the "
+                                "section's corners (a hexagon's at 90°, a square's at 45°) is not; print it (\"method\": \"print\") or use \"section\": "
+                                "\"circle\"", later[0].fabrication.method))
     for k in range(1, len(designs)):
         a, b = designs[k - 1], designs[k]
         if a is None or b is None:

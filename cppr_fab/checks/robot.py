@@ -134,29 +134,17 @@ def _compression(rr: ResolvedRobot) -> list[Check]:
         st = mech.solve_q(s.pairs, list(s.q_range))
         for name, tube, g, tau in (("outer", s.design.outer, pat.g_outer, max(st.tau.max(), 0.0)),
                                       ("inner", s.design.inner, pat.g_inner, max(-st.tau.min(), 0.0))):
-            I_x, I_y = (float(v) for v in tx.symmetric_moments(tube, pat.cut, g))
-            I_min = min(I_x, I_y)
+            I_min, area = tx.notch_extremes(tube, pat.cut, g, pat.step)  # least over every orientation
             P_cr = math.pi**2 * tube.E * I_min / pat.h**2
             buck.append(result("C706", "pass" if tau <= P_cr else "fail", None, tau, P_cr,
                                f"segment {k + 1} {name} transmission notch (h = {fmt(pat.h)} mm): compression "
                                f"{fmt(tau)} N against Euler's π²EI_min/h² = {fmt(P_cr)} N", segment=k + 1, tube=name))
-            r1, r2 = tube.od / 2, tube.od / 2 - tube.wall
-            beta = float(tx.cut_half_angle(tube, pat.cut, g))
-            area = (math.pi - 2 * beta) * (r1**2 - r2**2) if pat.cut == "radial" else _flat_area(tube, g)
             sigma = tau / area  # the bending strain is C705's (a stress E·ε beyond the plateau is not linear)
             lim, src = compressive_limit(tube.material)
             stress.append(result("C707", "pass" if sigma <= lim else "fail", None, sigma, lim,
                                  f"segment {k + 1} {name} transmission: axial stress τ/A = {fmt(tau)} N / {fmt(area)} mm² "
                                  f"= {fmt(sigma)} N/mm² against the {src} {fmt(lim)} N/mm²", segment=k + 1, tube=name))
     return buck + stress
-
-
-def _flat_area(tube, g: float) -> float:
-    from cppr_fab.model.sections import notch_section, uncut_section
-
-    one = notch_section(tube.section, "flat", g)
-    full = uncut_section(tube.section)
-    return float(full.area - 2 * (full.area - one.area))
 
 
 def cross_checks(rr: ResolvedRobot, settings: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:

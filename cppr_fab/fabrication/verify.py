@@ -33,7 +33,10 @@ or θ) and segment area s(r) = r²(α − sin α)/2 ≤ r α · chord_mm,
     |c_T − c_E| = |∫ (p − c_E) d(μ_T − μ_E)| / A_T ≤ (R_r₁ B_r₁ + R_r₂ B_r₂) / A_T,
 
 with R_r the largest distance from c_E = (γ̄, 0) (own frame) to a point of those segments. The bound
-is 0 for square and hexagon tubes, whose outlines are exact. Float64 rounding in the booleans and the
+is 0 for square and hexagon tubes, whose outlines are exact; their transmission pairs are held to
+the pair section clipped at each pair's own angle
+(:func:`cppr_fab.model.transmission_polygons.pair_section`, the outline fixed and the cut strip
+turned, as the cutters are), so only the rounding allowance remains. Float64 rounding in the booleans and the
 sums adds :data:`ROUNDING` relative to A and to r₁ (the booleans work to ~1e-12 of the part's size;
 the builder's tests hold slices to the tessellated polygons at 1e-9).
 
@@ -61,6 +64,7 @@ from cppr_fab.fabrication.placement import notch_cuts, tube_span
 from cppr_fab.model.outline import circle_segments
 from cppr_fab.model.sections import notch_section, uncut_section
 from cppr_fab.model.transmission import symmetric_moments
+from cppr_fab.model.transmission_polygons import pair_section
 from cppr_fab.model.values import Design, TubeSection
 
 __all__ = ["ROUNDING", "Verification", "notch_planes", "slice_moments", "slice_second_moments", "slice_segments",
@@ -238,6 +242,19 @@ def _pair_bands(section: TubeSection, cut: str, g: float, chord_mm: float) -> li
     return out
 
 
+def _polygon_exact(sec: TubeSection, g: float, a: np.ndarray) -> dict:
+    """Square/hexagon pairs: area, first and second moments (design frame) of each plane's pair
+    section, clipped at its own angle (:func:`cppr_fab.model.transmission_polygons.pair_section`)."""
+    angles, which = np.unique(np.mod(a, 2 * np.pi), return_inverse=True)
+    rows = []
+    for ang in angles:
+        ps = pair_section(sec, g, float(ang))
+        J = ps.design_frame()
+        rows.append((ps.area, 0.0, 0.0, J[0, 0], J[1, 1], J[0, 1]))
+    table = np.asarray(rows, dtype=np.float64)[np.asarray(which).ravel()]
+    return dict(zip(("area", "x", "y", "xx", "yy", "xy"), table.T))
+
+
 def _verify_transmission(design: Design, which: str, mesh: trimesh.Trimesh) -> tuple[dict | None, list[str]]:
     """The transmission cuts' slices against the pair's exact section (module docstring)."""
     zs, cut_index, a = transmission_planes(design, which)
@@ -246,15 +263,20 @@ def _verify_transmission(design: Design, which: str, mesh: trimesh.Trimesh) -> t
     pat = design.extras["transmission"]
     tube = design.outer if which == "outer" else design.inner
     sec, g = tube.section, pat.g_outer if which == "outer" else pat.g_inner
-    full, one = uncut_section(sec), notch_section(sec, pat.cut, g)
-    area_e = float(full.area - 2 * (full.area - one.area))
-    i_across, i_along = (float(v) for v in symmetric_moments(tube, pat.cut, g))
-    c, s = np.cos(a), np.sin(a)
-    exact = {"area": np.full(len(zs), area_e), "x": np.zeros(len(zs)), "y": np.zeros(len(zs)),
-             "xx": i_across * c * c + i_along * s * s, "yy": i_across * s * s + i_along * c * c,
-             "xy": (i_across - i_along) * s * c}
+    full = uncut_section(sec)
+    if sec.shape == "circle":
+        one = notch_section(sec, pat.cut, g)
+        area_e = float(full.area - 2 * (full.area - one.area))
+        i_across, i_along = (float(v) for v in symmetric_moments(tube, pat.cut, g))
+        c, s = np.cos(a), np.sin(a)
+        exact = {"area": np.full(len(zs), area_e), "x": np.zeros(len(zs)), "y": np.zeros(len(zs)),
+                 "xx": i_across * c * c + i_along * s * s, "yy": i_across * s * s + i_along * c * c,
+                 "xy": (i_across - i_along) * s * c}
+        bands = _pair_bands(sec, pat.cut, g, design.chord_mm)
+    else:  # exact outlines: each angle's clipped polygon section, bound only float rounding
+        exact, bands = _polygon_exact(sec, g, a), [(0.0, 0.0)]
+        area_e = float(exact["area"].max())
     got = dict(zip(("area", "x", "y", "xx", "yy", "xy"), slice_second_moments(mesh, zs)))
-    bands = _pair_bands(sec, pat.cut, g, design.chord_mm)
     b1 = sum(r * b for r, b in bands)
     b2 = sum(r * r * b for r, b in bands)
     i_full = float(full.I)

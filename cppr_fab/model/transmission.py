@@ -22,6 +22,12 @@ fibre is e(ψ) = r₁ max_{φ kept} cos(φ − ψ).
 Series compliance (multisegment.md): over a pattern period the moment is the same at every notch and
 gap, so the effective stiffness is the harmonic mean EI_eff = L / Σ (ℓ_s / E I_s), and the local
 curvature of each part is κ_s = κ EI_eff / (E I_s), its strain κ_s e_s. Units: mm, N/mm², rad.
+
+Square and hexagonal tubes (flat cuts only) take the same series model with the kept section of
+each notch orientation computed exactly by polygon clipping
+(:mod:`cppr_fab.model.transmission_polygons`): its second-moment tensor gives I(ψ) = nᵀJn and its
+vertices the extreme fibre, per orientation (a hexagon's 0° and 90° notches differ: one is cut
+across flats, the other across corners), and the uncut gaps use the outline's own vertices.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cppr_fab.model import transmission_polygons as tp
 from cppr_fab.model.sections import notch_section, uncut_section
 from cppr_fab.model.values import Tube
 
@@ -156,6 +163,8 @@ class TubeResponse:
 def tube_response(tube: Tube, cut: str, g: float, h: float, gap: float, step: float,
                   psi: np.ndarray = DIRECTIONS) -> TubeResponse:
     """Effective stiffness and peak strain per curvature of one tube's pattern (module docstring)."""
+    if tube.section.shape != "circle":
+        return _polygon_response(tube, g, h, gap, step, psi)
     ori = orientations(step)  # (k,)
     beta = float(cut_half_angle(tube, cut, g))
     I_x, I_y = (float(v) for v in symmetric_moments(tube, cut, g))
@@ -170,6 +179,43 @@ def tube_response(tube: Tube, cut: str, g: float, h: float, gap: float, step: fl
     strain = np.maximum((EI_eff[:, None] / (E * I) * e_notch).max(axis=1),
                         EI_eff / (E * I_full) * tube.od / 2 if gap > 0 else 0.0)
     return TubeResponse(EI_eff=EI_eff, strain_per_kappa=strain)
+
+
+def pair_sections(tube: Tube, g: float, step: float) -> list[tp.PairSection]:
+    """A square or hexagonal tube's kept section at each distinct notch orientation (flat cuts of depth g, mm)."""
+    return [tp.pair_section(tube.section, g, float(a)) for a in orientations(step)]
+
+
+def _polygon_response(tube: Tube, g: float, h: float, gap: float, step: float, psi: np.ndarray) -> TubeResponse:
+    """:func:`tube_response` of a square or hexagonal tube: each orientation's exact pair section."""
+    pairs = pair_sections(tube, g, step)
+    rel = psi[:, None] - np.array([p.angle for p in pairs])[None, :]  # (ψ, k)
+    I = np.column_stack([p.moment(rel[:, j]) for j, p in enumerate(pairs)])
+    e_notch = np.column_stack([p.fibre(rel[:, j]) for j, p in enumerate(pairs)])
+    full = tp.uncut_pair(tube.section)
+    E, I_full = tube.E, full.moment(psi)
+    period = len(pairs) * (h + gap)
+    compliance = (h * np.sum(1.0 / (E * I), axis=1) + len(pairs) * gap / (E * I_full)) / period
+    EI_eff = 1.0 / compliance
+    strain = np.maximum((EI_eff[:, None] / (E * I) * e_notch).max(axis=1),
+                        EI_eff / (E * I_full) * full.fibre(psi) if gap > 0 else 0.0)
+    return TubeResponse(EI_eff=EI_eff, strain_per_kappa=strain)
+
+
+def notch_extremes(tube: Tube, cut: str, g: float, step: float) -> tuple[float, float]:
+    """(I_min, A_min): the least second moment over every bending direction and notch orientation
+    (mm⁴, Euler buckling of one notch) and the least kept area over the orientations (mm²)."""
+    if tube.section.shape == "circle":
+        I_x, I_y = (float(v) for v in symmetric_moments(tube, cut, g))
+        r1, r2 = tube.od / 2, tube.od / 2 - tube.wall
+        if cut == "radial":
+            area = (math.pi - 2 * float(cut_half_angle(tube, cut, g))) * (r1**2 - r2**2)
+        else:
+            full, one = uncut_section(tube.section), notch_section(tube.section, "flat", g)
+            area = float(full.area - 2 * (full.area - one.area))
+        return min(I_x, I_y), area
+    pairs = pair_sections(tube, g, step)
+    return (min(float(np.linalg.eigvalsh(p.J)[0]) for p in pairs), min(p.area for p in pairs))
 
 
 def stiffest(tube: Tube, cut: str, g: float, h: float, gap: float, step: float) -> float:
@@ -187,11 +233,19 @@ def design_cut(tube: Tube, cut: str, h: float, gap: float, step: float, kappa_ma
     diagonal bending direction both orientations are stiff, so the strain rises above the uncut
     κ r₁ for medium cuts and falls again as the bridges narrow), so from the stiffness cut deeper
     cuts are scanned (256 steps) for the first within the strain limit, then refined by Brent.
-    The deepest cut leaves bridges one wall thick (the design method's backbone rule). Raises
-    ValueError with the numbers when no cut meets both.
+    The deepest cut leaves bridges one wall thick (the design method's backbone rule): for circles
+    each bridge keeps an outer arc of one wall (β ≤ π/2 − wall/(2 r₁)); square and hexagonal tubes
+    (flat cuts, searched in g ∈ (0, e − wall/2], :func:`transmission_polygons.g_max`) keep a strip
+    at least one wall wide in every orientation. Raises ValueError with the numbers when no cut
+    meets both.
     """
-    from scipy.optimize import brentq
-
+    if tube.section.shape != "circle":  # flat cuts; the search runs in g itself, up to e − wall/2
+        gm = tp.g_max(tube.section)
+        if gm <= 0:
+            raise ValueError("tube too small for a symmetric transmission cut")
+        fibre = float(tp.uncut_pair(tube.section).fibre(DIRECTIONS).max())
+        return _search(lambda g: g, tube, cut, h, gap, step, kappa_max, strain_limit, EI_budget,
+                       1e-9 * tube.section.half_extent, gm, fibre)
     r1 = tube.od / 2
     beta_max = np.pi / 2 - tube.wall / (2 * r1)  # each bridge keeps an outer arc of one wall
     if beta_max <= 0:
@@ -200,27 +254,35 @@ def design_cut(tube: Tube, cut: str, h: float, gap: float, step: float, kappa_ma
     def g_of(beta):
         return float(cut_from_half_angle(tube, cut, beta))
 
-    def f_strain(beta):
-        return tube_response(tube, cut, g_of(beta), h, gap, step).strain_per_kappa.max() * kappa_max - strain_limit
+    return _search(g_of, tube, cut, h, gap, step, kappa_max, strain_limit, EI_budget, 1e-9, beta_max, r1)
 
-    def f_stiff(beta):
-        return stiffest(tube, cut, g_of(beta), h, gap, step) - EI_budget
 
-    if f_stiff(beta_max) > 0:
+def _search(g_of, tube: Tube, cut: str, h: float, gap: float, step: float, kappa_max: float,
+            strain_limit: float, EI_budget: float, lo: float, hi: float, fibre: float) -> tuple[float, str]:
+    """:func:`design_cut`'s search over a cut parameter t in [lo, hi] (β for circles, g for
+    polygons) with cut size ``g_of(t)`` mm; ``fibre`` is the uncut tube's extreme fibre, mm."""
+    from scipy.optimize import brentq
+
+    def f_strain(t):
+        return tube_response(tube, cut, g_of(t), h, gap, step).strain_per_kappa.max() * kappa_max - strain_limit
+
+    def f_stiff(t):
+        return stiffest(tube, cut, g_of(t), h, gap, step) - EI_budget
+
+    if f_stiff(hi) > 0:
         raise ValueError(f"even the deepest symmetric cut (bridges one wall thick) leaves EI_eff = "
-                         f"{f_stiff(beta_max) + EI_budget:.4g} N·mm² above the share budget {EI_budget:.4g} N·mm²; "
+                         f"{f_stiff(hi) + EI_budget:.4g} N·mm² above the share budget {EI_budget:.4g} N·mm²; "
                          "use longer notches, shorter gaps or a larger share_max")
-    lo = 1e-9
-    beta = lo if f_stiff(lo) <= 0 else brentq(f_stiff, lo, beta_max, xtol=1e-13)
-    if f_strain(beta) <= 0:
-        return g_of(beta), "stiffness share"
-    grid = np.linspace(beta, beta_max, 257)
+    t = lo if f_stiff(lo) <= 0 else brentq(f_stiff, lo, hi, xtol=1e-13)
+    if f_strain(t) <= 0:
+        return g_of(t), "stiffness share"
+    grid = np.linspace(t, hi, 257)
     vals = np.array([f_strain(b) for b in grid])
     ok = np.nonzero(vals <= 0)[0]
     if ok.size == 0:
         raise ValueError(f"no cut keeps the peak strain at the largest curvature {kappa_max:.4g} 1/mm within "
                          f"{strain_limit:.4g}: the least is {vals.min() + strain_limit:.4g} (uncut tube "
-                         f"{kappa_max * r1:.4g}); lower that segment's curvature or raise the transmission's "
+                         f"{kappa_max * fibre:.4g}); lower that segment's curvature or raise the transmission's "
                          "strain_limit")
     i = int(ok[0])
     return g_of(brentq(f_strain, grid[i - 1], grid[i], xtol=1e-13)), "strain"
