@@ -83,3 +83,26 @@ def _have_fea() -> bool:
 HAVE_FEA = _have_fea()
 #: marks a test that needs the ``fea`` extra
 needs_fea = pytest.mark.skipif(not HAVE_FEA, reason="the fea extra is not installed")
+
+
+def printed_robot(shape: str) -> dict:
+    """A printed two-segment robot of square or hexagonal ColorFabb HT tubes (flat cuts), as a
+    user would write it: segment 2 (7.0 / 4.6 mm, wall 0.8) carries a 90°-step transmission
+    (h 3 mm, gap 1 mm, at most 10 % of its stiffness, which cuts through the bore) through segment 1 (14 / 10.8 mm), which bends gently enough (20° square,
+    25° hexagon over 120 mm) for that transmission to follow within the 4 % design strain."""
+    return {
+        "format": 1, "name": f"{shape}_two_segment_print", "description": "printed two-segment robot (tests)",
+        "section": shape, "material": "colorfabb_ht", "strain_design": 0.04,
+        "fabrication": {"method": "print", "printer": {"nozzle_mm": 0.4, "bed_mm": [250, 210, 210]}, "cut": "flat"},
+        "actuation": {"z0_range": [0.0, 20.0]},
+        "segments": [
+            {"outer_tube": {"od": 14.0, "wall": 1.2}, "inner_tube": {"od": 10.8, "wall": 1.0},
+             "target": {"curve": {"type": "arc", "length": 120.0, "tip_angle_deg": 20 if shape == "square" else 25},
+                        "n": 8, "beta": 0.5},
+             "base_length": 15.0, "tip_length": 2.0, "inner_extension": 20.0},
+            {"outer_tube": {"od": 7.0, "wall": 0.8}, "inner_tube": {"od": 4.6, "wall": 0.8},
+             "target": {"curve": {"type": "arc", "length": 50.0, "tip_angle_deg": 60}, "n": 6, "beta": 0.5},
+             "base_length": 155.0, "tip_length": 1.0, "inner_extension": 20.0,
+             "transmission": {"h": 3.0, "gap": 1.0, "step_deg": 90, "share_max": 0.1}},
+        ],
+    }

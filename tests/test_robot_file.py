@@ -14,7 +14,7 @@ from cppr_fab.app.robot_file import parse_robot
 from cppr_fab.model.errors import DesignError
 from cppr_fab.model.robot import resolve_robot
 
-from helpers import ROOT, template
+from helpers import ROOT, printed_robot, template
 
 SEC5 = ROOT / "templates" / "sec5_two_segment_nitinol.json"
 
@@ -77,21 +77,36 @@ def test_nesting_is_validated_with_the_field():
 
 
 @pytest.mark.parametrize("shape", ["square", "hexagon"])
-def test_a_robot_of_non_circular_tubes_is_refused_naming_the_section(shape, tmp_path, capsys):
-    """The transmission's section model (cut half-angle, moments, extreme fibre) is the circle's:
-    a square or hexagonal robot is refused at the file, not built with a circle's numbers."""
-    d = template("sec5_two_segment_nitinol")
-    d["section"] = shape
-    d["fabrication"] = {"method": "print", "cut": "flat"}
+def test_a_laser_robot_of_non_circular_tubes_is_refused_naming_the_method(shape, tmp_path, capsys):
+    """The laser files lay a transmission cut out by the removed perimeter of a cut across flats,
+    which a flat cut turned onto the corners is not: a laser-cut square or hexagonal robot is refused
+    at the file (exit 2, naming fabrication.method); one segment (no transmission) keeps every section."""
+    d = printed_robot(shape)
+    d["fabrication"] = {"method": "laser", "cut": "flat"}
     probs = _problems(d)
-    assert any(p.startswith("section:") and "circular tubes" in p and repr(shape) in p for p in probs), probs
+    assert any(p.startswith("fabrication.method:") and "circular tubes" in p and shape in p for p in probs), probs
     f = tmp_path / "robot.json"
     f.write_text(json.dumps(d))
     assert main(["check", str(f)]) == 2
-    assert "section: a robot of more than one segment needs circular tubes" in capsys.readouterr().err
+    assert "fabrication.method: a laser-cut robot of more than one segment needs circular tubes" in capsys.readouterr().err
     one = copy.deepcopy(d)
     one["segments"] = one["segments"][:1]  # one segment: no transmission, any section
-    assert not any(p.startswith("section:") for p in _safe_problems(one))
+    assert not any(p.startswith("fabrication.method:") for p in _safe_problems(one))
+
+
+@pytest.mark.parametrize("shape", ["square", "hexagon"])
+def test_a_printed_robot_of_square_or_hexagonal_tubes_is_accepted(shape, tmp_path, capsys):
+    """Printed (flat cuts), its transmission is modelled by the exact polygon pair sections: the
+    file parses, and `check` runs every cross-segment check with no FAIL."""
+    d = printed_robot(shape)
+    assert not _safe_problems(d)
+    f = tmp_path / "robot.json"
+    f.write_text(json.dumps(d))
+    assert main(["check", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "FAIL" not in out
+    for code in ("C704", "C705", "C706", "C707"):
+        assert f"PASS {code}" in out, code
 
 
 def _safe_problems(data) -> list[str]:
