@@ -151,3 +151,23 @@ def test_robot_report_validates(built):
     assert not errors, [f"{list(e.path)}: {e.message}" for e in errors[:5]]
     bad = dict(rep, kind="pair")
     assert not v.is_valid(bad)
+
+
+def test_a_tube_given_g_zero_gets_no_transmission_cut_in_any_file(tmp_path):
+    """``g_outer: 0`` in the design file: segment 2's outer tube is not cut through the transmission
+    (its laser job has no transmission cut and its mesh is the tube built with none), while the inner
+    tube keeps its designed cuts; the robot builds with that in its report."""
+    data = template("sec5_two_segment_nitinol")
+    data["segments"][1]["transmission"]["g_outer"] = 0
+    rr = with_transmission(resolve_robot(parse_robot(data)))
+    seg = rr.segments[1]
+    assert seg.pattern.g_outer == 0.0 and seg.pattern.g_inner > 1.0
+    d = seg.resolved.design
+    assert not [n for n in laser.laser_job(d, "outer").notches if n.kind == "transmission"]
+    assert len([n for n in laser.laser_job(d, "inner").notches if n.kind == "transmission"]) == 2 * seg.pattern.n
+    bare = dataclasses.replace(d, extras={k: v for k, v in d.extras.items() if k != "transmission"})
+    got, want = geometry.tube_mesh(d, "outer"), geometry.tube_mesh(bare, "outer")
+    assert np.array_equal(got.faces, want.faces) and np.array_equal(got.vertices, want.vertices)
+    result = build_robot(parse_robot(data), tmp_path, figures=False)
+    tx = result.report["segments"][1]["transmission"]
+    assert tx["g_outer"] == 0.0 and tx["decided_by"]["outer"] == "design file"

@@ -225,3 +225,21 @@ def test_design_writes_a_robot_file_that_loads_as_the_same_robot(tmp_path, sec5,
         # the table's design point (pull to ε_FS) is the target's design point to round-off
         assert np.allclose(a.q_range, b.q_range, rtol=0, atol=1e-9)
     assert main(["check", str(out)]) == 0
+
+
+@pytest.mark.parametrize("shape,g", [("circle", 50.0), ("circle", 4.7), ("square", 3.2), ("hexagon", 9.0)])
+def test_a_given_transmission_cut_deeper_than_the_tube_is_refused(shape, g, tmp_path, capsys):
+    """A design file's g_outer past the deepest cut (bridges one wall thick: 4.612 mm of arc on sec5's
+    3.0/0.1 mm circle, e − wall/2 = 3.1 mm on the printed 7.0/0.8 mm square) is refused naming the
+    field and its range, exit 2 — it used to give a negative area (circle) or a traceback (square)."""
+    from helpers import printed_robot
+
+    data = template("sec5_two_segment_nitinol") if shape == "circle" else printed_robot(shape)
+    data["segments"][1]["transmission"]["g_outer"] = g
+    f = tmp_path / "robot.json"
+    f.write_text(json.dumps(data))
+    assert main(["check", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "segments[1].transmission.g_outer" in err and "0 (uncut) to" in err and "Traceback" not in err, err
+    if shape == "circle":
+        assert "to 4.61239 mm" in err  # 2 r₁ (π/2 − wall/(2 r₁)) = 3.0 (π/2 − 0.1/3.0)

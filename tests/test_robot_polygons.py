@@ -93,3 +93,46 @@ def test_a_printed_polygon_robot_builds_and_checks_without_fail(shape, tmp_path,
     capsys.readouterr()
     assert main(["check", str(f)]) == 0
     assert "FAIL" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_a_transmission_the_uncut_tube_can_do_without_cuts_nothing(shape, tmp_path):
+    """With a stiffness share the uncut tubes already keep (0.3 here) and their strain within the
+    limit, the design cuts nothing (g = 0, decided by "uncut"), where it used to cut a 3e-9 mm
+    sliver: segment 2's meshes are then the tubes built with no transmission at all, no slice is
+    taken, and the build's report says so."""
+    data = printed_robot(shape)
+    data["segments"][1]["transmission"]["share_max"] = 0.3
+    rr = with_transmission(resolve_robot(parse_robot(data)))
+    s = rr.segments[1]
+    assert (s.pattern.g_outer, s.pattern.g_inner) == (0.0, 0.0) and s.pattern_rule == ("uncut", "uncut")
+    d = s.resolved.design
+    bare = dataclasses.replace(d, extras={k: v for k, v in d.extras.items() if k != "transmission"})
+    for which in ("outer", "inner"):
+        got, want = tube_mesh(d, which), tube_mesh(bare, which)
+        assert np.array_equal(got.vertices, want.vertices) and np.array_equal(got.faces, want.faces)
+        assert len(transmission_planes(d, which)[0]) == 0
+    f = tmp_path / "robot.json"
+    f.write_text(json.dumps(data))
+    assert main(["build", str(f), "-q", "--no-figures", "-o", str(tmp_path / "out")]) == 0
+    rep = json.loads((tmp_path / "out" / data["name"] / "report.json").read_text())
+    tx = rep["segments"][1]["transmission"]
+    assert (tx["g_outer"], tx["g_inner"]) == (0.0, 0.0) and tx["decided_by"] == {"outer": "uncut", "inner": "uncut"}
+
+
+def test_an_uncut_transmission_survives_design_and_reload(tmp_path, capsys):
+    """``design`` writes g = 0 for the tubes the design left uncut; the file loads (0 is allowed)
+    as the same pattern and checks without a FAIL."""
+    data = printed_robot("square")
+    data["segments"][1]["transmission"]["share_max"] = 0.3
+    f = tmp_path / "robot.json"
+    f.write_text(json.dumps(data))
+    assert main(["design", str(f), "-o", str(tmp_path / "designed")]) == 0
+    out = tmp_path / "designed" / f"{data['name']}.json"
+    written = json.loads(out.read_text())
+    tx = written["segments"][1]["transmission"]
+    assert (tx["g_outer"], tx["g_inner"]) == (0, 0)
+    a = resolve_robot(parse_robot(data)).segments[1].pattern
+    b = resolve_robot(parse_robot(written)).segments[1].pattern
+    assert a == b
+    assert main(["check", str(out)]) == 0  # 1 would be a failed check

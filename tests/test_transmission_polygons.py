@@ -212,3 +212,40 @@ def test_design_cut_for_polygons_meets_the_budget_or_the_strain_limit(sec):
     assert tx.stiffest(tube, "flat", g2, h, gap, step) <= budget * (1 + 1e-9)
     with pytest.raises(ValueError, match="bridges one wall thick"):
         tx.design_cut(tube, "flat", h, gap, step, 1e-4, 0.04, 0.5 * stiff[-1])
+
+
+@pytest.mark.parametrize("shape", ["circle", "square", "hexagon"])
+def test_an_uncut_tube_responds_as_its_closed_form(shape):
+    """g = 0 is no cut at all: EI_eff = E·I of the uncut tube in every direction (isotropic for a
+    circle and a regular polygon) and the strain per curvature its extreme fibre: r₁ for a circle,
+    the outline's vertices projected on each bending direction (computed here) for a polygon."""
+    from cppr_fab.model.outline import outer_polygon
+    from cppr_fab.model.sections import uncut_section
+    from cppr_fab.model.values import Material, Tube, TubeSection
+
+    sec = TubeSection(shape, 7.0, 0.8)
+    tube = Tube(sec, Material("test", 2000.0, 0.05))
+    r = tx.tube_response(tube, "flat", 0.0, 3.0, 1.0, math.pi / 2)
+    I = float(uncut_section(sec).I)
+    assert np.allclose(r.EI_eff, 2000.0 * I, rtol=1e-12)  # regular polygons and circles: I(ψ) is isotropic
+    if shape == "circle":
+        assert np.allclose(r.strain_per_kappa, 3.5, rtol=0, atol=1e-15)
+    else:
+        v = outer_polygon(sec, 1.0)
+        n = np.stack([np.cos(tx.DIRECTIONS), np.sin(tx.DIRECTIONS)], axis=-1)
+        assert np.allclose(r.strain_per_kappa, np.abs(n @ v.T).max(axis=1), rtol=1e-12)
+    I_min, area = tx.notch_extremes(tube, "flat", 0.0, math.pi / 2)
+    assert I_min == pytest.approx(I, rel=1e-12) and area == pytest.approx(float(uncut_section(sec).area), rel=1e-12)
+
+
+def test_design_cut_returns_no_cut_when_the_uncut_tube_keeps_both():
+    from cppr_fab.model.values import Material, Tube, TubeSection
+
+    for shape in ("circle", "square", "hexagon"):
+        tube = Tube(TubeSection(shape, 7.0, 0.8), Material("test", 2000.0, 0.05))
+        EI = tx.stiffest(tube, "flat", 0.0, 3.0, 1.0, math.pi / 2)
+        fibre = float(tx.tube_response(tube, "flat", 0.0, 3.0, 1.0, math.pi / 2).strain_per_kappa.max())
+        kappa = 0.5 * 0.04 / fibre  # half the strain limit at that curvature, uncut
+        assert tx.design_cut(tube, "flat", 3.0, 1.0, math.pi / 2, kappa, 0.04, 1.01 * EI) == (0.0, "uncut")
+        g, rule = tx.design_cut(tube, "flat", 3.0, 1.0, math.pi / 2, kappa, 0.04, 0.9 * EI)  # a real cut
+        assert g > 1e-3 and rule == "stiffness share"

@@ -110,8 +110,8 @@ def parse_robot(data: Any) -> Robot:
         problems.append(Problem("fabrication.method", f"a laser-cut robot of more than one segment needs circular "
                                 f"tubes, not {' or '.join(shapes)}: the laser files lay each transmission cut out by "
                                 "the removed perimeter of a cut across flats, which a flat cut turned onto the "
-                                "section's corners (a hexagon's at 90°, a square's at 45°) is not; print it (\"method\": \"print\") or use \"section\": "
-                                "\"circle\"", later[0].fabrication.method))
+                                "section's corners (a hexagon's at 90°, a square's at 45°) is not; print it "
+                                "(\"method\": \"print\") or use \"section\": \"circle\"", later[0].fabrication.method))
     for k in range(1, len(designs)):
         a, b = designs[k - 1], designs[k]
         if a is None or b is None:

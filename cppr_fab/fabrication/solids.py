@@ -130,6 +130,8 @@ def _transmission_cutters(design: Design, which: str, z0: float, z1: float,
         return []
     sec = (design.outer if which == "outer" else design.inner).section
     g = pat.g_outer if which == "outer" else pat.g_inner
+    if g == 0:  # this tube is not cut through the transmission (design_cut's "uncut")
+        return []
     z, angles = np.asarray(pat.z_bases(), dtype=np.float64), np.asarray(pat.angles(), dtype=np.float64)
     inside = (z < z1) & (z + pat.h > z0)
     z, angles = z[inside], angles[inside]

@@ -213,7 +213,7 @@ def transmission_planes(design: Design, which: str) -> tuple[np.ndarray, np.ndar
     """Slice heights z (mm), their 0-based transmission cut and its angle a (rad): three planes per
     cut pair lying wholly in the tube and clear of every notch (as :func:`notch_planes`)."""
     pat = design.extras.get("transmission")
-    if pat is None:
+    if pat is None or (pat.g_outer if which == "outer" else pat.g_inner) == 0:  # g = 0: this tube is uncut
         return np.zeros(0), np.zeros(0, dtype=int), np.zeros(0)
     z0, z1 = tube_span(design, which)
     zb, hn, _, _ = notch_cuts(design, which)

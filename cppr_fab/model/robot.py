@@ -183,7 +183,13 @@ def _pattern(k: int, seg: Segment, resolved: Resolved, q_range, before: list[Res
     eps = spec.strain_limit if spec.strain_limit is not None else d.strain_design
     cuts, rules = [], []
     for tube, given in ((d.outer, spec.g_outer), (d.inner, spec.g_inner)):
+        name = "outer" if tube is d.outer else "inner"
         if given is not None:
+            deepest = tx.deepest_cut(tube, d.cut)
+            if not 0.0 <= float(given) <= deepest:
+                raise InfeasibleDesign(Problem(f"{field_}.g_{name}", f"segment {k + 1}'s {name} tube takes a "
+                                               f"transmission cut of 0 (uncut) to {deepest:.6g} mm, the deepest that "
+                                               "leaves each bridge one wall thick", float(given)))
             cuts.append(float(given))
             rules.append("design file")
             continue
@@ -192,8 +198,7 @@ def _pattern(k: int, seg: Segment, resolved: Resolved, q_range, before: list[Res
             g, rule = tx.design_cut(tube, d.cut, spec.h, spec.gap, spec.step, kappa_max, eps,
                                     spec.share_max * EI_min * share)
         except ValueError as e:
-            raise InfeasibleDesign(Problem(field_, f"segment {k + 1}'s {'outer' if tube is d.outer else 'inner'} "
-                                           f"tube: {e}")) from None
+            raise InfeasibleDesign(Problem(field_, f"segment {k + 1}'s {name} tube: {e}")) from None
         cuts.append(g)
         rules.append(rule)
     return (tx.Pattern(s_start=start, h=spec.h, gap=spec.gap, step=spec.step, n=n, g_outer=cuts[0],

@@ -162,7 +162,11 @@ class TubeResponse:
 
 def tube_response(tube: Tube, cut: str, g: float, h: float, gap: float, step: float,
                   psi: np.ndarray = DIRECTIONS) -> TubeResponse:
-    """Effective stiffness and peak strain per curvature of one tube's pattern (module docstring)."""
+    """Effective stiffness and peak strain per curvature of one tube's pattern (module docstring).
+
+    g = 0: the tube is not cut at all (:func:`design_cut`'s "uncut"), its uncut response."""
+    if g == 0:
+        return _uncut_response(tube, psi)
     if tube.section.shape != "circle":
         return _polygon_response(tube, g, h, gap, step, psi)
     ori = orientations(step)  # (k,)
@@ -179,6 +183,18 @@ def tube_response(tube: Tube, cut: str, g: float, h: float, gap: float, step: fl
     strain = np.maximum((EI_eff[:, None] / (E * I) * e_notch).max(axis=1),
                         EI_eff / (E * I_full) * tube.od / 2 if gap > 0 else 0.0)
     return TubeResponse(EI_eff=EI_eff, strain_per_kappa=strain)
+
+
+def _uncut_response(tube: Tube, psi: np.ndarray) -> TubeResponse:
+    """An uncut tube over bending directions ψ: EI_eff = E·I(ψ), strain per curvature = its extreme
+    fibre e(ψ) (r₁ for a circle; the outline's vertices for a square or hexagon)."""
+    psi = np.asarray(psi, float)
+    if tube.section.shape == "circle":
+        ones = np.ones_like(psi)
+        return TubeResponse(EI_eff=tube.E * float(uncut_section(tube.section).I) * ones,
+                            strain_per_kappa=tube.od / 2 * ones)
+    full = tp.uncut_pair(tube.section)
+    return TubeResponse(EI_eff=tube.E * full.moment(psi), strain_per_kappa=full.fibre(psi))
 
 
 def pair_sections(tube: Tube, g: float, step: float) -> list[tp.PairSection]:
@@ -204,7 +220,14 @@ def _polygon_response(tube: Tube, g: float, h: float, gap: float, step: float, p
 
 def notch_extremes(tube: Tube, cut: str, g: float, step: float) -> tuple[float, float]:
     """(I_min, A_min): the least second moment over every bending direction and notch orientation
-    (mm⁴, Euler buckling of one notch) and the least kept area over the orientations (mm²)."""
+    (mm⁴, Euler buckling of one notch) and the least kept area over the orientations (mm²); g = 0:
+    the uncut tube's."""
+    if g == 0:
+        if tube.section.shape == "circle":
+            full = uncut_section(tube.section)
+            return float(full.I), float(full.area)
+        full_p = tp.uncut_pair(tube.section)
+        return float(np.linalg.eigvalsh(full_p.J)[0]), full_p.area
     if tube.section.shape == "circle":
         I_x, I_y = (float(v) for v in symmetric_moments(tube, cut, g))
         r1, r2 = tube.od / 2, tube.od / 2 - tube.wall
@@ -223,6 +246,15 @@ def stiffest(tube: Tube, cut: str, g: float, h: float, gap: float, step: float) 
     return float(tube_response(tube, cut, g, h, gap, step).EI_eff.max())
 
 
+def deepest_cut(tube: Tube, cut: str) -> float:
+    """The deepest transmission cut g, mm: bridges one wall thick (:func:`design_cut`'s rule), i.e.
+    β = π/2 − wall/(2 r₁) on a circle and e − wall/2 on a square or hexagon; ≤ 0 when none fits."""
+    if tube.section.shape != "circle":
+        return tp.g_max(tube.section)
+    beta_max = np.pi / 2 - tube.wall / tube.od
+    return float(cut_from_half_angle(tube, cut, beta_max)) if beta_max > 0 else 0.0
+
+
 def design_cut(tube: Tube, cut: str, h: float, gap: float, step: float, kappa_max: float,
                strain_limit: float, EI_budget: float) -> tuple[float, str]:
     """The shallowest cut (mm) whose stiffest-direction EI_eff is within ``EI_budget`` (N·mm²) and
@@ -236,8 +268,10 @@ def design_cut(tube: Tube, cut: str, h: float, gap: float, step: float, kappa_ma
     The deepest cut leaves bridges one wall thick (the design method's backbone rule): for circles
     each bridge keeps an outer arc of one wall (β ≤ π/2 − wall/(2 r₁)); square and hexagonal tubes
     (flat cuts, searched in g ∈ (0, e − wall/2], :func:`transmission_polygons.g_max`) keep a strip
-    at least one wall wide in every orientation. Raises ValueError with the numbers when no cut
-    meets both.
+    at least one wall wide in every orientation. When the uncut tube already keeps both, the
+    answer is (0.0, "uncut"): that tube gets no transmission cuts (g = 0 means so everywhere: the
+    model, the meshes, the laser files, the verification). Raises ValueError with the numbers when
+    no cut meets both.
     """
     if tube.section.shape != "circle":  # flat cuts; the search runs in g itself, up to e − wall/2
         gm = tp.g_max(tube.section)
@@ -273,7 +307,13 @@ def _search(g_of, tube: Tube, cut: str, h: float, gap: float, step: float, kappa
         raise ValueError(f"even the deepest symmetric cut (bridges one wall thick) leaves EI_eff = "
                          f"{f_stiff(hi) + EI_budget:.4g} N·mm² above the share budget {EI_budget:.4g} N·mm²; "
                          "use longer notches, shorter gaps or a larger share_max")
-    t = lo if f_stiff(lo) <= 0 else brentq(f_stiff, lo, hi, xtol=1e-13)
+    if f_stiff(lo) <= 0:
+        uncut = tube_response(tube, cut, 0.0, h, gap, step).strain_per_kappa.max() * kappa_max
+        if uncut <= strain_limit:  # the uncut tube keeps both: no cut at all, not a sliver of the least one
+            return 0.0, "uncut"
+        t = lo
+    else:
+        t = brentq(f_stiff, lo, hi, xtol=1e-13)
     if f_strain(t) <= 0:
         return g_of(t), "stiffness share"
     grid = np.linspace(t, hi, 257)

@@ -232,6 +232,8 @@ def _transmission_cuts(design: Design, tube: str, s: LaserSettings, first: int) 
     t = design.outer if tube == "outer" else design.inner
     section, P = t.section, t.section.circumference
     g = pat.g_outer if tube == "outer" else pat.g_inner
+    if g == 0:  # this tube is not cut through the transmission (design_cut's "uncut")
+        return []
     arc = float(g) if design.cut == "radial" else float(flat_cut_arc_length(section, g))
     e, r = s.electropolish_mm, s.fillet_radius_mm
     out = []
