@@ -171,3 +171,23 @@ def test_a_tube_given_g_zero_gets_no_transmission_cut_in_any_file(tmp_path):
     result = build_robot(parse_robot(data), tmp_path, figures=False)
     tx = result.report["segments"][1]["transmission"]
     assert tx["g_outer"] == 0.0 and tx["decided_by"]["outer"] == "design file"
+
+
+def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
+    """The unwrapped pattern of segment 2 has both cuts of every transmission notch, where the laser
+    job puts them: the same count, centres r₁·ψ at the job's centre angles, widths its removed arc
+    (g for radial cuts); segment 1 (no transmission) has none."""
+    from cppr_fab.report.unwrapped import notch_pattern
+
+    seg = rr.segments[1]
+    for tube in ("outer", "inner"):
+        pat = notch_pattern(seg.resolved, tube)
+        job = [n for n in laser.laser_job(seg.design, tube).notches if n.kind == "transmission"]
+        assert len(pat["transmission"]) == len(job) == 2 * seg.pattern.n
+        r1 = (seg.design.outer if tube == "outer" else seg.design.inner).od / 2
+        got = sorted((round(z, 9), round(s, 9), arc) for z, _h, s, arc in pat["transmission"])
+        want = sorted((round(n.x_start, 9), round(r1 * math.radians(n.centre_angle_deg), 9), n.arc_removed)
+                      for n in job)
+        assert [g[:2] for g in got] == [w[:2] for w in want]
+        assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=1e-12, atol=0)
+    assert notch_pattern(rr.segments[0].resolved, "outer")["transmission"] == []

@@ -249,3 +249,27 @@ def test_design_cut_returns_no_cut_when_the_uncut_tube_keeps_both():
         assert tx.design_cut(tube, "flat", 3.0, 1.0, math.pi / 2, kappa, 0.04, 1.01 * EI) == (0.0, "uncut")
         g, rule = tx.design_cut(tube, "flat", 3.0, 1.0, math.pi / 2, kappa, 0.04, 0.9 * EI)  # a real cut
         assert g > 1e-3 and rule == "stiffness share"
+
+
+@pytest.mark.parametrize("g_share", [0.1, 0.4, 0.8])
+def test_removed_perimeter_across_flats_and_across_a_corner(g_share):
+    """The outline a flat cut removes, against closed forms: across a square's flat, the flat plus g
+    on each side; across a hexagon's flat, the design model's own flat-cut arc
+    (sections.flat_cut_arc_length, verified against polygon integration elsewhere); across a
+    hexagon's corner, 4 (R − w) with w = e − g while the line stays on the corner's two edges (each
+    meets the corner's bisector at 60°, so a line d = R − w from the corner cuts 2d off each); across
+    a square's corner, 2√2 d (edges at 45° to the bisector)."""
+    from cppr_fab.model.sections import flat_cut_arc_length
+
+    g = g_share * tp.g_max(SQUARE)
+    assert tp.removed_perimeter(SQUARE, g, 0.0) == pytest.approx(SQUARE.od + 2 * g, rel=1e-12)
+    assert tp.removed_perimeter(SQUARE, g, math.pi / 2) == pytest.approx(SQUARE.od + 2 * g, rel=1e-12)
+    g = g_share * tp.g_max(HEXAGON)
+    assert tp.removed_perimeter(HEXAGON, g, 0.0) == pytest.approx(float(flat_cut_arc_length(HEXAGON, g)), rel=1e-12)
+    R, w = HEXAGON.od / 2, HEXAGON.half_extent - g
+    if 2 * (R - w) <= R:  # the line still crosses the corner's own two edges (side = R)
+        assert tp.removed_perimeter(HEXAGON, g, math.pi / 2) == pytest.approx(4 * (R - w), rel=1e-12)
+    e = SQUARE.half_extent  # a square's corner (45°) is cut even as g → 0: d = e√2 − (e − g), 2√2 d
+    g = g_share * tp.g_max(SQUARE)
+    assert tp.removed_perimeter(SQUARE, g, math.pi / 4) == pytest.approx(2 * math.sqrt(2) * (e * math.sqrt(2) - e + g),
+                                                                         rel=1e-12)

@@ -34,7 +34,7 @@ from cppr_fab.model.outline import inner_polygon, outer_polygon
 from cppr_fab.model.section_polygons import _clip_chain, polygon_properties
 from cppr_fab.model.values import TubeSection
 
-__all__ = ["PairSection", "g_max", "pair_section", "uncut_pair"]
+__all__ = ["PairSection", "g_max", "pair_section", "removed_perimeter", "uncut_pair"]
 
 #: relative size (of e, e²·area scale) under which the kept section's centroid counts as the centre:
 #: the exact polygons are point-symmetric, so only float64 rounding (~1e-16 per operation) remains
@@ -147,3 +147,16 @@ def _section(section: TubeSection, w: float, a: float) -> PairSection:
     outer = np.ascontiguousarray(outer)
     outer.setflags(write=False)
     return PairSection(area=float(A), J=J, vertices=outer, angle=a)
+
+
+def removed_perimeter(section: TubeSection, g: float, psi: float) -> float:
+    """Length of the outer outline one flat cut of depth g (mm) centred at angle ψ (rad) removes: the
+    outline beyond the line at e − g along u_ψ (the unwrapped pattern's cut width), mm. Across a flat
+    it is the flat plus g on each side; across a hexagon's corner, 4(R − (e − g)) while the line
+    stays on the corner's two edges."""
+    ring = _turn(outer_polygon(section, 1.0), float(psi))
+    w = section.half_extent - float(g)
+    if ring[:, 0].max() <= w:
+        return 0.0
+    chain = _clip_chain(ring, w)
+    return float(np.linalg.norm(np.diff(chain, axis=0), axis=1).sum())

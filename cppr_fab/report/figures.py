@@ -25,7 +25,7 @@ from cppr_fab.checks.fabrication import laser_cut_pairs, laser_cut_strain, laser
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.outline import inner_polygon, outer_polygon
 from cppr_fab.model.section_polygons import notch_polygons
-from cppr_fab.model.sections import flat_cut_arc_length
+from cppr_fab.report.unwrapped import notch_pattern
 
 __all__ = [
     "DPI", "SIZES", "ShapeCurves", "actuated_shapes", "shape_qs", "workspace_surface", "notch_pattern",
@@ -141,35 +141,6 @@ def workspace_surface(sw: Sweep, turns: int = 37, rows: int = 41) -> tuple[np.nd
     k = np.unique(np.linspace(0, sw.q.size - 1, min(rows, sw.q.size)).round().astype(int))
     x, z = sw.shape.x[k, -1], sw.shape.z[k, -1]
     return x[:, None] * np.cos(psi)[None], x[:, None] * np.sin(psi)[None], np.repeat(z[:, None], turns, axis=1)
-
-
-def notch_pattern(resolved: Resolved, tube: str) -> dict:
-    """Unwrapped notch cuts of one tube in the design frame (mm).
-
-    Returns ``{"z0", "z1", "perimeter", "cuts": [(j, z_start, h, s_centre, arc), ...]}`` where s is
-    the position along the outer perimeter from the +x direction (counter-clockwise seen from the
-    tip, unwrapped at the outer surface), the cut is centred opposite the backbone at ψ = φ + π, and
-    ``arc`` is the removed perimeter (flat cut: :func:`~cppr_fab.model.sections.flat_cut_arc_length`;
-    radial cut: g). Cut centres lie at ψ = 0 or π (middles of flats for squares and hexagons), where
-    s = P ψ / 2π is exact.
-    """
-    d = resolved.design
-    t = d.outer if tube == "outer" else d.inner
-    sec = t.section
-    P = sec.circumference
-    nt = d.notches
-    zb = nt.z_bases(d.base_length)
-    g = np.array([r.g_outer if tube == "outer" else r.g_inner for r in nt.rows])
-    arcs = flat_cut_arc_length(sec, g) if d.cut == "flat" else g
-    cuts = []
-    for j, row in enumerate(nt.rows):
-        if not arcs[j] > 0:  # g_inner = 0: the inner tube is uncut at this notch
-            continue
-        phi = row.phi_outer if tube == "outer" else row.phi_inner
-        psi = (phi + math.pi) % (2 * math.pi)
-        cuts.append((j + 1, zb[j], row.h, P * psi / (2 * math.pi), float(arcs[j])))
-    z0 = 0.0 if tube == "outer" else -d.inner_extension
-    return {"z0": z0, "z1": d.outer_length, "perimeter": P, "cuts": cuts}
 
 
 # --------------------------------------------------------------------------- rendering
@@ -431,18 +402,21 @@ def _draw_pattern(fig, resolved: Resolved) -> None:
         pat = notch_pattern(resolved, tube)
         P = pat["perimeter"]
         ax.add_patch(Rectangle((pat["z0"], 0.0), pat["z1"] - pat["z0"], P, facecolor="0.93", edgecolor="k", lw=0.8))
+
+        def rects(z, h, sc, arc, P=P):  # a cut's rectangle(s), split where it crosses s = 0
+            lo, hi = sc - arc / 2, sc + arc / 2
+            pieces = [(0.0, hi), (P + lo, P)] if lo < 0 else [(lo, P), (0.0, hi - P)] if hi > P else [(lo, hi)]
+            return [((z, a), (z + h, a), (z + h, b), (z, b)) for a, b in pieces]
+
         cuts = []
         for j, z, h, sc, arc in pat["cuts"]:
-            lo, hi = sc - arc / 2, sc + arc / 2
-            pieces = [(lo, hi)]
-            if lo < 0:
-                pieces = [(0.0, hi), (P + lo, P)]
-            elif hi > P:
-                pieces = [(lo, P), (0.0, hi - P)]
-            cuts += [((z, a), (z + h, a), (z + h, b), (z, b)) for a, b in pieces]
+            cuts += rects(z, h, sc, arc)
             if (j - 1) % stride == 0 or j == n:  # every number above the strip: one side for all
                 ax.text(z + h / 2, 1.02 * P, str(j), ha="center", va="bottom", fontsize=6)
         ax.add_collection(PolyCollection(cuts, facecolor=colour, edgecolor="k", lw=0.4))  # one artist
+        tx = [r for c in pat["transmission"] for r in rects(*c)]
+        if tx:  # a robot segment's transmission pairs: lighter, one artist
+            ax.add_collection(PolyCollection(tx, facecolor=colour, alpha=0.45, edgecolor=colour, lw=0.2))
         for frac in (0.25, 0.75):
             ax.axhline(frac * P, color="0.4", ls=":", lw=0.7)
         ax.set_ylim(-0.03 * P, 1.12 * P)
@@ -452,7 +426,8 @@ def _draw_pattern(fig, resolved: Resolved) -> None:
         ax.set_ylabel("perimeter position (mm)")
         unwrap = f"π·OD = {P:.4g} mm" if (d.outer if tube == "outer" else d.inner).section.shape == "circle" \
             else f"perimeter {P:.4g} mm"
-        ax.set_title(f"{tube} tube unwrapped at its outer surface ({unwrap}); cuts centred at ψ = φ + π")
+        more = f"; lighter: {len(pat['transmission']) // 2} transmission pairs at a_j, a_j + π" if tx else ""
+        ax.set_title(f"{tube} tube unwrapped at its outer surface ({unwrap}); cuts centred at ψ = φ + π{more}")
     axes[0].tick_params(labelbottom=False)  # the shared z axis is labelled once, under the inner tube
     axes[1].set_xlabel("z along the tube (mm, design frame: 0 = outer tube base)")
     lo = min(0.0, -d.inner_extension)
