@@ -63,7 +63,7 @@ from trimesh.intersections import mesh_plane
 from cppr_fab.fabrication.placement import notch_cuts, tube_span
 from cppr_fab.model.outline import circle_segments
 from cppr_fab.model.sections import notch_section, uncut_section
-from cppr_fab.model.transmission import symmetric_moments
+from cppr_fab.model.transmission import pair_area, symmetric_moments
 from cppr_fab.model.transmission_polygons import pair_section
 from cppr_fab.model.values import Design, TubeSection
 
@@ -265,8 +265,7 @@ def _verify_transmission(design: Design, which: str, mesh: trimesh.Trimesh) -> t
     sec, g = tube.section, pat.g_outer if which == "outer" else pat.g_inner
     full = uncut_section(sec)
     if sec.shape == "circle":
-        one = notch_section(sec, pat.cut, g)
-        area_e = float(full.area - 2 * (full.area - one.area))
+        area_e = pair_area(tube, pat.cut, g)
         i_across, i_along = (float(v) for v in symmetric_moments(tube, pat.cut, g))
         c, s = np.cos(a), np.sin(a)
         exact = {"area": np.full(len(zs), area_e), "x": np.zeros(len(zs)), "y": np.zeros(len(zs)),

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cppr_fab.model import transmission_polygons as tp
-from cppr_fab.model.sections import notch_section, uncut_section
+from cppr_fab.model.sections import flat_cut_arc_length, notch_section, uncut_section
 from cppr_fab.model.values import Tube
 
 #: bending directions relative to the pattern's first cut axis, sampled over [0, π] (the
@@ -218,6 +218,28 @@ def _polygon_response(tube: Tube, g: float, h: float, gap: float, step: float, p
     return TubeResponse(EI_eff=EI_eff, strain_per_kappa=strain)
 
 
+def pair_area(tube: Tube, cut: str, g: float) -> float:
+    """Area a circular tube keeps at a notch of two equal opposite cuts of size g, mm²: the two
+    bridges (π − 2β)(r₁² − r₂²) for radial cuts, the tube less both caps for flat ones."""
+    if cut == "radial":
+        r1, r2 = tube.od / 2, tube.od / 2 - tube.wall
+        return (math.pi - 2 * float(cut_half_angle(tube, cut, g))) * (r1**2 - r2**2)
+    full, one = uncut_section(tube.section), notch_section(tube.section, "flat", g)
+    return float(full.area - 2 * (full.area - one.area))
+
+
+def cut_width(section, cut: str, g: float, psi: float) -> float:
+    """Outer perimeter one transmission cut of size g (mm) centred at angle ψ (rad) removes, mm:
+    g for a radial cut, the flat cut's arc on a circle (:func:`sections.flat_cut_arc_length`), and
+    on a square or hexagon the outline beyond the cut line at that angle, across a flat or a corner
+    (:func:`transmission_polygons.removed_perimeter`)."""
+    if cut == "radial":
+        return float(g)
+    if section.shape == "circle":
+        return float(flat_cut_arc_length(section, g))
+    return tp.removed_perimeter(section, g, psi)
+
+
 def notch_extremes(tube: Tube, cut: str, g: float, step: float) -> tuple[float, float]:
     """(I_min, A_min): the least second moment over every bending direction and notch orientation
     (mm⁴, Euler buckling of one notch) and the least kept area over the orientations (mm²); g = 0:
@@ -230,13 +252,7 @@ def notch_extremes(tube: Tube, cut: str, g: float, step: float) -> tuple[float, 
         return float(np.linalg.eigvalsh(full_p.J)[0]), full_p.area
     if tube.section.shape == "circle":
         I_x, I_y = (float(v) for v in symmetric_moments(tube, cut, g))
-        r1, r2 = tube.od / 2, tube.od / 2 - tube.wall
-        if cut == "radial":
-            area = (math.pi - 2 * float(cut_half_angle(tube, cut, g))) * (r1**2 - r2**2)
-        else:
-            full, one = uncut_section(tube.section), notch_section(tube.section, "flat", g)
-            area = float(full.area - 2 * (full.area - one.area))
-        return min(I_x, I_y), area
+        return min(I_x, I_y), pair_area(tube, cut, g)
     pairs = pair_sections(tube, g, step)
     return (min(float(np.linalg.eigvalsh(p.J)[0]) for p in pairs), min(p.area for p in pairs))
 
@@ -251,8 +267,13 @@ def deepest_cut(tube: Tube, cut: str) -> float:
     β = π/2 − wall/(2 r₁) on a circle and e − wall/2 on a square or hexagon; ≤ 0 when none fits."""
     if tube.section.shape != "circle":
         return tp.g_max(tube.section)
-    beta_max = np.pi / 2 - tube.wall / tube.od
+    beta_max = _beta_max(tube)
     return float(cut_from_half_angle(tube, cut, beta_max)) if beta_max > 0 else 0.0
+
+
+def _beta_max(tube: Tube) -> float:
+    """Largest half-angle of a circle's transmission cut, rad: each bridge keeps an outer arc of one wall."""
+    return np.pi / 2 - tube.wall / tube.od
 
 
 def design_cut(tube: Tube, cut: str, h: float, gap: float, step: float, kappa_max: float,
@@ -281,7 +302,7 @@ def design_cut(tube: Tube, cut: str, h: float, gap: float, step: float, kappa_ma
         return _search(lambda g: g, tube, cut, h, gap, step, kappa_max, strain_limit, EI_budget,
                        1e-9 * tube.section.half_extent, gm, fibre)
     r1 = tube.od / 2
-    beta_max = np.pi / 2 - tube.wall / (2 * r1)  # each bridge keeps an outer arc of one wall
+    beta_max = _beta_max(tube)
     if beta_max <= 0:
         raise ValueError("tube too small for a symmetric transmission cut")
 

@@ -13,20 +13,9 @@ import numpy as np
 from cppr_fab.fabrication.laser.contours import perimeter_position
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.sections import flat_cut_arc_length
-from cppr_fab.model.transmission_polygons import removed_perimeter
+from cppr_fab.model.transmission import cut_width
 
 __all__ = ["notch_pattern"]
-
-
-def _cut_width(section, cut: str, g: float, psi: float) -> float:
-    """Removed perimeter of one cut of size g centred at ψ, mm: g for a radial cut, the flat cut's
-    arc on a circle (:func:`~cppr_fab.model.sections.flat_cut_arc_length`), and on a square or
-    hexagon the outline beyond the cut line at that angle (across a flat or a corner)."""
-    if cut == "radial":
-        return float(g)
-    if section.shape == "circle":
-        return float(flat_cut_arc_length(section, g))
-    return removed_perimeter(section, g, psi)
 
 
 def notch_pattern(resolved: Resolved, tube: str) -> dict:
@@ -36,9 +25,10 @@ def notch_pattern(resolved: Resolved, tube: str) -> dict:
     "transmission": [(z_start, h, s_centre, arc), ...]}``. A notch cut is centred opposite the
     backbone at ψ = φ + π; a robot segment's transmission notch (``design.extras["transmission"]``)
     is a pair of cuts centred at ψ = a_j and a_j + π (none for a tube the pattern leaves uncut,
-    g = 0). ``arc`` is the removed perimeter (:func:`_cut_width`); s is the perimeter position of
-    the cut's centre angle: P ψ / 2π for the notches (ψ = 0 or π, middles of flats, where it is
-    exact) and :func:`~cppr_fab.fabrication.laser.contours.perimeter_position` for the transmission.
+    g = 0). ``arc`` is the removed perimeter (:func:`~cppr_fab.model.transmission.cut_width`); s is
+    the perimeter position of the cut's centre angle: P ψ / 2π for the notches (ψ = 0 or π, middles
+    of flats, where it is exact) and :func:`~cppr_fab.fabrication.laser.contours.perimeter_position`
+    for the transmission.
     """
     d = resolved.design
     sec = (d.outer if tube == "outer" else d.inner).section
@@ -59,6 +49,6 @@ def notch_pattern(resolved: Resolved, tube: str) -> dict:
     if g > 0:
         for z, a in zip(pat.z_bases(), pat.angles()):
             for psi in (a % (2 * math.pi), (a + math.pi) % (2 * math.pi)):
-                trans.append((float(z), pat.h, perimeter_position(sec, psi), _cut_width(sec, pat.cut, g, psi)))
+                trans.append((float(z), pat.h, perimeter_position(sec, psi), cut_width(sec, pat.cut, g, psi)))
     z0 = 0.0 if tube == "outer" else -d.inner_extension
     return {"z0": z0, "z1": d.outer_length, "perimeter": P, "cuts": cuts, "transmission": trans}

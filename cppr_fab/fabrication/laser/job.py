@@ -31,7 +31,7 @@ import numpy as np
 from cppr_fab.fabrication.laser.contours import SEAM_EPS_MM, Vertex, clip_y, flatten, rounded_rect, y_of_angle
 from cppr_fab.fabrication.laser.settings import TUBES, LaserSettings, laser_problems, laser_settings, removed_arcs
 from cppr_fab.model.errors import DesignError
-from cppr_fab.model.sections import flat_cut_arc_length
+from cppr_fab.model.transmission import cut_width
 from cppr_fab.model.values import Design, TubeSection
 
 # LaserSettings, clip_y and flatten are re-exported for the DXF and G-code writers, which take a job
@@ -234,7 +234,7 @@ def _transmission_cuts(design: Design, tube: str, s: LaserSettings, first: int) 
     g = pat.g_outer if tube == "outer" else pat.g_inner
     if g == 0:  # this tube is not cut through the transmission (design_cut's "uncut")
         return []
-    arc = float(g) if design.cut == "radial" else float(flat_cut_arc_length(section, g))
+    arc = cut_width(section, design.cut, g, 0.0)  # a circle's cut is as wide at every angle
     e, r = s.electropolish_mm, s.fillet_radius_mm
     out = []
     for x0, a in zip(pat.z_bases(), pat.angles()):
