@@ -109,14 +109,15 @@ def target_fit(resolved: Resolved) -> dict | None:
 
 
 def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,
-          r12: bool = False, figures: bool = True, fea: str | None = None) -> BuildResult:
+          r12: bool = False, figures: bool = True, fea: str | None = None, step: bool | None = None) -> BuildResult:
     """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
 
     ``figures=False`` skips the report's PNG figures (batch sweeps): report.md then says so and
     links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
     ("benchmark", "all" or a 1-based list "1,4,7"; needs the ``fea`` extra): report.json's ``fea``,
-    C508 among the checks and a section of report.md. Raises DesignError / InfeasibleDesign before
-    anything is written.
+    C508 among the checks and a section of report.md. ``step``: write the exact STEP solids (True),
+    not (False), or when the ``step`` extra is installed (None). Raises DesignError /
+    InfeasibleDesign before anything is written.
     """
     progress("designing" if design.notches is None else "resolving the notch table")
     resolved = resolve(design)
@@ -124,7 +125,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
         from cppr_fab.app.fea_cli import build_notches
 
         fea = build_notches(resolved, fea)
-    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea)
+    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=want_step(step))
     failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
                 for c in results if c.status == "fail"]
     return BuildResult(folder=out_dir / resolved.design.name, files=report["files"], failures=failures, report=report)
@@ -137,8 +138,17 @@ def tracking_qs(resolved: Resolved, q_range: dict, count: int = 9) -> np.ndarray
     return np.unique(np.round(q, 3))
 
 
+def want_step(step: bool | None) -> bool:
+    """Whether a build writes STEP files: as asked, or (None) when the ``step`` extra imports."""
+    if step is None:
+        from cppr_fab.fabrication.step import step_available
+
+        return step_available()
+    return step
+
+
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,
-                fea: list[int] | None = None, folder=StagingFolder) -> tuple[dict, list, object]:
+                fea: list[int] | None = None, folder=StagingFolder, step: bool = False) -> tuple[dict, list, object]:
     """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder
     (``folder=PlainFolder``: written in place, inside a robot's staging folder). ``fea``: the 0-based
     notches to solve by FEA, if any. Returns the report, the check results and the tube meshes (a
@@ -231,6 +241,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
                 report["laser"]["flat_to_radial"] = conversion
         else:
             progress("laser jobs: not a laser design")
+        report["step"] = _write_step(d, put) if step else {"written": False}
         progress("writing the report")
         from cppr_fab.report.markdown import write_report
 
@@ -241,6 +252,22 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         stage.write("report.json", text.encode())
         stage.commit()
     return report, results, meshes
+
+
+def _write_step(d: Design, put) -> dict:
+    """outer.step, inner.step and assembly.step (the ``step`` extra); report.json's ``step``."""
+    from cppr_fab.fabrication import step
+
+    shapes = {t: step.tube_shape(d, t) for t in TUBES}
+    for t in TUBES:
+        put(f"{t}.step", step.tube_step_bytes(d, t, shapes[t]))
+    put("assembly.step", step.assembly_step_bytes(d, shapes))
+    return {"written": True, "files": [f"{t}.step" for t in TUBES] + ["assembly.step"], "schema": "AP214",
+            "frame": "design frame: z the tube axis, z = 0 at the outer tube's proximal end; mm",
+            "model": {t: step.tube_model(d, t) for t in TUBES},
+            "model_meaning": {"laser": "each cut as the radial beam removes it along the laser job's outline "
+                                       "(the DXF's fillets and electropolish allowance)",
+                              "print": "the print meshes' cutters (flat or radial walls) and ridges as exact solids"}}
 
 
 def _jsonable(x):

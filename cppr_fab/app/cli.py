@@ -54,6 +54,8 @@ def _parser() -> argparse.ArgumentParser:
                    "sweeps); report.md says they were skipped")
     b.add_argument("--r12", action="store_true", help="laser designs: also write <tube>.r12.dxf (plain polylines, "
                    "no bulges) for older laser software")
+    b.add_argument("--step", action="store_true", help="insist on the exact STEP solids (outer.step, inner.step, "
+                   "assembly.step; extra 'step'): without the extra, exit 2 instead of building without them")
     add_build_options(b)
 
     d = sub.add_parser("design", help="turn a target curve into a notch-table design",
@@ -307,6 +309,11 @@ def cmd_build(args) -> int:
     problem, fea = build_request(args, robot)
     if problem:
         return _fail(problem)
+    if args.step:
+        from cppr_fab.fabrication.step import step_available
+
+        if not step_available():
+            return _fail("build --step needs the optional extra 'step' (OpenCASCADE): pip install -e '.[step]'")
     args.target = args.out / robot.name
     args.before = _snapshot(args.target)
     if args.r12 and not args.quiet and all(s.design.fabrication.method != "laser" for s in robot.segments):
@@ -316,11 +323,12 @@ def cmd_build(args) -> int:
         from cppr_fab.app.robot_build import build_robot
 
         progress = _Progress(args.quiet, total=robot.m + 2)
-        result = build_robot(robot, args.out, progress=progress, r12=args.r12, figures=not args.no_figures)
+        result = build_robot(robot, args.out, progress=progress, r12=args.r12, figures=not args.no_figures,
+                             step=True if args.step else None)
     else:
         progress = _Progress(args.quiet, total=6 + bool(fea))
         result = build(robot.segments[0].design, args.out, progress=progress, r12=args.r12,
-                       figures=not args.no_figures, fea=fea)
+                       figures=not args.no_figures, fea=fea, step=True if args.step else None)
     if not args.quiet:
         for w in result.report.get("warnings", []):
             print(f"warning: {w}", file=sys.stderr)

@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from cppr_fab.app.build import BuildResult, _build_into, _jsonable
+from cppr_fab.app.build import BuildResult, _build_into, _jsonable, want_step
 from cppr_fab.app.output import PlainFolder, StagingFolder
 from cppr_fab.app.prepare import validate_resolved
 from cppr_fab.model.robot import ResolvedRobot, Robot, coupling_report, resolve_robot, transmission_strain
@@ -104,8 +104,10 @@ def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
 
 
 def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,
-                r12: bool = False, figures: bool = True, workspace_samples: int = 8192) -> BuildResult:
-    """Write every file of a multi-segment robot into ``out_dir / robot.name``."""
+                r12: bool = False, figures: bool = True, workspace_samples: int = 8192,
+                step: bool | None = None) -> BuildResult:
+    """Write every file of a multi-segment robot into ``out_dir / robot.name`` (``step`` as in
+    :func:`cppr_fab.app.build.build`: each segment's folder gets its STEP solids)."""
     from cppr_fab.checks.robot import cross_checks
     from cppr_fab.fabrication.threemf import threemf_bytes
     from cppr_fab.model.workspace import workspace
@@ -118,11 +120,13 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
     w = workspace(rr, samples=workspace_samples)
     failures = []
     dest = out_dir / robot.name
+    step = want_step(step)
     with StagingFolder(dest) as stage:
         files, seg_reports, meshes = [], [], []
         for k, s in enumerate(rr.segments):
             progress(f"segment {k + 1}: meshes, laser files and report")
-            rep, results, m = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder)
+            rep, results, m = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder,
+                                          step=step)
             seg_reports.append(rep)
             meshes += [(f"seg{k + 1}_{t}", getattr(m, t)) for t in TUBES]
             files += [f"{s.design.name}/{f}" for f in rep["files"]]

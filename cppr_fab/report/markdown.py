@@ -151,6 +151,12 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
     for tube, info in sorted(meshes.items(), key=lambda kv: (kv[0] != "outer", kv[0])):
         rows.append((f"{tube} mesh", f"{info.get('triangles', '—')} triangles, {_f(info.get('volume_mm3'))} mm³, "
                                      f"watertight: {_f(info.get('watertight'))}"))
+    st = report.get("step")
+    if st is not None:
+        rows.append(("STEP solids", "outer.step, inner.step, assembly.step: exact B-rep (AP214, mm, design frame); "
+                     + ("cuts as the laser removes them" if "laser" in st.get("model", {}).values() else
+                        "the print model's cuts and ridges") if st.get("written") else
+                     "not written: the optional extra 'step' is not installed (pip install -e '.[step]')"))
     L += ["## Summary", ""] + _table(("", ""), rows) + [""]
     for note in qr.get("notes", []):
         L += [f"> Note: {note}", ""]

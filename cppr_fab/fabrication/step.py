@@ -1,0 +1,434 @@
+"""Exact B-rep solids of the tubes and their STEP files (OpenCASCADE, the optional extra ``step``).
+
+Each tube is built in the design frame (mm; z the tube axis, z = 0 at the outer tube's proximal
+end, as ``assembly.3mf``) from true surfaces, never from the mesh:
+
+* the stock: coaxial cylinders (circle) or polygon prisms (square, hexagon) with their bore;
+* a printed notch: the mesh's cutter as an exact solid — the half-space x_own < g − e over the
+  notch (flat) or the wedge of half-angle g/(2 r₁) through the axis (radial), planar faces;
+* a laser-cut notch (circular tubes): what the beam removes. The laser job's as-cut outline on the
+  outer surface (a rounded rectangle in axial × perimeter length, the DXF's own corner fillets and
+  electropolish allowance, :func:`cppr_fab.fabrication.laser.job.laser_job`) swept along the radius:
+  the same outline is laid as a curve on a cylinder outside the tube and on one inside the bore
+  (in the cylinder's own (angle, z) parameters, so points with equal parameters are on one radial
+  line) and the two are joined by ruled surfaces. The walls of a straight edge are planes through
+  the axis or planes z = const; a fillet's wall is a ruled B-spline surface;
+* a robot segment's transmission cuts, the same way (laser) or turned cutters (print);
+* the centreline ridges (print designs) as boxes united to the outer tube.
+
+A laser-cut square or hexagonal tube (profile-following, ``rotary_axis: Y``) is written with the
+print model's flat cutters; :func:`tube_model` names which model a tube got.
+
+OpenCASCADE is imported inside the functions: this module loads without the extra.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cppr_fab.fabrication.placement import notch_cuts, ridge_profile, ridge_spans, tube_span
+from cppr_fab.model.outline import inner_polygon, outer_polygon
+from cppr_fab.model.values import Design
+
+__all__ = ["STEP_EPOCH", "assembly_step_bytes", "step_available", "tube_model", "tube_shape", "tube_step_bytes"]
+
+#: The STEP header's time stamp: fixed, so the same design gives byte-identical files.
+STEP_EPOCH = "2000-01-01T00:00:00"
+# Steps of a wedge cutter's far edge (outside the tube): below π/4 each, as the mesh's cutters.
+_WEDGE_STEPS = 8
+# Modelling tolerance, mm: far below the 1e-6 mm the geometry is checked to.
+_TOL = 1e-9
+# How closely a fillet's B-spline follows its exact curve on the cylinder, mm: 1e-7 mm is a
+# thousandth of a laser's kerf variation and keeps a fillet to a few dozen poles (at 1e-9 the
+# files are twice as large for no change a reader or a machine can see).
+_CURVE_TOL = 1e-7
+
+
+def step_available() -> bool:
+    """Whether the ``step`` extra (OpenCASCADE's Python binding, module ``OCP``) is importable."""
+    try:
+        import OCP.STEPCAFControl  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def tube_model(design: Design, which: str) -> str:
+    """``"laser"`` when the tube's notches are cut as the laser cuts them (a laser design of circular
+    tubes), else ``"print"`` (the mesh's cutters)."""
+    del which  # both tubes of a design share section and method
+    return "laser" if design.fabrication.method == "laser" and design.shape == "circle" else "print"
+
+
+# --------------------------------------------------------------------------- primitives
+
+
+def _prism(poly: np.ndarray, z0: float, z1: float, hole: np.ndarray | None = None):
+    """A prism of the CCW polygon ``poly`` (with an optional CCW ``hole``) from z0 to z1."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
+    from OCP.gp import gp_Pnt, gp_Vec
+
+    def wire(p):
+        mk = BRepBuilderAPI_MakePolygon()
+        for x, y in p:
+            mk.Add(gp_Pnt(float(x), float(y), float(z0)))
+        mk.Close()
+        return mk.Wire()
+
+    face = BRepBuilderAPI_MakeFace(wire(poly), True)
+    if hole is not None:
+        w = wire(hole[::-1])  # a hole runs clockwise
+        face.Add(w)
+    return BRepPrimAPI_MakePrism(face.Face(), gp_Vec(0.0, 0.0, float(z1 - z0))).Shape()
+
+
+def _stock(design: Design, which: str):
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+
+    sec = (design.outer if which == "outer" else design.inner).section
+    z0, z1 = tube_span(design, which)
+    if sec.shape == "circle":
+        ax = gp_Ax2(gp_Pnt(0.0, 0.0, z0), gp_Dir(0.0, 0.0, 1.0), gp_Dir(1.0, 0.0, 0.0))
+        full = BRepPrimAPI_MakeCylinder(ax, sec.od / 2, z1 - z0).Shape()
+        bore = BRepPrimAPI_MakeCylinder(ax, sec.od / 2 - sec.wall, z1 - z0).Shape()
+        return BRepAlgoAPI_Cut(full, bore).Shape()
+    return _prism(outer_polygon(sec, 1.0), z0, z1, hole=inner_polygon(sec, 1.0))
+
+
+def _cutter_polygon(design: Design, which: str, g: float, s: float) -> np.ndarray:
+    """The region a printed notch removes, in the section plane (the mesh's cutter, exact)."""
+    sec = (design.outer if which == "outer" else design.inner).section
+    big = 2.0 * max(sec.half_extent, sec.od / 2)
+    if design.cut == "flat":
+        d = g - sec.half_extent  # the cut face at x_own = d, x_own = s·x
+        x0, x1 = (-big, d) if s > 0 else (-d, big)
+        return np.array([[x0, -big], [x1, -big], [x1, big], [x0, big]])
+    alpha = g / sec.od
+    centre = math.pi if s > 0 else 0.0
+    a = centre - alpha + np.arange(_WEDGE_STEPS + 1) * (2 * alpha / _WEDGE_STEPS)
+    return np.vstack([[0.0, 0.0], np.column_stack([big * np.cos(a), big * np.sin(a)])])
+
+
+def _turned(poly: np.ndarray, a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return poly @ np.array([[c, s], [-s, c]])
+
+
+def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list:
+    margin = max(1.0, (design.outer if which == "outer" else design.inner).section.od)
+    out = []
+    zb, h, g, s = notch_cuts(design, which)
+    for zj, hj, gj, sj in zip(zb, h, g, s):
+        if gj > 0:
+            lo = z0 - margin if zj <= z0 else zj
+            hi = z1 + margin if zj + hj >= z1 else zj + hj
+            out.append(_prism(_cutter_polygon(design, which, gj, sj), lo, hi))
+    pat = design.extras.get("transmission")
+    gt = 0.0 if pat is None else (pat.g_outer if which == "outer" else pat.g_inner)
+    if gt > 0:
+        for zj, a in zip(pat.z_bases(), pat.angles()):
+            for sj in (-1.0, 1.0):  # the cut centred on +x turned to a_j, and the one opposite
+                out.append(_prism(_turned(_cutter_polygon(design, which, gt, sj), a), zj, zj + pat.h))
+    return out
+
+
+def _cyl(radius: float, u_origin: float = 0.0):
+    from OCP.Geom import Geom_CylindricalSurface
+    from OCP.gp import gp_Ax3, gp_Dir, gp_Pnt
+
+    ax = gp_Ax3(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1), gp_Dir(math.cos(u_origin), math.sin(u_origin), 0))
+    return Geom_CylindricalSurface(ax, radius)
+
+
+def _outline_edges(surf, u0: float, u1: float, v0: float, v1: float, r: float, ru: float) -> list:
+    """A laser cut's outline on the cylinder ``surf`` as 8 edges with their curves on it, counter-
+    clockwise in its (angle u, z) parameters: [u0, u1] × [v0, v1] with corners rounded by the
+    ellipse of semi-axes ru (angle) and r (z) — a circle of radius r on the unwrapped surface.
+    Zero-length edges (no fillet, or a fillet of half a side) are None."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
+    from OCP.BRepLib import BRepLib
+    from OCP.Geom2d import Geom2d_Ellipse, Geom2d_Line, Geom2d_TrimmedCurve
+    from OCP.gp import gp_Ax22d, gp_Dir2d, gp_Elips2d, gp_Pnt2d
+
+    def on_surface(curve, a, b):
+        edge = BRepBuilderAPI_MakeEdge(curve, surf, a, b).Edge()
+        BRepLib.BuildCurves3d_s(edge, _CURVE_TOL)
+        return edge
+
+    def seg(p, q):
+        length = math.hypot(q[0] - p[0], q[1] - p[1])
+        if length <= 1e-12:
+            return None
+        return on_surface(Geom2d_Line(gp_Pnt2d(*p), gp_Dir2d(q[0] - p[0], q[1] - p[1])), 0.0, length)
+
+    def corner(cu, cv, t0):
+        if r <= 0:
+            return None
+        if ru >= r:  # gp_Elips2d wants the major axis first
+            el, off = gp_Elips2d(gp_Ax22d(gp_Pnt2d(cu, cv), gp_Dir2d(1, 0), gp_Dir2d(0, 1)), ru, r), 0.0
+        else:
+            el, off = gp_Elips2d(gp_Ax22d(gp_Pnt2d(cu, cv), gp_Dir2d(0, 1), gp_Dir2d(-1, 0)), r, ru), -math.pi / 2
+        a = t0 + off
+        return on_surface(Geom2d_TrimmedCurve(Geom2d_Ellipse(el), a, a + math.pi / 2), a, a + math.pi / 2)
+
+    return [seg((u0 + ru, v0), (u1 - ru, v0)), corner(u1 - ru, v0 + r, -math.pi / 2),
+            seg((u1, v0 + r), (u1, v1 - r)), corner(u1 - ru, v1 - r, 0.0),
+            seg((u1 - ru, v1), (u0 + ru, v1)), corner(u0 + ru, v1 - r, math.pi / 2),
+            seg((u0, v1 - r), (u0, v0 + r)), corner(u0 + ru, v0 + r, math.pi)]
+
+
+def _wall(a, b):
+    """The wall of a cut between its outline edge ``a`` on the outer cylinder and ``b`` on the bore:
+    a plane (through the axis, or z = const) when the two edges are coplanar, else the ruled
+    surface between them (a fillet)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
+    from OCP.BRepFill import BRepFill
+    from OCP.TopExp import TopExp
+    from OCP.TopoDS import TopoDS
+
+    wire = BRepBuilderAPI_MakeWire()
+    wire.Add(a)
+    wire.Add(BRepBuilderAPI_MakeEdge(TopExp.LastVertex_s(a, True), TopExp.LastVertex_s(b, True)).Edge())
+    wire.Add(TopoDS.Edge(b.Reversed()))
+    wire.Add(BRepBuilderAPI_MakeEdge(TopExp.FirstVertex_s(b, True), TopExp.FirstVertex_s(a, True)).Edge())
+    face = BRepBuilderAPI_MakeFace(wire.Wire(), True)
+    return face.Face() if face.IsDone() else BRepFill.Face_s(a, b)
+
+
+def _free_angle(intervals: list[tuple[float, float]], default: float) -> float:
+    """An angle (rad) inside the widest gap between the angular ``intervals`` (mod 2π)."""
+    if not intervals:
+        return default
+    iv = sorted(((a % (2 * math.pi)), (a % (2 * math.pi)) + (b - a)) for a, b in intervals)
+    best, angle = -1.0, default
+    for k, (a, b) in enumerate(iv):
+        nxt = iv[(k + 1) % len(iv)][0] + (2 * math.pi if k + 1 == len(iv) else 0.0)
+        if nxt - b > best:
+            best, angle = nxt - b, 0.5 * (b + nxt)
+    return angle
+
+
+def _laser_tube(design: Design, which: str):
+    """A laser-cut circular tube built face by face, no boolean: the wall is cut into axial bands
+    (split midway between cuts) whose cylinder faces carry the cuts' outlines as holes — each
+    band's parametric seam turned into the widest gap between its cuts — joined by the cuts'
+    walls and the end annuli, sewn into one closed shell."""
+    from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeSolid, BRepBuilderAPI_MakeWire,
+                                    BRepBuilderAPI_Sewing)
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+    from OCP.ShapeFix import ShapeFix_Face
+    from OCP.TopAbs import TopAbs_SHELL
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    from cppr_fab.fabrication.laser.job import laser_job
+
+    job = laser_job(design, which)
+    ro = job.section.od / 2
+    ri = ro - job.section.wall
+    seam = math.radians(job.settings.seam_angle_deg)
+    shift = 0.0 if which == "outer" else design.inner_extension
+    z0, z1 = tube_span(design, which)
+    cuts = []  # (u0, u1, v0, v1, r, ru): angles from +x, z in the design frame
+    for c in job.notches:
+        x0, x1, y0, y1, r = c.outline
+        cuts.append((seam + y0 / ro, seam + y1 / ro, x0 - shift, x1 - shift, r, r / ro))
+    # bands: cuts whose z ranges overlap share one; boundaries midway between neighbours
+    cuts.sort(key=lambda c: c[2])
+    groups: list[list] = []
+    for c in cuts:
+        if groups and c[2] < max(g[3] for g in groups[-1]):
+            groups[-1].append(c)
+        else:
+            groups.append([c])
+    edges_z = [z0] + [0.5 * (max(g[3] for g in a) + min(g[2] for g in b)) for a, b in zip(groups, groups[1:])] + [z1]
+    if not groups:
+        groups = [[]]
+    sew = BRepBuilderAPI_Sewing(_TOL * 100)
+    for band, za, zb in zip(groups, edges_z, edges_z[1:]):
+        u_seam = _free_angle([(c[0], c[1]) for c in band], seam)
+        for radius in (ro, ri):
+            surf = _cyl(radius, u_seam)
+            face = BRepBuilderAPI_MakeFace(surf, 0.0, 2 * math.pi, za, zb, _TOL)
+            for u0, u1, v0, v1, r, ru in band:
+                # the cut's angles measured from this band's seam, inside (0, 2π)
+                d = (u0 - u_seam) % (2 * math.pi) - u0
+                wire = BRepBuilderAPI_MakeWire()
+                for e in _outline_edges(surf, u0 + d, u1 + d, v0, v1, r, ru):
+                    if e is not None:
+                        wire.Add(e)
+                face.Add(TopoDS.Wire(wire.Wire().Reversed()))
+            fix = ShapeFix_Face(face.Face())
+            fix.FixOrientation()
+            fix.Perform()
+            sew.Add(fix.Face())
+        for u0, u1, v0, v1, r, ru in band:
+            outer = _outline_edges(_cyl(ro), u0, u1, v0, v1, r, ru)
+            inner = _outline_edges(_cyl(ri), u0, u1, v0, v1, r, ru)
+            for a, b in zip(outer, inner):
+                if a is not None:
+                    sew.Add(_wall(a, b))
+    for z in (z0, z1):
+        sew.Add(_annulus(ro, ri, z))
+    sew.Perform()
+    shells = TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL)
+    solid = BRepBuilderAPI_MakeSolid(TopoDS.Shell(shells.Current())).Solid()
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(solid, props)
+    return solid if props.Mass() > 0 else TopoDS.Solid(solid.Reversed())
+
+
+def _annulus(ro: float, ri: float, z: float):
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
+    from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pnt
+    from OCP.TopoDS import TopoDS
+
+    ax = gp_Ax2(gp_Pnt(0, 0, z), gp_Dir(0, 0, 1), gp_Dir(1, 0, 0))
+    face = BRepBuilderAPI_MakeFace(BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(gp_Circ(ax, ro)).Edge()).Wire(), True)
+    hole = BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(gp_Circ(ax, ri)).Edge()).Wire()
+    face.Add(TopoDS.Wire(hole.Reversed()))
+    return face.Face()
+
+
+def _ridges(design: Design) -> list:
+    spans = ridge_spans(design)
+    prof = ridge_profile(design)
+    if not spans or prof is None:
+        return []
+    w = prof.width / 2
+    up = np.array([[-w, prof.y_floor], [w, prof.y_floor], [w, prof.y_top], [-w, prof.y_top]])
+    down = np.array([[-w, -prof.y_top], [w, -prof.y_top], [w, -prof.y_floor], [-w, -prof.y_floor]])
+    return [_prism(p, a, b) for a, b in spans for p in (up, down)]
+
+
+def _boolean(op, shape, tools: list):
+    """One OpenCASCADE boolean of ``shape`` with every tool at once."""
+    try:  # OCP 8 moved the shape lists
+        from OCP.collections import List_TopoDS_Shape as ShapeList
+    except ImportError:  # OCP 7.x
+        from OCP.TopTools import TopTools_ListOfShape as ShapeList
+
+    if not tools:
+        return shape
+    args, ts = ShapeList(), ShapeList()
+    args.Append(shape)
+    for t in tools:
+        ts.Append(t)
+    op.SetArguments(args)
+    op.SetTools(ts)
+    op.SetRunParallel(True)
+    op.SetUseOBB(True)
+    op.Build()
+    if not op.IsDone():
+        raise RuntimeError("OpenCASCADE boolean failed")
+    return op.Shape()
+
+
+def tube_shape(design: Design, which: str):
+    """The tube ``which`` ("outer"/"inner") as one exact OpenCASCADE solid, design frame, mm."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
+    from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
+
+    z0, z1 = tube_span(design, which)
+    if tube_model(design, which) == "laser":
+        # built face by face, already minimal; merging its bands' cylinder faces would make one
+        # face whose holes run past its parametric seam
+        shape = _laser_tube(design, which)
+    else:
+        shape = _boolean(BRepAlgoAPI_Cut(), _stock(design, which), _print_cutters(design, which, z0, z1))
+        # the boolean leaves the stock's faces split along the cutters' planes: merge them back
+        unify = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
+        unify.Build()
+        shape = unify.Shape()
+    if which == "outer":
+        shape = _boolean(BRepAlgoAPI_Fuse(), shape, _ridges(design))
+    return shape
+
+
+# --------------------------------------------------------------------------- STEP files
+
+
+class _QuietOCC:
+    """OpenCASCADE's messenger prints transfer statistics on standard output (the CLI's): raise its
+    printers' trace level to failures only while a file is written, then restore it."""
+
+    def __enter__(self):
+        from OCP.Message import Message, Message_Gravity
+
+        self.printers = list(Message.DefaultMessenger_s().Printers())
+        self.levels = [p.GetTraceLevel() for p in self.printers]
+        for p in self.printers:
+            p.SetTraceLevel(Message_Gravity.Message_Fail)
+        return self
+
+    def __exit__(self, *exc):
+        for p, level in zip(self.printers, self.levels):
+            p.SetTraceLevel(level)
+        return False
+
+
+def _step_bytes(parts: list[tuple[str, object]], title: str) -> bytes:
+    """AP214 STEP of named solids (one product each), header fixed for byte-identical output."""
+    with _QuietOCC():
+        return _write_step(parts, title)
+
+
+def _write_step(parts: list[tuple[str, object]], title: str) -> bytes:
+    import os
+    import tempfile
+
+    from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
+    from OCP.IFSelect import IFSelect_RetDone
+    from OCP.Interface import Interface_Static
+    from OCP.STEPCAFControl import STEPCAFControl_Writer
+    from OCP.STEPControl import STEPControl_AsIs
+    from OCP.TCollection import TCollection_ExtendedString, TCollection_HAsciiString
+    from OCP.TDataStd import TDataStd_Name
+    from OCP.TDocStd import TDocStd_Document
+    from OCP.XCAFDoc import XCAFDoc_DocumentTool
+
+    doc = TDocStd_Document(TCollection_ExtendedString("cppr-fab"))
+    tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    for name, shape in parts:
+        label = tool.AddShape(shape, False)
+        TDataStd_Name.Set_s(label, TCollection_ExtendedString(name))
+    Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+    Interface_Static.SetCVal_s("write.step.unit", "MM")
+    writer = STEPCAFControl_Writer()
+    writer.SetNameMode(True)
+    if not writer.Transfer(doc, STEPControl_AsIs):
+        raise RuntimeError("OpenCASCADE could not transfer the solids to STEP")
+    header = APIHeaderSection_MakeHeader(writer.ChangeWriter().Model())
+    header.SetName(TCollection_HAsciiString(title))
+    header.SetTimeStamp(TCollection_HAsciiString(STEP_EPOCH))
+    header.SetAuthorValue(1, TCollection_HAsciiString("cppr-fab"))
+    header.SetOrganizationValue(1, TCollection_HAsciiString(""))
+    header.SetOriginatingSystem(TCollection_HAsciiString("cppr-fab"))
+    header.SetAuthorisation(TCollection_HAsciiString(""))
+    # OpenCASCADE writes only to a path; the caller's staging folder gets the bytes
+    fd, path = tempfile.mkstemp(suffix=".step")
+    os.close(fd)
+    try:
+        if writer.Write(path) != IFSelect_RetDone:
+            raise RuntimeError("OpenCASCADE could not write the STEP file")
+        with open(path, "rb") as f:
+            return f.read()
+    finally:
+        os.unlink(path)
+
+
+def tube_step_bytes(design: Design, which: str, shape=None) -> bytes:
+    """``<which>.step``: one named solid (``<design>_<which>``), design frame, mm."""
+    shape = tube_shape(design, which) if shape is None else shape
+    return _step_bytes([(f"{design.name}_{which}", shape)], f"{design.name} {which} tube")
+
+
+def assembly_step_bytes(design: Design, shapes: dict) -> bytes:
+    """``assembly.step``: both tubes as named solids in place (tips flush), design frame, mm."""
+    return _step_bytes([(f"{design.name}_{w}", shapes[w]) for w in ("outer", "inner")], f"{design.name} assembly")
