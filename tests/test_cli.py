@@ -159,8 +159,29 @@ def test_quiet_build_prints_only_failures_and_the_folder(tmp_path, capsys):
     err2 = capsys.readouterr().err.splitlines()
     assert [ln for ln in err2 if ln.startswith("FAIL ")] == err
     assert any(ln.startswith("[1/6]") for ln in err2)
-    counts = _summary_counts(err2[-1].removeprefix("checks: "))
+    # the build also runs C610 on its meshes, which the line says (check has no meshes)
+    assert re.fullmatch(r"checks: \d+ pass, \d+ warn, \d+ fail \(2 of them, C610, judge the written meshes, .*\)",
+                        err2[-1]), err2[-1]
+    counts = _summary_counts(err2[-1].removeprefix("checks: ").split(" (")[0])
     assert counts["fail"] == len(err)
+    warn_lines = [ln for ln in err2 if ln.startswith("WARN ")]
+    assert len(warn_lines) == counts["warn"]  # every warning named in one line, not only counted
+
+
+def test_check_lines_name_the_notch_once(capsys):
+    """#18 item 1: ``notch j`` once per line (the messages begin with it), code, notch and message."""
+    path = str(ROOT / "templates" / "table1_nitinol.json")
+    assert main(["check", path, "--json"]) == 0
+    every = json.loads(capsys.readouterr().out)
+    assert main(["check", path, "--problems"]) == 0
+    lines = capsys.readouterr().out.splitlines()[:-1]
+    problems = [c for c in every if c["status"] != "pass"]
+    assert len(lines) == len(problems) > 0
+    for ln, c in zip(lines, problems):
+        assert ln.count(f"notch {c['notch']}") == 1, ln
+        assert ln.startswith(f"{c['status'].upper()} {c['code']} {c['name']} notch {c['notch']}: "), ln
+        assert c["message"].startswith(f"notch {c['notch']}: ")  # what the line leaves out is exactly the prefix
+        assert ln.endswith(c["message"].removeprefix(f"notch {c['notch']}: ")), ln
 
 
 @pytest.mark.parametrize("argv,paused", [

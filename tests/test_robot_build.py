@@ -191,3 +191,47 @@ def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
         assert [g[:2] for g in got] == [w[:2] for w in want]
         assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=1e-12, atol=0)
     assert notch_pattern(rr.segments[0].resolved, "outer")["transmission"] == []
+
+
+def test_a_robot_build_counts_and_names_every_segments_check(tmp_path, capsys):
+    """#18 item 1: the build's summary counts every segment's checks as ``check`` does (plus the
+    C610 mesh checks only a build can run), and every warning and failure is one line naming code,
+    segment, notch and message in the build's output, check's output and the robot's report.md."""
+    import re
+
+    from cppr_fab.app.cli import main
+
+    path = str(ROOT / "templates" / f"{NAME}.json")
+    assert main(["check", path, "--json"]) == 0
+    every = json.loads(capsys.readouterr().out)  # check's own results: run_robot_checks, no build involved
+    problems = [c for c in every if c["status"] != "pass"]
+    assert [(c["code"], c["segment"]) for c in problems] == [("C501", 1)]  # the warning the issue saw
+    assert main(["check", path, "--problems"]) == 0
+    check_out = capsys.readouterr().out.splitlines()
+    assert main(["build", path, "-o", str(tmp_path), "--no-figures"]) == 0
+    build_err = capsys.readouterr().err.splitlines()
+
+    summary = [ln for ln in build_err if ln.startswith("checks: ")]
+    assert len(summary) == 1
+    m = re.fullmatch(r"checks: (\d+) pass, (\d+) warn, (\d+) fail \((\d+) of them, C610, .* without them "
+                     r"(\d+) pass, (\d+) warn, (\d+) fail, as check counts\)", summary[0])
+    assert m, summary[0]
+    total, n_mesh, without = [int(v) for v in m.groups()[:3]], int(m[4]), [int(v) for v in m.groups()[4:]]
+    want = [sum(c["status"] == s for c in every) for s in ("pass", "warn", "fail")]
+    assert without == want
+    assert n_mesh == 4  # one C610 per tube, two tubes per segment
+    assert total == [want[0] + n_mesh, want[1], want[2]]  # every C610 passes (the robot build's own tests)
+
+    report = (tmp_path / NAME / "report.md").read_text()
+    for c in problems:
+        for lines in (check_out, [ln for ln in build_err if ln[:5] in ("WARN ", "FAIL ")]):
+            hits = [ln for ln in lines if f" {c['code']} " in ln]
+            assert len(hits) == 1, (c["code"], lines)
+            assert hits[0].startswith(f"{c['status'].upper()} {c['code']} {c['name']} segment {c['segment']}")
+            assert hits[0].endswith(c["message"])
+        assert f"segment {c['segment']}: {c['message']}" in report
+    assert "0 failed checks" not in report and "1 warn" in report
+    rep = json.loads((tmp_path / NAME / "report.json").read_text())
+    assert rep["check_counts"] == dict(zip(("pass", "warn", "fail"), total))
+    assert sum(s["check_counts"]["warn"] for s in rep["segments"]) == want[1] - sum(
+        c["status"] == "warn" for c in every if c["segment"] is None)

@@ -32,6 +32,9 @@ class BuildResult:
     files: list[str]
     failures: list[str] = field(default_factory=list)
     report: dict = field(default_factory=dict)
+    #: (segment, check dict) of every check a robot build ran: 1-based segment, "robot" across
+    #: segments; empty for a single tube pair, whose checks are ``report["checks"]``
+    checks: tuple = ()
 
 
 def notch_report(resolved: Resolved) -> list[dict]:

@@ -63,8 +63,10 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
 
     s = sub.add_parser("simulate", help="forward kinematics at given actuations",
-                       description="Tip position, tip angle, tension and peak strain for each actuation q (mm; "
-                       "q > 0 pulls the inner tube). Write negative values as --q=-4,4.")
+                       description="Tip position, tip angle, tension and peak strain (%) for each actuation q (mm; "
+                       "q > 0 pulls the inner tube); q outside the checked actuation range is flagged, and a laser-cut "
+                       "flat table also gets the made part's strain (radial walls, C609), which strain_ok judges. "
+                       "Write negative values as --q=-4,4.")
     s.add_argument("design", type=Path, help="design file (a target is designed first)")
     how = s.add_mutually_exclusive_group(required=True)
     how.add_argument("--q", help="one segment: comma-separated actuations in mm, e.g. --q=-4,0,4")
@@ -227,14 +229,14 @@ def cmd_simulate(args) -> int:
         state = mech.solve_q(p, np.array(qs))
     except ValueError as e:
         return _fail(f"--q: {e}")
-    from cppr_fab.checks import DEFAULT_SETTINGS
+    from cppr_fab.checks.at_actuations import judge_actuations
 
     sh = mech.shape(p, state, d.tip_length)
     peak = mech.peak_strain(p, state)
-    over = d.strain_design * (1 + DEFAULT_SETTINGS.strain_rel_tol)  # the strain check's own tolerance
+    judged = judge_actuations(resolved, qs, peak)  # in the checked range? the made part's strain, strain_ok
     out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1]),
             "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
-            "peak_strain": float(peak[k]), "strain_ok": bool(peak[k] <= over)}
+            "peak_strain": float(peak[k]), **judged["rows"][k]}
            for k, q in enumerate(qs)]
     if args.shape:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
@@ -247,14 +249,33 @@ def cmd_simulate(args) -> int:
         for r, conf in zip(out, tracking_json(tr)["configurations"]):
             r["points"] = conf["points"]
     if args.json:
-        print(json.dumps({"name": d.name, "strain_design": d.strain_design, "results": out}, indent=2))
+        print(json.dumps({"name": d.name, "strain_design": d.strain_design, "q_range_mm": judged["q_range_mm"],
+                          "strain_reading": judged["strain_reading"], "results": out}, indent=2))
     else:
-        print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'peak strain':>12}")
+        laser = out[0]["peak_strain_laser_cut"] is not None
+        print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'strain %':>9}"
+              + (f" {'laser-cut %':>11}" if laser else ""))
         for r in out:
-            flag = "" if r["strain_ok"] else "  > eps_FS"
             print(f"{r['q_mm']:9.4f} {r['tip_x_mm']:10.4f} {r['tip_z_mm']:10.4f} {r['tip_angle_deg']:10.4f} "
-                  f"{r['tau_N']:10.4f} {r['peak_strain']:12.6f}{flag}")
+                  f"{r['tau_N']:10.4f} {100 * r['peak_strain']:9.3f}"
+                  + (f" {100 * r['peak_strain_laser_cut']:11.3f}" if laser else "") + _simulate_flags(r))
+        print(_simulate_notes(d, judged, out))
     return EXIT_OK
+
+
+def _simulate_flags(r: dict) -> str:
+    return ("" if r["strain_ok"] else "  > eps_FS") + ("" if r["in_range"] else "  outside the checked q range")
+
+
+def _simulate_notes(d, judged: dict, out: list[dict]) -> str:
+    """The lines under simulate's table: the limit, the strain reading judged and the checked range."""
+    lo, hi = judged["q_range_mm"]
+    lines = [f"eps_FS = {100 * d.strain_design:.3g} %; strain: peak edge strain; > eps_FS judges "
+             + ("the laser-cut column (the part as the rotary laser cuts it: radial walls, check C609)"
+                if out[0]["peak_strain_laser_cut"] is not None else "the strain column")]
+    if not all(r["in_range"] for r in out):
+        lines.append(f"q outside the checked actuation range {lo:.4g} … {hi:.4g} mm: no check judged the design there")
+    return "\n".join(lines)
 
 
 def _simulate_joints(args) -> int:
@@ -294,12 +315,6 @@ def cmd_ik(args) -> int:
     return EXIT_OK
 
 
-def _summary(statuses) -> str:
-    """One line of check counts, e.g. ``142 pass, 3 warn, 1 fail``."""
-    statuses = list(statuses)
-    return ", ".join(f"{statuses.count(s)} {s}" for s in ("pass", "warn", "fail"))
-
-
 def cmd_build(args) -> int:
     from cppr_fab.app.build import build
 
@@ -321,13 +336,17 @@ def cmd_build(args) -> int:
         progress = _Progress(args.quiet, total=6 + bool(fea))
         result = build(robot.segments[0].design, args.out, progress=progress, r12=args.r12,
                        figures=not args.no_figures, fea=fea)
+    from cppr_fab.report.check_lines import build_summary, problem_lines
+
+    rows = result.checks or tuple((None, c) for c in result.report.get("checks", []))  # a robot: every segment's
     if not args.quiet:
         for w in result.report.get("warnings", []):
             print(f"warning: {w}", file=sys.stderr)
-    for f in result.failures:  # -q keeps these: they are why the exit status is 1
-        print(f"FAIL {f}", file=sys.stderr)
+    for line in problem_lines(rows):  # -q keeps the failures: they are why the exit status is 1
+        if not args.quiet or line.startswith("FAIL"):
+            print(line, file=sys.stderr)
     if not args.quiet:
-        print(f"checks: {_summary(c['status'] for c in result.report.get('checks', []))}", file=sys.stderr)
+        print(f"checks: {build_summary(c for _, c in rows)}", file=sys.stderr)
     print(f"wrote {result.folder}")
     return EXIT_CHECK_FAILED if result.failures else EXIT_OK
 
@@ -347,10 +366,11 @@ def cmd_check(args) -> int:
     if args.json:
         print(json.dumps([c.to_dict() for c in shown], indent=2))
     else:
+        from cppr_fab.report.check_lines import check_line, summary
+
         for c in shown:
-            where = f" notch {c.notch}" if c.notch is not None else ""
-            print(f"{c.status.upper():4} {c.code} {c.name}{where}: {c.message}")
-        print(_summary(c.status for c in results))
+            print(check_line(c.to_dict()))
+        print(summary(c.status for c in results))
     return checks.exit_status(results)
 
 
@@ -365,16 +385,17 @@ def _check_robot(args, robot) -> int:
     for s in rr.segments:
         validate_resolved(s.resolved)
     per, cross = run_robot_checks(rr)
-    rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [(None, c) for c in cross]
+    rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [("robot", c) for c in cross]
     results = [c for _, c in rows]
     shown = [(k, c) for k, c in rows if c.status != "pass"] if args.problems else rows
     if args.json:
-        print(json.dumps([{"segment": k, **c.to_dict()} for k, c in shown], indent=2))
+        print(json.dumps([{"segment": None if k == "robot" else k, **c.to_dict()} for k, c in shown], indent=2))
     else:
+        from cppr_fab.report.check_lines import check_line, summary
+
         for k, c in shown:
-            where = (f" segment {k}" if k is not None else " robot") + (f" notch {c.notch}" if c.notch is not None else "")
-            print(f"{c.status.upper():4} {c.code} {c.name}{where}: {c.message}")
-        print(_summary(c.status for c in results))
+            print(check_line(c.to_dict(), k))
+        print(summary(c.status for c in results))
     return checks.exit_status(results)
 
 

@@ -21,6 +21,7 @@ from cppr_fab.app.build import BuildResult, _build_into, _jsonable
 from cppr_fab.app.output import PlainFolder, StagingFolder
 from cppr_fab.app.prepare import validate_resolved
 from cppr_fab.model.robot import ResolvedRobot, Robot, coupling_report, resolve_robot, transmission_strain
+from cppr_fab.report.check_lines import build_summary, counts, problem_lines, summary
 
 TUBES = ("outer", "inner")
 
@@ -37,8 +38,9 @@ def with_transmission(rr: ResolvedRobot) -> ResolvedRobot:
     return dataclasses.replace(rr, segments=tuple(segs))
 
 
-def robot_report(rr: ResolvedRobot, workspace: dict, cross: list) -> dict:
-    """report.json of the robot (mm, N, deg in ``_deg`` keys)."""
+def robot_report(rr: ResolvedRobot, workspace: dict, cross: list, seg_checks: list[list[dict]] | None = None) -> dict:
+    """report.json of the robot (mm, N, deg in ``_deg`` keys). ``seg_checks``: each segment's check
+    dicts (its own report.json's), counted per segment and, with the cross-segment ones, in all."""
     coupling = coupling_report(rr)
     segs = []
     for k, s in enumerate(rr.segments):
@@ -47,6 +49,8 @@ def robot_report(rr: ResolvedRobot, workspace: dict, cross: list) -> dict:
                "tip_length": s.design.tip_length, "q_range_mm": list(s.q_range),
                "q_design": s.resolved.q, "tau_design_N": s.resolved.tau, "strain_design_limit": s.design.strain_design,
                "coupling": coupling[k]}
+        if seg_checks is not None:
+            row["check_counts"] = counts(c["status"] for c in seg_checks[k])
         p = s.pattern
         if p is not None:
             eo, ei = transmission_strain(rr, k)
@@ -58,14 +62,22 @@ def robot_report(rr: ResolvedRobot, workspace: dict, cross: list) -> dict:
             }
         segs.append(row)
     inner = rr.segments[-1].design.inner.section
-    return {"format": 1, "name": rr.robot.name, "kind": "robot", "segments": segs,
-            "lumen_mm": 2 * inner.inner_half_extent, "lumen_min_mm": rr.robot.lumen_min,
-            "z0_range_mm": None if rr.robot.z0_range is None else list(rr.robot.z0_range),
-            "workspace": workspace, "checks": [c.to_dict() for c in cross]}
+    out = {"format": 1, "name": rr.robot.name, "kind": "robot", "segments": segs,
+           "lumen_mm": 2 * inner.inner_half_extent, "lumen_min_mm": rr.robot.lumen_min,
+           "z0_range_mm": None if rr.robot.z0_range is None else list(rr.robot.z0_range),
+           "workspace": workspace, "checks": [c.to_dict() for c in cross]}
+    if seg_checks is not None:
+        out["check_counts"] = counts(c["status"] for cs in seg_checks + [out["checks"]] for c in cs)
+    return out
 
 
 def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
     lines = [f"# {rep['name']}: {len(rep['segments'])}-segment robot", ""]
+    every = [(k + 1, c) for k, sr in enumerate(seg_reports) for c in sr["checks"]] + [("robot", c) for c in rep["checks"]]
+    found = problem_lines(every)
+    lines += [f"Checks of every segment and across them: {build_summary(c for _, c in every)}"
+              + (":" if found else "."), ""]
+    lines += [f"- {_md(ln)}" for ln in sorted(found, key=lambda ln: not ln.startswith("FAIL"))] + ([""] if found else [])
     lines += [f"Open lumen {rep['lumen_mm']:.4g} mm" + (f" (required ≥ {rep['lumen_min_mm']:.4g} mm)"
                                                         if rep["lumen_min_mm"] is not None else "") + ".", ""]
     lines += ["| segment | folder | bend region mm | q range mm | τ at design N | transmission | share of stiffness |",
@@ -98,9 +110,13 @@ def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
         lines.append(f"| {c['status'].upper()} | {c['code']} | {c['name']} | {c['message']} |")
     lines += ["", "Each segment's notch table and checks are in its folder's report.md."]
     for k, sr in enumerate(seg_reports):
-        n_fail = sum(c["status"] == "fail" for c in sr["checks"])
-        lines.append(f"- segment {k + 1}: {len(sr['notches'])} notches, {n_fail} failed checks")
+        lines.append(f"- segment {k + 1}: {len(sr['notches'])} notches; checks {summary(c['status'] for c in sr['checks'])}")
     return "\n".join(lines) + "\n"
+
+
+def _md(text: str) -> str:
+    """A check line as a markdown code span: shown as ``check`` prints it, nothing read as formatting."""
+    return "`" + text.replace("`", "'") + "`"
 
 
 def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,
@@ -119,11 +135,12 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
     failures = []
     dest = out_dir / robot.name
     with StagingFolder(dest) as stage:
-        files, seg_reports, meshes = [], [], []
+        files, seg_reports, meshes, rows = [], [], [], []
         for k, s in enumerate(rr.segments):
             progress(f"segment {k + 1}: meshes, laser files and report")
             rep, results, m = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder)
             seg_reports.append(rep)
+            rows += [(k + 1, c.to_dict()) for c in results]
             meshes += [(f"seg{k + 1}_{t}", getattr(m, t)) for t in TUBES]
             files += [f"{s.design.name}/{f}" for f in rep["files"]]
             failures += [f"segment {k + 1}: {c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") +
@@ -133,7 +150,8 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         stage.write("assembly.3mf", threemf_bytes(meshes))
         files.append("assembly.3mf")
         rep = robot_report(rr, w.to_dict(of="the robot: every q_k over its checks' range, every theta_k over 360 deg, z0 over "
-                                               "actuation.z0_range when given"), cross)
+                                               "actuation.z0_range when given"), cross,
+                           [sr["checks"] for sr in seg_reports])
         if figures:
             from cppr_fab.report.robot_figures import poses_png, workspace_png
 
@@ -146,4 +164,5 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         text = json.dumps(_jsonable(rep), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())
         stage.commit()
-    return BuildResult(folder=dest, files=rep["files"], failures=failures, report=rep)
+    rows += [("robot", c.to_dict()) for c in cross]
+    return BuildResult(folder=dest, files=rep["files"], failures=failures, report=rep, checks=tuple(rows))
