@@ -229,7 +229,7 @@ def cmd_simulate(args) -> int:
         state = mech.solve_q(p, np.array(qs))
     except ValueError as e:
         return _fail(f"--q: {e}")
-    from cppr_fab.checks.at_actuations import judge_actuations
+    from cppr_fab.checks.at_actuations import flags, judge_actuations, notes
 
     sh = mech.shape(p, state, d.tip_length)
     peak = mech.peak_strain(p, state)
@@ -258,24 +258,9 @@ def cmd_simulate(args) -> int:
         for r in out:
             print(f"{r['q_mm']:9.4f} {r['tip_x_mm']:10.4f} {r['tip_z_mm']:10.4f} {r['tip_angle_deg']:10.4f} "
                   f"{r['tau_N']:10.4f} {100 * r['peak_strain']:9.3f}"
-                  + (f" {100 * r['peak_strain_laser_cut']:11.3f}" if laser else "") + _simulate_flags(r))
-        print(_simulate_notes(d, judged, out))
+                  + (f" {100 * r['peak_strain_laser_cut']:11.3f}" if laser else "") + flags(r))
+        print(notes(judged, d.strain_design, out))
     return EXIT_OK
-
-
-def _simulate_flags(r: dict) -> str:
-    return ("" if r["strain_ok"] else "  > eps_FS") + ("" if r["in_range"] else "  outside the checked q range")
-
-
-def _simulate_notes(d, judged: dict, out: list[dict]) -> str:
-    """The lines under simulate's table: the limit, the strain reading judged and the checked range."""
-    lo, hi = judged["q_range_mm"]
-    lines = [f"eps_FS = {100 * d.strain_design:.3g} %; strain: peak edge strain; > eps_FS judges "
-             + ("the laser-cut column (the part as the rotary laser cuts it: radial walls, check C609)"
-                if out[0]["peak_strain_laser_cut"] is not None else "the strain column")]
-    if not all(r["in_range"] for r in out):
-        lines.append(f"q outside the checked actuation range {lo:.4g} … {hi:.4g} mm: no check judged the design there")
-    return "\n".join(lines)
 
 
 def _simulate_joints(args) -> int:

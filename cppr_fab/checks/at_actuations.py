@@ -17,7 +17,7 @@ from cppr_fab.model.cut_conversion import laser_cuts_radial_walls
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.robot import actuation_range
 
-__all__ = ["RANGE_TOL_MM", "judge_actuations"]
+__all__ = ["RANGE_TOL_MM", "judge_actuations", "flags", "notes"]
 
 #: q within this of a range end counts as inside, mm: 1 µm, the step the tracking table rounds to
 #: (a lab's actuator resolution), and below the 4 significant digits the range is printed with.
@@ -42,3 +42,20 @@ def judge_actuations(resolved: Resolved, q, peak_model, settings: CheckSettings 
             "strain_reading": ("laser-cut: radial walls through the flat cuts' arcs (check C609), as the rotary "
                                "laser makes the part" if laser else "the notch table's (the part is made as modelled)"),
             "rows": rows}
+
+
+def flags(row: dict) -> str:
+    """What a row of simulate's table is flagged with: over ε_FS, outside the checked range."""
+    return ("" if row["strain_ok"] else "  > eps_FS") + ("" if row["in_range"] else "  outside the checked q range")
+
+
+def notes(judged: dict, strain_design: float, rows: list[dict]) -> str:
+    """The lines under simulate's table: ε_FS, which strain reading is judged, and the checked
+    range when a q lies outside it."""
+    lo, hi = judged["q_range_mm"]
+    lines = [f"eps_FS = {100 * strain_design:.3g} %; strain: peak edge strain; > eps_FS judges "
+             + ("the laser-cut column (the part as the rotary laser cuts it: radial walls, check C609)"
+                if rows[0]["peak_strain_laser_cut"] is not None else "the strain column")]
+    if not all(r["in_range"] for r in rows):
+        lines.append(f"q outside the checked actuation range {lo:.4g} … {hi:.4g} mm: no check judged the design there")
+    return "\n".join(lines)
