@@ -199,3 +199,122 @@ def test_a_laser_cut_flat_table_is_solved_as_the_laser_cuts_it():
     assert radial.gbar_o[9] < flat.gbar_o[9]  # radial walls keep more material: a smaller offset
     printed = dataclasses.replace(d, fabrication=dataclasses.replace(d.fabrication, method="print"))
     assert fabricated_geometry(printed)[0] is printed
+
+
+# --------------------------------------------------------------------------- #18 items 10-11: the tip figures and the stiffness gap
+
+
+def _table1_pairs():
+    from cppr_fab.app.design_file import load_design
+    from cppr_fab.fea.design_check import fabricated_geometry
+    from cppr_fab.model import mechanics as mech
+    from cppr_fab.model.design import resolve
+
+    resolved = resolve(load_design(TABLE1))
+    d, _ = fabricated_geometry(resolved.design)
+    return resolved, d, mech.notch_pairs(d)
+
+
+def _rows(p, notches, ratio_o, ratio_i, gamma_ratio=1.0):
+    """Cell results as check_design gives them, of chosen ratios (no FEA): 0-based ``notches``."""
+    rows = []
+    for j in notches:
+        r = {"notch": j + 1}
+        for t, gbar, EI, ratio in (("outer", p.gbar_o, p.EI_o, ratio_o), ("inner", p.gbar_i, p.EI_i, ratio_i)):
+            k = ratio(j) if callable(ratio) else ratio
+            r[t] = {"default": {"gamma_ends": gamma_ratio * gbar[j], "EI": k * EI[j], "gamma_model": gbar[j],
+                                "EI_model": EI[j], "gamma_mid": gbar[j]},
+                    "EI_ratio": k, "gamma_ratio": gamma_ratio}
+        rows.append(r)
+    return rows
+
+
+def test_ratio_over_cut_interpolates_between_solved_cuts():
+    from cppr_fab.fea.design_check import ratio_over_cut
+
+    got = ratio_over_cut([3.0, 1.0, 3.0], [0.7, 0.5, 0.9], [0.0, 1.0, 2.0, 3.0, 4.0])
+    # equal cuts averaged (0.8 at g = 3), linear between, the nearest solved value beyond
+    assert got == pytest.approx([0.5, 0.5, 0.65, 0.8, 0.8], abs=1e-15)
+
+
+def test_a_common_stiffness_scale_moves_no_tip_and_scales_the_tension():
+    """Eq 7 with every E·I of both tubes times s: the same curvature under s·τ, and eq 8 has no
+    stiffness, so the shape at q is the model's and τ is s times the model's (closed form)."""
+    from cppr_fab.fea.design_check import every_notch
+    from cppr_fab.model import mechanics as mech
+
+    resolved, d, p = _table1_pairs()
+    q = resolved.q
+    tau0 = float(mech.solve_q(p, [q]).tau[0])
+    for solved in ([resolved.benchmark], list(range(d.notches.n))):  # one notch carried to all; all solved
+        e = every_notch(d, p, _rows(p, solved, 0.7, 0.7), q)
+        assert e["tip_shift_mm"] < 1e-9 and e["tip_shift_EI_only_mm"] < 1e-9  # the solve's tolerance
+        assert e["tau_N"] == pytest.approx(0.7 * tau0, rel=1e-9)
+        assert e["tubes_alike"] and e["tube_ratio_difference_max"] < 1e-12
+        assert all(r["outer"]["EI_ratio"] == pytest.approx(0.7, rel=1e-12) for r in e["notches"])
+    # the outer tube softer than the inner: no longer alike, the shape moves
+    e = every_notch(d, p, _rows(p, [resolved.benchmark], 0.7, 0.9), q)
+    assert not e["tubes_alike"] and e["tube_ratio_difference_max"] == pytest.approx(0.25, rel=1e-12)
+    # (0.0125 mm on Table I: eq 7 couples the tubes only through κ_i = κ_o / (1 − d κ_o); far above 1e-9)
+    assert e["tip_shift_mm"] > 1e-3
+
+
+def test_with_every_notch_solved_the_two_tips_coincide():
+    """check_design's solved-notches tip (the FEA values substituted directly) and the every-notch
+    tip (through the interpolation) are one when nothing is left to interpolate."""
+    from cppr_fab.fea.design_check import _tip, every_notch, substituted_pairs
+
+    resolved, d, p = _table1_pairs()
+    n = d.notches.n
+    rows = _rows(p, range(n), lambda j: 0.55 + 0.02 * j, lambda j: 0.56 + 0.015 * j, gamma_ratio=0.98)
+    idx = np.arange(n)
+    sub = substituted_pairs(p, idx, [r["outer"]["default"]["gamma_ends"] for r in rows],
+                            [r["inner"]["default"]["gamma_ends"] for r in rows],
+                            [r["outer"]["default"]["EI"] for r in rows], [r["inner"]["default"]["EI"] for r in rows])
+    direct = _tip(sub, resolved.q, d.tip_length)
+    e = every_notch(d, p, rows, resolved.q)
+    assert [e["tip"][k] for k in ("x_mm", "z_mm", "theta_rad")] == pytest.approx(list(direct), abs=1e-12)
+    assert all(r["solved"] for r in e["notches"])
+
+
+def test_the_tip_lines_name_the_notches_each_figure_uses():
+    from cppr_fab.fea.design_check import every_notch
+    from cppr_fab.report.fea_figures import fea_meaning_lines, fea_tip_lines, notch_list
+
+    assert notch_list([10]) == "notch 10" and notch_list([1, 3, 5, 6, 7]) == "notches 1, 3, 5–7"
+    assert notch_list([4, 5]) == "notches 4, 5" and notch_list(range(1, 11)) == "notches 1–10"
+    resolved, d, p = _table1_pairs()
+    tip = {"x_mm": 1.0, "z_mm": 2.0, "theta_rad": 0.0}
+    for solved, want in (([9], ["notch 10 alone (the beam model's in notches 1–9)",
+                                "notches 1–9 at the γ_FEA/γ̄ and (EI)_FEA/EI of notch 10, the same for all"]),
+                         ([5, 9], ["notches 6, 10 alone (the beam model's in notches 1–5, 7–9)",
+                                   "interpolated linearly over the cut size g"]),
+                         (list(range(10)), ["notches 1–10 (every notch solved)", "every notch solved: the same values"])):
+        rows = _rows(p, solved, 0.7, 0.7)
+        res = {"q_mm": resolved.q, "notches": rows, "tip_model": tip, "tip_fea": tip, "tip_shift_mm": 0.5,
+               "tip_fea_notches": [j + 1 for j in solved], "every_notch": every_notch(d, p, rows, resolved.q)}
+        text = "\n".join(fea_tip_lines(res))
+        assert all(w in text for w in want), text
+        meaning = "\n".join(fea_meaning_lines(res))
+        assert "30 % softer" in meaning and "scales alike" in meaning and "sections.py" in meaning
+        assert f"{res['every_notch']['tau_N']:.4g} N (-30 %)" in meaning
+
+
+@needs_fea
+def test_fea_all_on_a_small_design_gives_one_tip_and_says_what_the_gap_means(tmp_path, capsys):
+    """Two identical notches (one cell per tube, ~5 s): --all solves both; the solved-notches and the
+    every-notch figures are the same number; --notches 1 names notch 2 as left at the beam model."""
+    from helpers import uniform_design
+
+    f = tmp_path / "two.json"
+    f.write_text(json.dumps(uniform_design(2)))
+    assert main(["fea", str(f), "--all", "--no-fine", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    e = res["every_notch"]
+    assert res["tip_fea_notches"] == [1, 2] and all(r["solved"] for r in e["notches"])
+    assert e["tip_shift_mm"] == pytest.approx(res["tip_shift_mm"], abs=1e-12)
+    assert main(["fea", str(f), "--notches", "1", "--no-fine"]) == 0
+    text = capsys.readouterr().out
+    assert "in notch 1 alone (the beam model's in notch 2)" in text
+    assert "notch 2 at the γ_FEA/γ̄ and (EI)_FEA/EI of notch 1" in text
+    assert "Tension and force scale with the stiffness" in text and "sections.py" in text

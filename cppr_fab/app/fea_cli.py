@@ -187,7 +187,8 @@ def cmd_fea(args) -> int:
             flag = "  C508 warn: |gamma_FEA - gamma_bar| > 5 %" if t["gamma_off"] else ""
             print(f"{r['notch']:>3} {tube:>5} {t['default']['gamma_model']:10.5f} {t['default']['gamma_ends']:10.5f} "
                   f"{t['gamma_ratio']:7.4f} {t['EI_ratio']:9.4f} {t['relative_difference']['gamma_ends']:9.2e}{flag}")
-    tm, tf = res["tip_model"], res["tip_fea"]
-    print(f"tip at q_design = {res['q_mm']:.4f} mm: model ({tm['x_mm']:.3f}, {tm['z_mm']:.3f}) mm, with FEA values "
-          f"({tf['x_mm']:.3f}, {tf['z_mm']:.3f}) mm: moves {res['tip_shift_mm']:.3f} mm")
+    from cppr_fab.report.fea_figures import fea_meaning_lines, fea_tip_lines
+
+    for line in fea_tip_lines(res) + fea_meaning_lines(res):
+        print(line)
     return EXIT_OK

@@ -14,6 +14,17 @@ notch-root fillets (``fillet_radius_mm``, 0.05 mm on Table I) are left out: they
 section area by (1 − π/4) r² per corner (~5e-4 mm², 1e-5 of Table I's) and lie below the cell's
 element size (0.06 OD around the tube), so they move neither γ nor E·I; the peak strain at a
 fillet root would need a local model of its own.
+
+Two tips are given (issue 18 items 10–11): with the FEA values in the solved notches alone (the
+others keep the beam model's), and with every notch's: an unsolved notch gets, per tube, the
+solved notches' ratios γ_FEA/γ̄ and (EI)_FEA/EI interpolated linearly over the notch's cut size g
+(depth of a flat cut, arc of a radial one), the nearest solved value beyond them (one solved notch:
+its ratios everywhere). Over Table I's ten notches, interpolating between the shallowest and the
+deepest cut (notches 6 and 10) predicts the other eight notches' (EI)_FEA/EI within 0.015; the
+benchmark notch alone within 0.15. With every notch solved both tips coincide. The every-notch
+values also give the tension at q_design and whether both tubes' stiffness scales alike (eq 7: if
+every notch's E·I of both tubes scales by one factor, τ scales by it and the shape at a given q does
+not change; eq 8 holds no stiffness).
 """
 
 from __future__ import annotations
@@ -27,10 +38,14 @@ from cppr_fab.fea.cell import NotchCell
 from cppr_fab.model import mechanics as mech
 from cppr_fab.model.values import Design
 
-__all__ = ["fabricated_geometry", "notch_cells", "substituted_pairs", "check_design", "GAMMA_WARN"]
+__all__ = ["fabricated_geometry", "notch_cells", "substituted_pairs", "check_design", "ratio_over_cut", "every_notch",
+           "GAMMA_WARN", "ALIKE_TOL"]
 
 #: C508: |γ_FEA − γ̄| above this share of γ̄ warns (issue 13).
 GAMMA_WARN = 0.05
+#: both tubes' (EI)_FEA/EI in a notch count as equal within this share: the FEA's own mesh
+#: convergence criterion (default against fine mesh, docs/fea-study.md), below which they cannot be told apart.
+ALIKE_TOL = 0.01
 
 
 def fabricated_geometry(design: Design) -> tuple[Design, str]:
@@ -63,6 +78,61 @@ def substituted_pairs(p: mech.NotchPairs, j: np.ndarray, gbar_o, gbar_i, EI_o, E
                                d=gamma_i - gamma_o, EI_o=eo, EI_i=ei)
 
 
+def ratio_over_cut(g_solved, r_solved, g) -> np.ndarray:
+    """Ratios at cut sizes ``g`` (mm) from the solved notches' (cut size, ratio) pairs: linear in g
+    between them, the nearest solved value beyond them; solved notches of equal g averaged."""
+    gu, inv = np.unique(np.asarray(g_solved, float), return_inverse=True)
+    ru = np.bincount(inv, weights=np.asarray(r_solved, float)) / np.bincount(inv)
+    return np.interp(np.asarray(g, float), gu, ru)
+
+
+def every_notch(design: Design, p: mech.NotchPairs, rows: list[dict], q: float) -> dict:
+    """The FEA values carried to every notch (module docstring), the tip and the tension with them."""
+    solved = np.array([r["notch"] - 1 for r in rows], dtype=int)
+    n = design.notches.n
+    ratios, values = {}, {}
+    for tube, gbar, EI in (("outer", p.gbar_o, p.EI_o), ("inner", p.gbar_i, p.EI_i)):
+        g = np.array([getattr(row, f"g_{tube}") for row in design.notches.rows])
+        er = ratio_over_cut(g[solved], [r[tube]["EI_ratio"] for r in rows], g)
+        cut = [k for k, r in enumerate(rows) if r[tube]["gamma_ratio"] is not None]
+        gr = (ratio_over_cut(g[solved[cut]], [rows[k][tube]["gamma_ratio"] for k in cut], g) if cut
+              else np.ones(n))  # an uncut tube: γ̄ = 0 = γ_FEA whatever the ratio
+        gv, ev = gbar * gr, EI * er
+        for k, j in enumerate(solved):  # the solved notches keep their own FEA numbers exactly
+            gv[j], ev[j] = rows[k][tube]["default"]["gamma_ends"], rows[k][tube]["default"]["EI"]
+        ratios[tube] = (ev / EI, np.where(gbar > 0, gv / np.where(gbar > 0, gbar, 1.0), 1.0))
+        values[tube] = (gv, ev)
+    every = np.arange(n)
+    (go, eo), (gi, ei) = values["outer"], values["inner"]
+    sub = substituted_pairs(p, every, go, gi, eo, ei)
+    only_EI = substituted_pairs(p, every, p.gbar_o, p.gbar_i, eo, ei)
+    only_gamma = substituted_pairs(p, every, go, gi, p.EI_o, p.EI_i)
+    tip0 = _tip(p, q, design.tip_length)
+    shift = lambda pp: float(np.hypot(*(_tip(pp, q, design.tip_length)[:2] - tip0[:2])))  # noqa: E731
+    tip = _tip(sub, q, design.tip_length)
+    tau0 = float(mech.solve_q(p, np.array([q])).tau[0])
+    tau = float(mech.solve_q(sub, np.array([q])).tau[0])
+    ro, ri = ratios["outer"][0], ratios["inner"][0]
+    tube_gap = np.abs(ro - ri) / (0.5 * (ro + ri))
+    return {
+        "rule": ("solved notches: their own FEA values; the others: per tube the solved notches' ratios "
+                 "interpolated linearly over the cut size g, the nearest solved value beyond them"),
+        "notches": [{"notch": j + 1, "solved": bool(j in solved),
+                     "outer": {"EI_ratio": float(ro[j]), "gamma_ratio": float(ratios["outer"][1][j])},
+                     "inner": {"EI_ratio": float(ri[j]), "gamma_ratio": float(ratios["inner"][1][j])}}
+                    for j in range(n)],
+        "tip": {"x_mm": tip[0], "z_mm": tip[1], "theta_rad": tip[2]},
+        "tip_shift_mm": float(np.hypot(*(tip[:2] - tip0[:2]))),
+        "tip_shift_EI_only_mm": shift(only_EI),
+        "tip_shift_gamma_only_mm": shift(only_gamma),
+        "tau_model_N": tau0,
+        "tau_N": tau,
+        "tube_ratio_difference_max": float(tube_gap.max()),
+        "tubes_alike": bool(tube_gap.max() <= ALIKE_TOL),
+        "EI_ratio_range": [float(min(ro.min(), ri.min())), float(max(ro.max(), ri.max()))],
+    }
+
+
 def _tip(p: mech.NotchPairs, q: float, tip_length: float) -> np.ndarray:
     sh = mech.shape(p, mech.solve_q(p, np.array([q])), tip_length)
     return np.array([sh.x[0, -1], sh.z[0, -1], sh.theta[0, -1]])
@@ -79,8 +149,10 @@ def check_design(design: Design, q: float, notches: list[int], *, fine: bool = T
 
     Returns a JSON-ready dict: per notch both tubes' cell results (both refinements and their
     relative differences), γ_FEA/γ̄ (None for an uncut tube) and (EI)_FEA/EI per tube, the C508
-    flag; and the model's tip
-    against the tip with the FEA values substituted (x, z mm; θ rad).
+    flag; the model's tip against the tip with the solved notches' FEA values substituted (x, z mm;
+    θ rad; ``tip_fea_notches``: which, 1-based), and ``every_notch``: the FEA values carried to
+    every notch (module docstring), its tip, the tension τ at q (N) by the model and with them,
+    and whether both tubes' stiffness ratios agree in every notch (within :data:`ALIKE_TOL`).
     """
     design, geometry = fabricated_geometry(design)
     p = mech.notch_pairs(design)
@@ -114,4 +186,6 @@ def check_design(design: Design, q: float, notches: list[int], *, fine: bool = T
         "tip_model": {"x_mm": tip_model[0], "z_mm": tip_model[1], "theta_rad": tip_model[2]},
         "tip_fea": {"x_mm": tip_fea[0], "z_mm": tip_fea[1], "theta_rad": tip_fea[2]},
         "tip_shift_mm": float(np.hypot(*(tip_fea[:2] - tip_model[:2]))),
+        "tip_fea_notches": [r["notch"] for r in rows],
+        "every_notch": every_notch(design, p, rows, q),
     }
