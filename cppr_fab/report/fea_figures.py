@@ -65,11 +65,11 @@ def fea_section(res: dict | None, checks) -> list[str]:
                      f"| {d['EI']:.5g} | {r[t]['EI_ratio']:.4f} | {e:.3f} | {_num(rd['gamma_ends'], '.2e')} "
                      f"| {_num(rd['EI'], '.2e')} |")
     L += [""] + [f"- {ln}" for ln in fea_tip_lines(res)] + [""]
+    L += [f"- `{c.code}` notch {c.notch}: **{c.status}** — {c.message}" for c in checks] + [""]
     meaning = fea_meaning_lines(res)
     if meaning:
         L += ["### What the stiffness gap means for this design", ""] + [f"- {ln}" for ln in meaning] + [""]
-    L += [f"- `{c.code}` notch {c.notch}: **{c.status}** — {c.message}" for c in checks]
-    return L + [""]
+    return L
 
 
 def notch_list(notches) -> str:
@@ -150,7 +150,7 @@ def fea_meaning_lines(res: dict) -> list[str]:
         k = t1 / t0
         L.append(f"Tension and force scale with the stiffness: at q_design the beam model needs τ = {t0:.4g} N, the "
                  f"FEA values {t1:.4g} N ({100 * (k - 1):+.0f} %): expect that much less actuator force at the design "
-                 f"point than the beam model's τ (report.json's), and a given force bends the pair further (about "
+                 f"point than the beam model says, and a given force bends the pair further (about "
                  f"{1 / k:.3g}×); the curvature and strain at a given q follow the shape, not the force.")
     mid = [abs(r[t]["default"]["gamma_mid"] / r[t]["default"]["gamma_model"] - 1)
            for r in rows for t in ("outer", "inner") if r[t]["default"]["gamma_model"] > 0]
