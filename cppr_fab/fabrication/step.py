@@ -182,22 +182,23 @@ def _outline_edges(surf, u0: float, u1: float, v0: float, v1: float, r: float, r
             seg((u0, v1 - r), (u0, v0 + r)), corner(u0 + ru, v0 + r, math.pi)]
 
 
-def _wall(a, b):
+def _wall(a, b, fillet: bool):
     """The wall of a cut between its outline edge ``a`` on the outer cylinder and ``b`` on the bore:
-    a plane (through the axis, or z = const) when the two edges are coplanar, else the ruled
-    surface between them (a fillet)."""
+    the ruled surface between them for a fillet, else the plane through both (through the axis for
+    an axial edge, z = const for a circumferential one)."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
     from OCP.BRepFill import BRepFill
     from OCP.TopExp import TopExp
     from OCP.TopoDS import TopoDS
 
+    if fillet:
+        return BRepFill.Face_s(a, b)
     wire = BRepBuilderAPI_MakeWire()
     wire.Add(a)
     wire.Add(BRepBuilderAPI_MakeEdge(TopExp.LastVertex_s(a, True), TopExp.LastVertex_s(b, True)).Edge())
     wire.Add(TopoDS.Edge(b.Reversed()))
     wire.Add(BRepBuilderAPI_MakeEdge(TopExp.FirstVertex_s(b, True), TopExp.FirstVertex_s(a, True)).Edge())
-    face = BRepBuilderAPI_MakeFace(wire.Wire(), True)
-    return face.Face() if face.IsDone() else BRepFill.Face_s(a, b)
+    return BRepBuilderAPI_MakeFace(wire.Wire(), True).Face()
 
 
 def _free_angle(intervals: list[tuple[float, float]], default: float) -> float:
@@ -220,9 +221,7 @@ def _laser_tube(design: Design, which: str):
     walls and the end annuli, sewn into one closed shell."""
     from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeSolid, BRepBuilderAPI_MakeWire,
                                     BRepBuilderAPI_Sewing)
-    from OCP.BRepGProp import BRepGProp
-    from OCP.GProp import GProp_GProps
-    from OCP.ShapeFix import ShapeFix_Face
+    from OCP.BRepLib import BRepLib
     from OCP.TopAbs import TopAbs_SHELL
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS
@@ -264,24 +263,20 @@ def _laser_tube(design: Design, which: str):
                     if e is not None:
                         wire.Add(e)
                 face.Add(TopoDS.Wire(wire.Wire().Reversed()))
-            fix = ShapeFix_Face(face.Face())
-            fix.FixOrientation()
-            fix.Perform()
-            sew.Add(fix.Face())
+            sew.Add(face.Face())
         for u0, u1, v0, v1, r, ru in band:
             outer = _outline_edges(_cyl(ro), u0, u1, v0, v1, r, ru)
             inner = _outline_edges(_cyl(ri), u0, u1, v0, v1, r, ru)
-            for a, b in zip(outer, inner):
+            for k, (a, b) in enumerate(zip(outer, inner)):
                 if a is not None:
-                    sew.Add(_wall(a, b))
+                    sew.Add(_wall(a, b, fillet=bool(k % 2)))
     for z in (z0, z1):
         sew.Add(_annulus(ro, ri, z))
     sew.Perform()
     shells = TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL)
     solid = BRepBuilderAPI_MakeSolid(TopoDS.Shell(shells.Current())).Solid()
-    props = GProp_GProps()
-    BRepGProp.VolumeProperties_s(solid, props)
-    return solid if props.Mass() > 0 else TopoDS.Solid(solid.Reversed())
+    BRepLib.OrientClosedSolid_s(solid)  # the material inside, whatever order the faces were sewn in
+    return solid
 
 
 def _annulus(ro: float, ri: float, z: float):
