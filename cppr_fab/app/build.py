@@ -118,8 +118,8 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     ``figures=False`` skips the report's PNG figures (batch sweeps): report.md then says so and
     links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
     ("benchmark", "all" or a 1-based list "1,4,7"; needs the ``fea`` extra): report.json's ``fea``,
-    C508 among the checks and a section of report.md. ``step``: write the exact STEP solids (True),
-    not (False), or when the ``step`` extra is installed (None). Raises DesignError /
+    C508 among the checks and a section of report.md. ``step``: also write the exact STEP solids
+    (the ``step`` extra). Raises DesignError /
     InfeasibleDesign before anything is written.
     """
     progress("designing" if design.notches is None else "resolving the notch table")
@@ -142,12 +142,11 @@ def tracking_qs(resolved: Resolved, q_range: dict, count: int = 9) -> np.ndarray
 
 
 def want_step(step: bool | None) -> bool:
-    """Whether a build writes STEP files: as asked, or (None) when the ``step`` extra imports."""
-    if step is None:
-        from cppr_fab.fabrication.step import step_available
-
-        return step_available()
-    return step
+    """Whether a build writes STEP files: only when asked (``--step``). Importing OpenCASCADE alone
+    takes 1.5-4 s on the 2-core machine (the whole build's budget is 2 s) and a robot segment with
+    two hundred transmission cuts adds ~10 s of solids and ~25 MB of files, so having the extra
+    installed does not make every build pay for them."""
+    return bool(step)
 
 
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,

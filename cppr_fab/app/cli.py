@@ -54,8 +54,8 @@ def _parser() -> argparse.ArgumentParser:
                    "sweeps); report.md says they were skipped")
     b.add_argument("--r12", action="store_true", help="laser designs: also write <tube>.r12.dxf (plain polylines, "
                    "no bulges) for older laser software")
-    b.add_argument("--step", action="store_true", help="insist on the exact STEP solids (outer.step, inner.step, "
-                   "assembly.step; extra 'step'): without the extra, exit 2 instead of building without them")
+    b.add_argument("--step", action="store_true", help="also write the exact STEP solids (outer.step, inner.step, "
+                   "assembly.step; extra 'step': exit 2 without it)")
     add_build_options(b)
 
     d = sub.add_parser("design", help="turn a target curve into a notch-table design",
@@ -324,11 +324,11 @@ def cmd_build(args) -> int:
 
         progress = _Progress(args.quiet, total=robot.m + 2)
         result = build_robot(robot, args.out, progress=progress, r12=args.r12, figures=not args.no_figures,
-                             step=True if args.step else None)
+                             step=args.step)
     else:
         progress = _Progress(args.quiet, total=6 + bool(fea))
         result = build(robot.segments[0].design, args.out, progress=progress, r12=args.r12,
-                       figures=not args.no_figures, fea=fea, step=True if args.step else None)
+                       figures=not args.no_figures, fea=fea, step=args.step)
     from cppr_fab.report.check_lines import build_summary, problem_lines
 
     rows = result.checks or tuple((None, c) for c in result.report.get("checks", []))  # a robot: every segment's

@@ -1,0 +1,68 @@
+"""Speed of the STEP solids (extra ``step``): both tubes' B-rep and their three files per design size.
+
+Run: ``python bench/bench_step.py [--repeat 3] [--sizes 15,200]``
+
+For the laser families (radial and flat-table nitinol, cut as the beam cuts them, face by face) and a
+printed circle family (booleans of the print cutters), per notch count n: the best of ``--repeat``
+runs of both tubes' solids (``tube_shape``), then of writing ``outer.step``, ``inner.step`` and
+``assembly.step``, wall and CPU seconds, and the files' size. Budgets (the issue's): a 15-notch pair
+≤ 1 s, n = 200 ≤ 10 s, solids and files together. The import of OpenCASCADE (``OCP``, paid once
+per process that writes STEP) is timed apart in a fresh interpreter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+from bench_build import family  # noqa: E402
+
+BUDGET = {15: 1.0, 200: 10.0}
+
+
+def _best(fn, repeat: int):
+    best = None
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        out = fn()
+        w, c = time.perf_counter() - w, time.process_time() - c
+        if best is None or w < best[0]:
+            best = (w, c, out)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--sizes", default="15,200")
+    args = ap.parse_args()
+    r = subprocess.run([sys.executable, "-c", "import time; t = time.perf_counter(); import OCP.BRepAlgoAPI, "
+                        "OCP.STEPCAFControl; print(time.perf_counter() - t)"], capture_output=True, text=True)
+    print(f"import OCP (fresh interpreter): {float(r.stdout):.2f} s")
+    from cppr_fab.fabrication import step
+
+    for name in ("nitinol_radial", "nitinol_flat", "print_circle"):
+        for n in (int(s) for s in args.sizes.split(",")):
+            d = family(name, n)
+            if d.fabrication.method == "laser":  # a long bench tube: a machine with the travel for it
+                d = dataclasses.replace(d, fabrication=dataclasses.replace(d.fabrication, laser={"travel_mm": 2000.0}))
+            ws, cs, shapes = _best(lambda: {t: step.tube_shape(d, t) for t in ("outer", "inner")}, args.repeat)
+            wf, cf, files = _best(lambda: [step.tube_step_bytes(d, t, shapes[t]) for t in ("outer", "inner")]
+                                  + [step.assembly_step_bytes(d, shapes)], args.repeat)
+            total = ws + wf
+            budget = BUDGET.get(n)
+            verdict = "" if budget is None else f"  budget {budget:.0f} s: {'kept' if total <= budget else 'OVER'}"
+            print(f"{name:15s} n = {n:4d}: solids {ws:6.2f} s (CPU {cs:6.2f}), files {wf:6.2f} s (CPU {cf:6.2f}), "
+                  f"{sum(map(len, files)) / 1e6:6.1f} MB; total {total:6.2f} s{verdict}")
+
+
+if __name__ == "__main__":
+    main()
