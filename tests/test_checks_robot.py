@@ -51,6 +51,18 @@ def test_notch_overlap_pass_and_fail(sec5):
     assert _status(_with_segment(sec5, 1, base_length=100.0), "C703") == {"fail"}  # inside segment 1's bend
 
 
+def test_notch_overlap_counts_the_tip_length(sec5):
+    """Segment 2's first notch past segment 1's last rigid section but before its tip (the end of
+    its outer tube, tip_length further) still shares that tube's stretch: a fail."""
+    a = sec5.segments[0]
+    bend_end = a.design.base_length + sum(r.h for r in a.design.notches.rows) + a.design.notches.n * a.design.notches.c
+    tip = bend_end + a.design.tip_length
+    assert a.design.tip_length > 0.5
+    for b in (bend_end + 0.25, 0.5 * (bend_end + tip), tip - 0.25):
+        assert _status(_with_segment(sec5, 1, base_length=b), "C703") == {"fail"}, b
+    assert _status(_with_segment(sec5, 1, base_length=tip + 0.25), "C703") == {"pass"}
+
+
 def test_transmission_cover_pass_and_fail(sec5):
     assert _status(sec5, "C704") == {"pass"}
     s = sec5.segments[1]
