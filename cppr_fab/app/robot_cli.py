@@ -89,7 +89,7 @@ def simulate_joints(rr, joints_path: Path) -> dict:
     except ValueError as e:
         raise DesignError(Problem("joints", str(e))) from None
     line = kin.centreline(rr, pose)
-    peaks = [mech.peak_strain(pairs_at(s, k, j.theta), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
+    peaks = [mech.peak_strain(pairs_at(s, k, j.theta, j.q), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
     within = _limits(rr, z0, q)
     results = []
     for i in range(j.m):

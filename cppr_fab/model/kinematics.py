@@ -114,7 +114,7 @@ def forward(rr: ResolvedRobot, j: Joints) -> Pose:
     prev_theta = j.theta[:, 0]
     for k, seg in enumerate(rr.segments):
         d = seg.design
-        p = pairs_at(seg, k, j.theta)
+        p = pairs_at(seg, k, j.theta, j.q)
         if k == 0:
             F = F @ trans_z(np.full(m, d.base_length))
         else:

@@ -94,23 +94,70 @@ class ResolvedSegment:
 class Coupling:
     """A later segment k's tubes in this segment's notches (multisegment.md, coupling).
 
-    ``covered``: (n,) notches its transmission spans; ``EI_dir``: its two tubes' EI_eff over the
-    bending direction relative to its pattern's cut axis (:data:`transmission.DIRECTIONS`, N·mm²),
-    None without a pattern; ``EI_full``: its uncut tubes' EI (where it is not covered).
+    Each of segment k's two tubes adds, in notch j, the harmonic mean of its local E I over the
+    notch's span (length ℓ_j along the later tubes, below), given where its own cuts fall in that
+    span: (E I)_eff,j = ℓ_j / ∫ ds / E I(s). The harmonic mean, not the plain mean, because a
+    transmission tube is a separate tube in this segment's bore, held to the centreline by contact
+    but not bonded: over one notch it carries one moment M (no contact force is needed inside the
+    notch while its own bending stays within the radial gap), takes the curvature M / E I(s) at
+    each s, and is held only to the notch's total turn κ_j ℓ_j — compliances in series. In the
+    Sec. V template at segment 1's largest curvature that bending strays at most 0.015 mm from the
+    notch's arc, against a 0.1 mm radial gap. A plain mean would hold for a tube bonded to the pair
+    (forced to κ_j at every s). A notch holds a non-integer number of pattern periods (7.3 mm
+    against 2 mm there), so its mean differs from one period's (:func:`transmission.tube_response`)
+    by −9 … +16 % in the soft directions; the cut positions decide it.
+
+    Where the cuts fall: segment k's outer tube is fixed against this segment (both outer tubes
+    start at the robot base) and its inner tube slides by −q_k (pulling moves it toward the base).
+    The later tubes run along the centreline, whose length over notch i is l_i (eq 10), so in their
+    arc length notch j spans [z_j + Σ_{i<j}(l_i − h_i), … + l_j] (the frames' S_k, multisegment.md):
+    up to 0.93 mm further out than z_j at the template's last notch at q₁ = −1.88 mm. That drift is
+    tabulated over this segment's q range from the uncoupled pair (q is kinematic, eq 8: there the
+    coupling changes κ at a given q by under 2.5 %, the drift by under 0.003 mm) and interpolated.
+
+    ``spans``: (n, 2) each notch's [base, end] at q_i = 0, mm; ``drift_q`` (Q,) and ``drift``
+    (Q, n, 2): the spans at those q_i, mm; ``pattern``: segment k's transmission (None: its tubes
+    are uncut, ``EI_full`` everywhere); ``tensors``: its outer and inner tubes'
+    :func:`transmission.stiffness_tensors`, N·mm²; ``lengths``: (n, k + 1) either tube's
+    :func:`transmission.span_lengths` at q = 0; ``EI_full``: both uncut tubes' E I, N·mm².
     """
 
     k: int
-    covered: np.ndarray
-    EI_dir: np.ndarray | None
+    spans: np.ndarray
+    drift_q: np.ndarray
+    drift: np.ndarray
+    pattern: tx.Pattern | None
+    tensors: tuple[np.ndarray, np.ndarray] | None
+    lengths: np.ndarray | None
     EI_full: float
 
-    def EI(self, psi) -> np.ndarray:
-        """(m, n) stiffness in this segment's notches for relative bending directions ψ (m,), rad."""
+    def EI(self, psi, q=None, q_own=None) -> np.ndarray:
+        """(m, n) both tubes' stiffness in this segment's notches, N·mm², for m relative bending
+        directions ψ (rad, from segment k's first cut axis), segment k's joint ``q`` (m,) mm and this
+        segment's ``q_own`` (m,) mm (None: 0)."""
         psi = np.atleast_1d(np.asarray(psi, float))
-        if self.EI_dir is None:
-            return np.full((psi.size, self.covered.size), self.EI_full)
-        e = np.interp(np.mod(psi, np.pi), tx.DIRECTIONS[:-1], self.EI_dir[:-1], period=np.pi)
-        return np.where(self.covered[None, :], e[:, None], self.EI_full)
+        if self.pattern is None:
+            return np.full((psi.size, self.spans.shape[0]), self.EI_full)
+        ei_o, ei_i = (tx.directional_stiffness(t, psi)[:, None, :] for t in self.tensors)  # (m, 1, k + 1)
+        outer = inner = self.lengths[None]
+        moved = q_own is not None and np.any(np.asarray(q_own) != 0)
+        slid = q is not None and np.any(np.asarray(q) != 0)
+        if moved or slid:
+            if moved:
+                q_own = np.broadcast_to(np.asarray(q_own, float), psi.shape)
+                spans = np.stack([np.stack([np.interp(q_own, self.drift_q, self.drift[:, j, e]) for j in
+                                            range(self.spans.shape[0])], axis=1) for e in (0, 1)], axis=-1)
+                outer = tx.span_lengths(self.pattern, spans[..., 0], spans[..., 1])
+            else:
+                spans = self.spans[None]
+            shift = 0.0 if q is None else -np.broadcast_to(np.asarray(q, float), psi.shape)[:, None]
+            inner = tx.span_lengths(self.pattern, spans[..., 0], spans[..., 1], shift)
+        return tx.span_stiffness(outer, ei_o) + tx.span_stiffness(inner, ei_i)
+
+    def extremes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) the least and the largest stiffness over bending directions (1° steps) at q_k = 0, N·mm²."""
+        e = self.EI(tx.DIRECTIONS)
+        return e.min(axis=0), e.max(axis=0)
 
 
 @dataclass(frozen=True)
@@ -205,39 +252,50 @@ def _pattern(k: int, seg: Segment, resolved: Resolved, q_range, before: list[Res
                        g_inner=cuts[1], cut=d.cut), (rules[0], rules[1]))
 
 
-def pattern_EI_dir(design: Design, pattern: tx.Pattern) -> np.ndarray:
-    """Both tubes' EI_eff over :data:`transmission.DIRECTIONS`, N·mm²."""
-    return sum(tx.tube_response(t, pattern.cut, g, pattern.h, pattern.gap, pattern.step).EI_eff
-               for t, g in ((design.outer, pattern.g_outer), (design.inner, pattern.g_inner)))
-
-
-def _couplings(seg_i: Design, pairs: mech.NotchPairs, later) -> tuple[Coupling, ...]:
+def _couplings(seg_i: Design, pairs: mech.NotchPairs, q_range, later) -> tuple[Coupling, ...]:
+    """The later segments' couplings in segment i's notches (:class:`Coupling`), its notch spans
+    tabulated at 17 q per side of 0 over ``q_range`` (mm) from the uncoupled ``pairs``."""
     z = np.asarray(seg_i.notches.z_bases(seg_i.base_length))
+    spans = np.stack([z, z + pairs.h], axis=1)
+    # within what the model reaches (q < Σh; a one-notch segment is not pushed): np.interp holds the
+    # table's ends beyond it, where forward kinematics refuses anyway
+    lo, hi = (q_range[0] if pairs.n > 1 else 0.0), min(q_range[1], 0.999 * float(np.sum(pairs.h)))
+    qs = np.unique(np.concatenate([np.linspace(min(lo, 0.0), 0.0, 17), np.linspace(0.0, max(hi, 0.0), 17)]))
+    l = mech.solve_q(pairs, qs).l  # (Q, n) eq 10
+    start = z + np.concatenate([np.zeros((qs.size, 1)), np.cumsum(l - pairs.h, axis=1)[:, :-1]], axis=1)
+    drift = np.stack([start, start + l], axis=-1)
     out = []
     for k, d, pat in later:
-        covered = np.zeros(pairs.n, bool) if pat is None else (z >= pat.s_start) & (z + pairs.h <= pat.s_end)
-        out.append(Coupling(k=k, covered=covered, EI_dir=None if pat is None else pattern_EI_dir(d, pat),
-                            EI_full=_uncut_EI(d)))
+        common = dict(k=k, spans=spans, drift_q=qs, drift=drift, EI_full=_uncut_EI(d))
+        if pat is None:
+            out.append(Coupling(pattern=None, tensors=None, lengths=None, **common))
+            continue
+        tensors = tuple(tx.stiffness_tensors(t, pat.cut, g, pat.step)
+                        for t, g in ((d.outer, pat.g_outer), (d.inner, pat.g_inner)))
+        out.append(Coupling(pattern=pat, tensors=tensors, lengths=tx.span_lengths(pat, spans[:, 0], spans[:, 1]),
+                            **common))
     return tuple(out)
 
 
 def _coupled(pairs: mech.NotchPairs, couplings: tuple[Coupling, ...]) -> mech.NotchPairs:
-    """Pair i's notch pairs with every later segment's tubes in the stiffest direction (EI_t, (n,)):
-    the conservative value for tension, buckling and the reported design point."""
+    """Pair i's notch pairs with every later segment's tubes in each notch's stiffest direction
+    (EI_t, (n,)): the conservative value for tension, buckling and the reported design point."""
     if not couplings:
         return pairs
-    EI_t = sum(np.where(c.covered, c.EI_dir.max() if c.EI_dir is not None else c.EI_full, c.EI_full)
-               for c in couplings)
+    EI_t = sum(c.extremes()[1] for c in couplings)
     return dataclasses.replace(pairs, EI_t=np.asarray(EI_t, float))
 
 
-def pairs_at(seg: ResolvedSegment, i: int, theta: np.ndarray) -> mech.NotchPairs:
-    """Segment i's notch pairs for m joint sets with rotations ``theta`` (m, K), rad: the later
-    segments' transmission stiffness in the bending direction each set gives (EI_t (m, n)).
-    Pair i bends in the plane at θ_i; pair k's pattern cut axis is at θ_k, so ψ = θ_i − θ_k."""
+def pairs_at(seg: ResolvedSegment, i: int, theta: np.ndarray, q: np.ndarray | None = None) -> mech.NotchPairs:
+    """Segment i's notch pairs for m joint sets with rotations ``theta`` (m, K), rad, and pushes
+    ``q`` (m, K), mm (None: every q = 0): the later segments' transmission stiffness in the bending
+    direction and over the cuts each set gives (EI_t (m, n)). Pair i bends in the plane at θ_i;
+    pair k's pattern cut axis is at θ_k, so ψ = θ_i − θ_k; pair k's inner tube slides by −q_k and
+    pair i's notches drift with q_i (:class:`Coupling`)."""
     if not seg.couplings:
         return seg.pairs
-    EI_t = sum(c.EI(theta[:, i] - theta[:, c.k]) for c in seg.couplings)
+    EI_t = sum(c.EI(theta[:, i] - theta[:, c.k], None if q is None else q[:, c.k], None if q is None else q[:, i])
+               for c in seg.couplings)
     return dataclasses.replace(seg.pairs_free, EI_t=EI_t)
 
 
@@ -261,7 +319,7 @@ def resolve_robot(robot: Robot, iterations: int = 2) -> ResolvedRobot:
         later = [(k, s.design, s.pattern) for k, s in enumerate(out)]
         segs = []
         for i, s in enumerate(out):
-            cp = _couplings(s.design, s.pairs_free, later[i + 1:])
+            cp = _couplings(s.design, s.pairs_free, s.q_range, later[i + 1:])
             segs.append(dataclasses.replace(s, couplings=cp, pairs=_coupled(s.pairs_free, cp)))
     return ResolvedRobot(robot=robot, segments=tuple(segs))
 
@@ -283,8 +341,7 @@ def coupling_report(rr: ResolvedRobot) -> list[dict]:
         row = {"share_max": 0.0, "share_min": 0.0, "kappa_change_share": 0.0, "tau_increase_share": 0.0,
                "kappa_loss_same_tau": 0.0}
         if p.EI_t is not None:
-            soft = sum(np.where(c.covered, c.EI_dir.min() if c.EI_dir is not None else c.EI_full, c.EI_full)
-                       for c in s.couplings)
+            soft = sum(c.extremes()[0] for c in s.couplings)
             q = [s.resolved.q]
             c, u = mech.solve_q(p, q), mech.solve_q(f, q)
             kc, ku = c.kappa[0], u.kappa[0]

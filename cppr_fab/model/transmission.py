@@ -19,9 +19,12 @@ Second moments about the centre (the centroid), K = (r₁⁴ − r₂⁴)/4, for
 direction at angle ψ from the cut axis, I(ψ) = I_across cos²ψ + I_along sin²ψ, and the extreme
 fibre is e(ψ) = r₁ max_{φ kept} cos(φ − ψ).
 
-Series compliance (multisegment.md): over a pattern period the moment is the same at every notch and
-gap, so the effective stiffness is the harmonic mean EI_eff = L / Σ (ℓ_s / E I_s), and the local
-curvature of each part is κ_s = κ EI_eff / (E I_s), its strain κ_s e_s. Units: mm, N/mm², rad.
+Series compliance (multisegment.md): over a stretch of tube the moment is the same at every notch
+and gap, so the effective stiffness is the harmonic mean EI_eff = L / Σ (ℓ_s / E I_s), and the local
+curvature of each part is κ_s = κ EI_eff / (E I_s), its strain κ_s e_s. The design of the cut and
+its strain take one pattern period (:func:`tube_response`); the coupling in an earlier segment's
+notch takes that notch's own span and the cuts in it (:func:`span_lengths`, :func:`span_stiffness`,
+:class:`cppr_fab.model.robot.Coupling`). Units: mm, N/mm², rad.
 
 Square and hexagonal tubes (flat cuts only) take the same series model with the kept section of
 each notch orientation computed exactly by polygon clipping
@@ -183,6 +186,61 @@ def tube_response(tube: Tube, cut: str, g: float, h: float, gap: float, step: fl
     strain = np.maximum((EI_eff[:, None] / (E * I) * e_notch).max(axis=1),
                         EI_eff / (E * I_full) * tube.od / 2 if gap > 0 else 0.0)
     return TubeResponse(EI_eff=EI_eff, strain_per_kappa=strain)
+
+
+def stiffness_tensors(tube: Tube, cut: str, g: float, step: float) -> np.ndarray:
+    """(k + 1, 2, 2) bending-stiffness tensors E·J in the pattern's frame (x along notch 0's cut
+    axis), N·mm²: one per notch orientation (:func:`orientations`, notch j has orientation j mod k),
+    the uncut tube last. The stiffness in bending direction ψ is E·nᵀJn, n = (cos ψ, sin ψ);
+    g = 0 (an uncut tube) gives the uncut tensor everywhere."""
+    ori = orientations(step)
+    if tube.section.shape == "circle":
+        I_full = float(uncut_section(tube.section).I)
+        full = np.diag([I_full, I_full])
+        if g == 0:
+            cuts = [full] * len(ori)
+        else:
+            I_x, I_y = (float(v) for v in symmetric_moments(tube, cut, g))
+            rot = [np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]]) for a in ori]
+            cuts = [R @ np.diag([I_x, I_y]) @ R.T for R in rot]
+    else:
+        full = tp.uncut_pair(tube.section).design_frame()
+        cuts = [full] * len(ori) if g == 0 else [p.design_frame() for p in pair_sections(tube, g, step)]
+    return tube.E * np.stack(cuts + [full])
+
+
+def directional_stiffness(tensors: np.ndarray, psi) -> np.ndarray:
+    """(…, k + 1) E·I of each tensor of :func:`stiffness_tensors` in bending directions ψ (…), N·mm²."""
+    psi = np.asarray(psi, float)
+    c, s = np.cos(psi)[..., None], np.sin(psi)[..., None]
+    return tensors[:, 0, 0] * c * c + 2.0 * tensors[:, 0, 1] * c * s + tensors[:, 1, 1] * s * s
+
+
+def span_lengths(pattern: Pattern, a, b, shift=0.0) -> np.ndarray:
+    """(…, k + 1) how much of the tube span [a, b] (mm from the robot base) lies in the pattern's
+    notches of each orientation (notch j in orientation j mod k) and, last, uncut, mm, with the
+    pattern moved by ``shift`` mm along the tube (arrays broadcast). Exact for the pattern's cut
+    positions: each orientation's cuts below x add up to h·(whole notches) + the partial one."""
+    K = len(orientations(pattern.step))
+    a, b, shift = np.broadcast_arrays(*(np.asarray(v, float) for v in (a, b, shift)))
+    pitch = pattern.h + pattern.gap
+    cls = np.arange(K)
+    count = np.maximum(0, (pattern.n - cls + K - 1) // K)  # notches of each orientation
+
+    def below(x):
+        u = (x - shift)[..., None] - (pattern.s_start + cls * pitch)
+        j = np.floor(u / (K * pitch))
+        part = np.where((j >= 0) & (j < count), np.clip(u - j * K * pitch, 0.0, pattern.h), 0.0)
+        return np.clip(j, 0, count) * pattern.h + part
+
+    cuts = below(b) - below(a)
+    return np.concatenate([cuts, (b - a)[..., None] - cuts.sum(axis=-1, keepdims=True)], axis=-1)
+
+
+def span_stiffness(lengths: np.ndarray, EI: np.ndarray) -> np.ndarray:
+    """E I_eff over a span: the harmonic mean Σℓ / Σ(ℓ_c / E I_c) of :func:`span_lengths` (…, k + 1)
+    and :func:`directional_stiffness` (…, k + 1), N·mm² (series compliance; module docstring)."""
+    return lengths.sum(axis=-1) / np.sum(lengths / EI, axis=-1)
 
 
 def _uncut_response(tube: Tube, psi: np.ndarray) -> TubeResponse:
