@@ -138,21 +138,28 @@ class Coupling:
         psi = np.atleast_1d(np.asarray(psi, float))
         if self.pattern is None:
             return np.full((psi.size, self.spans.shape[0]), self.EI_full)
-        ei_o, ei_i = (tx.directional_stiffness(t, psi)[:, None, :] for t in self.tensors)  # (m, 1, k + 1)
-        outer = inner = self.lengths[None]
+        ei = np.stack([tx.directional_stiffness(t, psi)[:, None, :] for t in self.tensors])  # (2, m, 1, k + 1)
         moved = q_own is not None and np.any(np.asarray(q_own) != 0)
         slid = q is not None and np.any(np.asarray(q) != 0)
-        if moved or slid:
-            if moved:
-                q_own = np.broadcast_to(np.asarray(q_own, float), psi.shape)
-                spans = np.stack([np.stack([np.interp(q_own, self.drift_q, self.drift[:, j, e]) for j in
-                                            range(self.spans.shape[0])], axis=1) for e in (0, 1)], axis=-1)
-                outer = tx.span_lengths(self.pattern, spans[..., 0], spans[..., 1])
-            else:
-                spans = self.spans[None]
-            shift = 0.0 if q is None else -np.broadcast_to(np.asarray(q, float), psi.shape)[:, None]
-            inner = tx.span_lengths(self.pattern, spans[..., 0], spans[..., 1], shift)
-        return tx.span_stiffness(outer, ei_o) + tx.span_stiffness(inner, ei_i)
+        if not (moved or slid):
+            return tx.span_stiffness(self.lengths[None], ei).sum(axis=0)
+        spans = self.spans_at(np.broadcast_to(np.asarray(q_own, float), psi.shape)) if moved else self.spans[None]
+        shift = np.zeros((2, psi.size, 1))
+        if slid:
+            shift[1] = -np.broadcast_to(np.asarray(q, float), psi.shape)[:, None]  # the inner tube's cuts
+        lengths = tx.span_lengths(self.pattern, spans[..., 0], spans[..., 1], shift)  # (2, m, n, k + 1)
+        return tx.span_stiffness(lengths, ei).sum(axis=0)
+
+    def spans_at(self, q_own: np.ndarray) -> np.ndarray:
+        """(m, n, 2) the notch spans at this segment's q (m,) mm: the drift table interpolated
+        linearly (held at its ends), mm."""
+        qs = self.drift_q
+        if qs.size == 1:
+            return np.broadcast_to(self.drift[0], (q_own.size,) + self.drift.shape[1:])
+        x = np.clip(q_own, qs[0], qs[-1])
+        i = np.clip(np.searchsorted(qs, x, side="right") - 1, 0, qs.size - 2)
+        w = ((x - qs[i]) / (qs[i + 1] - qs[i]))[:, None, None]
+        return (1.0 - w) * self.drift[i] + w * self.drift[i + 1]
 
     def extremes(self) -> tuple[np.ndarray, np.ndarray]:
         """(n,) the least and the largest stiffness over bending directions (1° steps) at q_k = 0, N·mm²."""

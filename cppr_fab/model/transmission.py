@@ -220,20 +220,18 @@ def span_lengths(pattern: Pattern, a, b, shift=0.0) -> np.ndarray:
     """(…, k + 1) how much of the tube span [a, b] (mm from the robot base) lies in the pattern's
     notches of each orientation (notch j in orientation j mod k) and, last, uncut, mm, with the
     pattern moved by ``shift`` mm along the tube (arrays broadcast). Exact for the pattern's cut
-    positions: each orientation's cuts below x add up to h·(whole notches) + the partial one."""
+    positions."""
     K = len(orientations(pattern.step))
-    a, b, shift = np.broadcast_arrays(*(np.asarray(v, float) for v in (a, b, shift)))
+    a, b, shift = (np.asarray(v, float) for v in (a, b, shift))
     pitch = pattern.h + pattern.gap
     cls = np.arange(K)
     count = np.maximum(0, (pattern.n - cls + K - 1) // K)  # notches of each orientation
-
-    def below(x):
-        u = (x - shift)[..., None] - (pattern.s_start + cls * pitch)
-        j = np.floor(u / (K * pitch))
-        part = np.where((j >= 0) & (j < count), np.clip(u - j * K * pitch, 0.0, pattern.h), 0.0)
-        return np.clip(j, 0, count) * pattern.h + part
-
-    cuts = below(b) - below(a)
+    # each orientation's cut length below x (both span ends at once): whole notches, then the partial one
+    u = np.stack(np.broadcast_arrays(a - shift, b - shift))[..., None] - (pattern.s_start + cls * pitch)
+    j = np.floor(u / (K * pitch))
+    part = np.minimum(u - j * (K * pitch), pattern.h)  # into notch j of that orientation, ≥ 0
+    below = np.clip(j, 0.0, count) * pattern.h + np.where((j >= 0) & (j < count), part, 0.0)
+    cuts = below[1] - below[0]
     return np.concatenate([cuts, (b - a)[..., None] - cuts.sum(axis=-1, keepdims=True)], axis=-1)
 
 
