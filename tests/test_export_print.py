@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import re
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -17,7 +18,7 @@ import pytest
 import trimesh
 
 from cppr_fab.fabrication.meshes import build_meshes, print_pose, stl_bytes
-from cppr_fab.fabrication.threemf import MODEL_PATH, threemf_bytes
+from cppr_fab.fabrication.threemf import MODEL_PATH, SLICER_CONFIG_PATH, slicer_config_text, threemf_bytes
 
 from test_geometry import HAND_MADE, TEMPLATES, _load_template, analytic_volume
 
@@ -226,3 +227,68 @@ def test_template_print_files_round_trip(path):
     assert root.get("unit") == "millimeter" and [o[0] for o in objects] == ["outer", "inner"]
     for (_, _, _, v, t), mesh in zip(objects, (m.outer, m.inner)):
         assert np.array_equal(t, mesh.faces) and np.allclose(v, mesh.vertices, rtol=F32, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# 3MF metadata and PrusaSlicer's settings part
+
+
+def read_prusa_config(text: str) -> dict:
+    """PrusaSlicer's reading of ``Metadata/Slic3r_PE.config``, written here from its description
+    (``ConfigBase::load_from_gcode_string_legacy``): lines from the end backwards, each
+    ``; key = value`` of at least 10 characters, the key a letter then letters, digits or
+    underscores (3 or more in all); the first non-matching line stops the scan, and the file's
+    first line is never read."""
+    lines = text.split("\n")
+    while lines and lines[-1] == "":
+        lines.pop()
+    out = {}
+    for line in reversed(lines[1:]):
+        m = re.fullmatch(r"; ([A-Za-z][A-Za-z0-9_]{2,}) = (.*)", line)
+        if len(line) < 10 or m is None:
+            break
+        out[m.group(1)] = m.group(2)
+    return out
+
+
+def test_3mf_metadata_and_slicer_settings_read_back(meshes):
+    m = meshes["printed_hexagon"]
+    settings = {"printer_technology": "FFF", "bed_shape": "0x0,250x0,250x210,0x210", "max_print_height": "210"}
+    meta = (("Title", "a <plate> & more"), ("Description", 'view "only"'))
+    data = threemf_bytes([("outer", m.outer), ("inner", m.inner)], metadata=meta, slicer_config=settings)
+    zf, root, objects = parse_3mf(data)
+    assert zf.namelist() == ["[Content_Types].xml", "_rels/.rels", MODEL_PATH, SLICER_CONFIG_PATH]
+    assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in zf.infolist())
+    got = [(e.get("name"), e.text) for e in root.findall("m:metadata", NS)]
+    assert got == list(meta)
+    # metadata precede the resources (3MF core spec: model children in that order)
+    assert [c.tag.split("}")[1] for c in root][:3] == ["metadata", "metadata", "resources"]
+    assert [o[0] for o in objects] == ["outer", "inner"]
+    text = zf.read(SLICER_CONFIG_PATH).decode("utf-8")
+    assert read_prusa_config(text) == settings
+    types = ET.fromstring(zf.read("[Content_Types].xml"))
+    overrides = {e.get("PartName"): e.get("ContentType") for e in types if e.tag.endswith("Override")}
+    assert overrides == {f"/{SLICER_CONFIG_PATH}": "text/plain"}
+    # same inputs, same bytes
+    assert data == threemf_bytes([("outer", m.outer), ("inner", m.inner)], metadata=meta, slicer_config=settings)
+
+
+def test_slicer_settings_prusaslicer_would_not_read_are_refused():
+    for bad in ({"ab": "1"}, {"1abc": "1"}, {"bed-shape": "1"}, {"bed_shape": "1\n; x = 2"}, {"abc": ""}, {}):
+        with pytest.raises(ValueError):
+            slicer_config_text(bad)
+    with pytest.raises(ValueError, match="metadata"):
+        threemf_bytes([("x", trimesh.creation.box())], metadata=(("Colour", "red"),))
+    with pytest.raises(ValueError, match="metadata"):
+        threemf_bytes([("x", trimesh.creation.box())], metadata=(("Title", "a"), ("Title", "b")))
+
+
+def test_stl_header_text():
+    box = trimesh.creation.box()
+    data = stl_bytes(box, header="cppr-fab: VIEW ONLY")
+    header, _, tri, _, count = parse_stl(data)
+    assert header == b"cppr-fab: VIEW ONLY".ljust(80, b"\0") and count == 12
+    assert data[80:] == stl_bytes(box)[80:]
+    for bad in ("x" * 81, "solid part", "é"):
+        with pytest.raises(ValueError):
+            stl_bytes(box, header=bad)

@@ -19,9 +19,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cppr_fab.app.cli import main
-from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, longest_fit, place_on_plate, plate_layout
-from cppr_fab.fabrication.threemf import MODEL_PATH
+from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, longest_fit, place_on_plate, plate_layout, slicer_settings
+from cppr_fab.fabrication.threemf import MODEL_PATH, SLICER_CONFIG_PATH
 from helpers import ROOT, template
+from test_export_print import read_prusa_config
 
 import xml.etree.ElementTree as ET
 
@@ -130,6 +131,33 @@ def test_build_writes_the_plate_and_c605_names_the_pose(bed, pose, tmp_path):
         assert _volume(v, t) == pytest.approx(report["tubes"][name]["volume_mm3"], rel=1e-6)
     # the STLs stay one tube each
     assert (folder / "outer.stl").stat().st_size > 0 and (folder / "inner.stl").stat().st_size > 0
+    # the plate carries that bed for PrusaSlicer (its reading: test_export_print.read_prusa_config)
+    cfg = read_prusa_config(zipfile.ZipFile(io.BytesIO((folder / "plate.3mf").read_bytes()))
+                            .read(SLICER_CONFIG_PATH).decode())
+    corners = [tuple(float(v) for v in c.split("x")) for c in cfg["bed_shape"].split(",")]
+    assert corners == [(0, 0), (bed[0], 0), (bed[0], bed[1]), (0, bed[1])]
+    assert float(cfg["max_print_height"]) == bed[2] and cfg["printer_technology"] == "FFF"
+    assert report["plate"]["purpose"] == "print"
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.tuples(*[st.floats(1, 10000, allow_nan=False)] * 3), st.none() | st.floats(0.01, 10))
+def test_slicer_settings_state_the_bed(bed, nozzle):
+    cfg = slicer_settings(bed, nozzle)
+    corners = [tuple(float(v) for v in c.split("x")) for c in cfg["bed_shape"].split(",")]
+    X, Y, Z = bed
+    # written with 10 significant digits: relative error below 5e-10, far below a printer's 0.01 mm
+    want = [(0, 0), (X, 0), (X, Y), (0, Y)]
+    assert np.allclose(corners, want, rtol=5e-10, atol=0)
+    assert float(cfg["max_print_height"]) == pytest.approx(Z, rel=5e-10)
+    assert ("nozzle_diameter" in cfg) == (nozzle is not None)
+    if nozzle is not None:
+        assert float(cfg["nozzle_diameter"]) == pytest.approx(nozzle, rel=5e-10)
+    assert slicer_settings([250, 210, 210]) == {"printer_technology": "FFF", "bed_shape": "0x0,250x0,250x210,0x210",
+                                                "max_print_height": "210"}
+    for bad in ([0, 1, 1], [1, float("inf"), 1], [1, 1, -1]):
+        with pytest.raises(ValueError):
+            slicer_settings(bad)
 
 
 def test_a_bed_too_small_fails_c605_with_the_numbers(tmp_path):

@@ -9,28 +9,36 @@ it fails: CI must install the Debian package ``prusa-slicer``.
 Printed designs only: the nitinol pair (0.15 mm walls, far below a 0.4 mm nozzle) is rejected
 standing upright ("no extrusions in the first layer") and is meant for the laser anyway.
 
-The plate (``plate.3mf``) of every printed template is sliced on the bed the design states
-(``--bed-shape``, ``--max-print-height``) with ``--dont-arrange``, so the slicer keeps the parts
-where the plate put them; the extrusions must then lie inside the bed and around the parts'
-own footprint (PrusaSlicer would centre or re-arrange them otherwise). One plate is also sliced on
-PrusaSlicer's 200 × 200 mm default bed, where Design 3's 205 mm inner tube only fits diagonally.
+The plate (``plate.3mf``) of every printed template carries the bed the design states
+(``Metadata/Slic3r_PE.config``) and is sliced with no bed option on the command line, with
+``--dont-arrange``, so the slicer keeps the parts where the plate put them: the G-code's own
+settings block must name the design's bed and height, and the extrusions lie inside that bed and
+around the parts' own footprint (PrusaSlicer would centre or re-arrange them otherwise). One plate
+is also laid out for a 200 × 200 mm bed, where Design 3's 205 mm inner tube only fits diagonally.
+The built ``plate.3mf`` of Design 3 (250 × 210 mm bed; the parts reach x = 234 mm) is sliced as a
+user would (no option, PrusaSlicer arranges) and, as the control, with its settings part taken out:
+then PrusaSlicer falls back to its 200 × 200 mm default bed, where it cannot arrange the parts, or,
+told not to arrange, extrudes off that bed with exit status 0 (what the settings part prevents).
 """
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import shutil
 import subprocess
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cppr_fab.app.cli import main
 from cppr_fab.fabrication.meshes import build_meshes, print_pose, stl_bytes
-from cppr_fab.fabrication.threemf import threemf_bytes
+from cppr_fab.fabrication.threemf import SLICER_CONFIG_PATH, threemf_bytes
 from cppr_fab.fabrication.placement import backbones_down
-from cppr_fab.fabrication.plate import MARGIN_MM, plate_parts
+from cppr_fab.fabrication.plate import MARGIN_MM, plate_parts, slicer_settings
 
 from test_geometry import HAND_MADE, TEMPLATES, _load_template
 
@@ -141,15 +149,16 @@ def test_prusa_slicer_slices_the_plate_where_it_lies(slicer, tmp_path, name, bed
     if bed == (200.0, 200.0, 200.0):
         assert layout.pose == "diagonal"
     path = tmp_path / "plate.3mf"
-    path.write_bytes(threemf_bytes(parts))
+    path.write_bytes(threemf_bytes(parts, slicer_config=slicer_settings(bed)))
     gcode = tmp_path / "plate.gcode"
     x, y, z = bed
-    out = run(slicer, tmp_path, "--bed-shape", f"0x0,{x:g}x0,{x:g}x{y:g},0x{y:g}", "--max-print-height", f"{z:g}",
-              "--dont-arrange", "--export-gcode", "--output", str(gcode), str(path))
+    # no bed on the command line: the plate's own settings give it
+    out = run(slicer, tmp_path, "--dont-arrange", "--export-gcode", "--output", str(gcode), str(path))
     assert out.returncode == 0, out.stdout + out.stderr
     assert not re.search(r"outside|arrang", out.stdout + out.stderr, flags=re.I), out.stdout + out.stderr
-    moves = np.array([(float(a), float(b)) for a, b in
-                      re.findall(r"^G1 X([-\d.]+) Y([-\d.]+) E[\d.]+", gcode.read_text(), flags=re.M)])
+    text = gcode.read_text()
+    assert gcode_bed(text) == ((0, 0), (x, 0), (x, y), (0, y)) and gcode_height(text) == z
+    moves = extrusions(text)
     assert len(moves) > 100
     # on the bed, and where the plate put the parts: every extrusion (parts, skirt) within the
     # parts' footprint grown by the margin that was left for the skirt
@@ -167,6 +176,75 @@ def test_prusa_slicer_slices_the_plate_where_it_lies(slicer, tmp_path, name, bed
         assert len(near) > 50
         ends = xy[[np.argmin(xy @ _axis(layout)), np.argmax(xy @ _axis(layout))]]
         assert np.all(cKDTree(near).query(ends)[0] <= 3.0)
+
+
+def extrusions(gcode: str) -> np.ndarray:
+    """(x, y) of every extruding G1 move, mm."""
+    return np.array([(float(a), float(b)) for a, b in
+                     re.findall(r"^G1 X([-\d.]+) Y([-\d.]+) E[\d.]+", gcode, flags=re.M)])
+
+
+def gcode_bed(gcode: str) -> tuple:
+    """The bed PrusaSlicer sliced on: its settings block's ``; bed_shape = XxY,…`` corners (mm)."""
+    (shape,) = re.findall(r"^; bed_shape = (.*)$", gcode, flags=re.M)
+    return tuple(tuple(float(v) for v in corner.split("x")) for corner in shape.split(","))
+
+
+def gcode_height(gcode: str) -> float:
+    (h,) = re.findall(r"^; max_print_height = (.*)$", gcode, flags=re.M)
+    return float(h)
+
+
+def _without_settings(data: bytes) -> bytes:
+    """The same package with PrusaSlicer's settings part left out."""
+    src = zipfile.ZipFile(io.BytesIO(data))
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as out:
+        for info in src.infolist():
+            if info.filename != SLICER_CONFIG_PATH:
+                out.writestr(info, src.read(info))
+    return buf.getvalue()
+
+
+PRUSA_DEFAULT_BED = ((0, 0), (200, 0), (200, 200), (0, 200))  # PrusaSlicer's built-in FFF printer
+
+
+def test_prusa_slicer_takes_the_bed_from_the_built_plate(slicer, tmp_path):
+    """The build's own plate.3mf of Design 3 (bed 250 × 210 × 210 mm, parts out to x ≈ 234 mm):
+    sliced as it is, PrusaSlicer takes the design's bed; without the settings part it is on its
+    200 × 200 mm default bed and the same parts do not fit (the control)."""
+    name = "design3_hexagon_arc160"
+    assert main(["build", str(next(p for p in TEMPLATES if p.stem == name)), "-o", str(tmp_path / "out"),
+                 "--no-figures", "-q"]) == 0
+    built = (tmp_path / "out" / name / "plate.3mf").read_bytes()
+    x, y, z = _load_template(next(p for p in TEMPLATES if p.stem == name)).fabrication.printer["bed_mm"]
+    assert (x, y, z) == (250, 210, 210)
+    (tmp_path / "bare.3mf").write_bytes(_without_settings(built))
+    (tmp_path / "plate.3mf").write_bytes(built)
+
+    # as a user slices it: no option at all (PrusaSlicer arranges the parts on the bed it has)
+    out = run(slicer, tmp_path, "--export-gcode", "--output", "plate.gcode", "plate.3mf")
+    assert out.returncode == 0, out.stdout + out.stderr
+    text = (tmp_path / "plate.gcode").read_text()
+    assert gcode_bed(text) == ((0, 0), (x, 0), (x, y), (0, y)) and gcode_height(text) == z
+    moves = extrusions(text)
+    assert np.all(moves >= 0) and np.all(moves <= (x, y))
+    assert moves[:, 0].max() > 200.0  # the plate is bigger than PrusaSlicer's default bed
+    # kept where the plate put them: the same file with --dont-arrange extrudes to the same extent
+    out = run(slicer, tmp_path, "--dont-arrange", "--export-gcode", "--output", "kept.gcode", "plate.3mf")
+    assert out.returncode == 0, out.stdout + out.stderr
+    kept = extrusions((tmp_path / "kept.gcode").read_text())
+    assert gcode_bed((tmp_path / "kept.gcode").read_text()) == gcode_bed(text)
+    assert np.all(kept >= 0) and np.all(kept <= (x, y)) and kept[:, 0].max() > 200.0
+
+    # control: without the settings part the default bed is used and the parts do not fit it
+    out = run(slicer, tmp_path, "--export-gcode", "--output", "bare.gcode", "bare.3mf")
+    assert out.returncode != 0 and re.search(r"could not fit", out.stdout + out.stderr), out.stdout + out.stderr
+    out = run(slicer, tmp_path, "--dont-arrange", "--export-gcode", "--output", "bare.gcode", "bare.3mf")
+    assert out.returncode == 0, out.stdout + out.stderr  # PrusaSlicer's CLI slices off its bed silently
+    bare = (tmp_path / "bare.gcode").read_text()
+    assert gcode_bed(bare) == PRUSA_DEFAULT_BED and gcode_height(bare) == 200.0
+    assert extrusions(bare)[:, 0].max() > 200.0
 
 
 def _axis(layout) -> np.ndarray:

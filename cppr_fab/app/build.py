@@ -151,7 +151,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     from cppr_fab.fabrication import placement
     from cppr_fab.fabrication.threemf import threemf_bytes
     from cppr_fab.fabrication.verify import verify_pose, verify_tube
-    from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, plate_parts
+    from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, plate_parts, slicer_settings
     from cppr_fab.report.print_sheet import filament
 
     progress("building and verifying meshes")
@@ -189,7 +189,10 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
 
     dest = out_dir / d.name
     with folder(dest) as stage:
-        progress("writing print files")
+        view_only = d.fabrication.method != "print"
+        progress("writing view files (STL/3MF to look at, not to print: a laser design is cut from outer.nc, "
+                 "inner.nc)" if view_only else "writing print files")
+        labels = print_file_labels(d, bed)
         files = []
 
         def put(name: str, data: bytes) -> None:
@@ -197,7 +200,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
             files.append(name)
 
         for t in TUBES:
-            put(f"{t}.stl", geometry.stl_bytes(posed[t]))
+            put(f"{t}.stl", geometry.stl_bytes(posed[t], header=labels[f"{t}.stl"]))
             tube = d.outer if t == "outer" else d.inner
             report["tubes"][t]["filament"] = filament(report["tubes"][t]["volume_mm3"], tube.material.density)
             report["tubes"][t]["print_pose"] = {
@@ -207,9 +210,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
                         "over their cut (the other notches' backbones rest on the bed)",
             }
             report["tubes"][t]["verified"] = verified[t].to_dict()
-        put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES]))
-        put("plate.3mf", threemf_bytes(on_plate))
-        report["plate"] = {"file": "plate.3mf", "pose": layout.pose, "angle_deg": layout.angle_deg, "bed_mm": bed,
+        put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES], metadata=labels["assembly.3mf"]))
+        nozzle = None if view_only else d.fabrication.printer.get("nozzle_mm")
+        put("plate.3mf", threemf_bytes(on_plate, metadata=labels["plate.3mf"], slicer_config=slicer_settings(bed, nozzle)))
+        report["plate"] = {"file": "plate.3mf", "purpose": "view" if view_only else "print",
+                           "pose": layout.pose, "angle_deg": layout.angle_deg, "bed_mm": bed,
                            "room_mm": layout.room_mm, "margin_mm": MARGIN_MM, "gap_mm": GAP_MM,
                            "fits": layout.fits and layout.fits_height}
         put("design.resolved.json", dumps(d).encode("utf-8"))
@@ -241,6 +246,35 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         stage.write("report.json", text.encode())
         stage.commit()
     return report, results, meshes
+
+
+def print_file_labels(d: Design, bed) -> dict:
+    """What each STL/3MF says it is: the STL header text (ASCII, ≤ 80 characters) and the 3MF's
+    ``Title``/``Description`` metadata. A laser design's meshes are for viewing only (walls of
+    tenths of a millimetre, which no 0.4 mm nozzle prints); each file says so and names the job
+    files that make the part."""
+    bed_text = " x ".join(f"{float(v):g}" for v in bed)
+    if d.fabrication.method == "print":
+        return {
+            "outer.stl": "cppr-fab: outer tube in its print pose (mm)",
+            "inner.stl": "cppr-fab: inner tube in its print pose (mm)",
+            "assembly.3mf": (("Title", f"{d.name}: the tube pair assembled"),
+                             ("Description", "Both tubes in the design frame, for viewing the assembly; print from "
+                                             "plate.3mf (or outer.stl and inner.stl).")),
+            "plate.3mf": (("Title", f"{d.name}: print plate"),
+                          ("Description", f"Both tubes in their print pose on the {bed_text} mm bed "
+                                          "(fabrication.printer.bed_mm), which the file carries for PrusaSlicer: open "
+                                          "it as a project to get that bed, and keep the parts where they lie.")),
+        }
+    why = (f"View only, not for printing: {d.name} is laser-cut from tubes with {d.outer.wall:g} mm (outer) and "
+           f"{d.inner.wall:g} mm (inner) walls, too thin for a printer's nozzle; the parts are cut by outer.nc and "
+           "inner.nc (flat patterns: outer.dxf, inner.dxf).")
+    return {
+        "outer.stl": "cppr-fab: outer tube, VIEW ONLY (laser-cut design: cut by outer.nc)",
+        "inner.stl": "cppr-fab: inner tube, VIEW ONLY (laser-cut design: cut by inner.nc)",
+        "assembly.3mf": (("Title", f"{d.name}: the tube pair assembled (view only)"), ("Description", why)),
+        "plate.3mf": (("Title", f"{d.name}: both tubes side by side (view only)"), ("Description", why)),
+    }
 
 
 def _jsonable(x):

@@ -75,14 +75,22 @@ def print_pose(mesh: trimesh.Trimesh, flip: bool = False) -> trimesh.Trimesh:
     return _trimesh(v - v.min(axis=0), np.asarray(mesh.faces))
 
 
-def stl_bytes(mesh: trimesh.Trimesh) -> bytes:
+def stl_bytes(mesh: trimesh.Trimesh, header: str = "") -> bytes:
     """Binary STL of ``mesh`` (mm) by trimesh's exporter.
 
     trimesh writes an all-zero 80-byte header (no name, date or tool stamp), the triangle count,
     then per triangle its unit normal, three float32 corners and a zero attribute: the same design
-    gives the same bytes. STL carries no unit; every slicer reads it as millimetres.
+    gives the same bytes. STL carries no unit; every slicer reads it as millimetres. ``header``:
+    ASCII text put in the header (zero-padded; at most 80 characters, not starting with "solid",
+    which would mark an ASCII STL).
     """
-    return trimesh.exchange.stl.export_stl(mesh)
+    data = trimesh.exchange.stl.export_stl(mesh)
+    if not header:
+        return data
+    text = header.encode("ascii")
+    if len(text) > 80 or text[:5].lower() == b"solid":
+        raise ValueError(f"STL header must be at most 80 ASCII characters, not starting with 'solid': {header!r}")
+    return text.ljust(80, b"\0") + data[80:]
 
 
 def mesh_figures(mesh: trimesh.Trimesh) -> dict:

@@ -13,6 +13,9 @@ first, ``GAP_MM`` apart) and places that block on the bed ``MARGIN_MM`` inside i
 
 Every pose is centred on the bed. The angle search is exact enough for a slicer: 0.05° steps,
 then the room to the edges is recomputed at the chosen angle.
+
+:func:`slicer_settings` is the printer the plate was laid out for, as PrusaSlicer settings that
+``plate.3mf`` carries (``Metadata/Slic3r_PE.config``), so the slicer opens it on that bed.
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["GAP_MM", "MARGIN_MM", "PlateLayout", "longest_fit", "plate_layout", "place_on_plate", "plate_parts"]
+__all__ = ["GAP_MM", "MARGIN_MM", "PlateLayout", "longest_fit", "plate_layout", "place_on_plate", "plate_parts",
+           "slicer_settings"]
 
 #: Clear distance between the tubes across the bed, mm: room for the slicer's skirt and for
 #: picking each part off the bed (PrusaSlicer's own arrange keeps 6 mm).
@@ -138,3 +142,26 @@ def plate_parts(named_meshes, bed) -> tuple[PlateLayout, list[tuple[str, object]
     placed = place_on_plate([v - v.min(axis=0) for v in verts], layout)
     return layout, [(name, trimesh.Trimesh(v, np.asarray(m.faces), process=False, validate=False))
                     for (name, m), v in zip(named_meshes, placed)]
+
+
+def _num(x: float) -> str:
+    """A setting's number as PrusaSlicer writes it: shortest form, no trailing zeros (mm)."""
+    return format(float(x), ".10g")
+
+
+def slicer_settings(bed, nozzle_mm: float | None = None) -> dict[str, str]:
+    """PrusaSlicer settings for the printer ``bed`` = (x, y, z) mm (and its nozzle, mm): the
+    rectangular bed with its corner at the origin, as the plate places the parts
+    (``bed_shape = 0x0,Xx0,XxY,0xY``), the build height (``max_print_height``) and, when given,
+    ``nozzle_diameter``; ``printer_technology = FFF``. Values as PrusaSlicer's config writes them."""
+    X, Y, Z = (float(v) for v in bed)
+    if not all(math.isfinite(v) and v > 0 for v in (X, Y, Z)):
+        raise ValueError(f"bed must be three positive finite mm values, got {bed}")
+    out = {"printer_technology": "FFF",
+           "bed_shape": f"0x0,{_num(X)}x0,{_num(X)}x{_num(Y)},0x{_num(Y)}",
+           "max_print_height": _num(Z)}
+    if nozzle_mm is not None:
+        if not (math.isfinite(nozzle_mm) and nozzle_mm > 0):
+            raise ValueError(f"nozzle must be a positive finite mm value, got {nozzle_mm}")
+        out["nozzle_diameter"] = _num(nozzle_mm)
+    return out

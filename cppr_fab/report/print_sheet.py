@@ -22,15 +22,22 @@ def filament(volume_mm3: float, density_g_cm3: float | None) -> dict:
     return out
 
 
+#: a laser design's meshes: what they are for (the files say it too: STL header, 3MF Title/Description)
+_VIEW_ONLY = ("`outer.stl`, `inner.stl`, `assembly.3mf` and `plate.3mf` are **for viewing, not printing**: this "
+              "design is laser-cut from thin-walled tubes that no printer's nozzle can print (a slicer warns about "
+              "the walls and finds empty layers). The parts are cut by `outer.nc` and `inner.nc` (flat patterns: "
+              "`outer.dxf`, `inner.dxf`); see the laser job below.")
+
+
 def _g(x, digits: int = 4) -> str:
     return "—" if x is None else f"{float(x):.{digits}g}"
 
 
 def print_section(report: dict, picture: str | None = None) -> list[str]:
     """The "Printing" section (markdown lines) with the picture of the parts; a design that is not
-    printed gets only the picture, under "Parts"."""
+    printed gets, under "Parts", the note that its meshes are for viewing only and the picture."""
     if report.get("method") != "print":
-        return ["## Parts", ""] + _picture(picture) if picture else []
+        return ["## Parts", "", _VIEW_ONLY, ""] + (_picture(picture) if picture else [])
     tubes = report.get("tubes") or {}
     plate = report.get("plate") or {}
     L = ["## Printing", ""]
