@@ -285,14 +285,17 @@ def test_many_notches_get_a_colour_bar_and_sparse_labels():
     from helpers import uniform_design
 
     few, many = (resolve(parse_design(uniform_design(n))) for n in (12, 45))
-    # strain: one legend entry per notch up to 20 notches; beyond, a colour bar and only the limits
+    # strain: a colour bar keyed by notch always; up to 20 notches each line's number at both ends too
     f = _drawn(plots._draw_strain, few, checks.sweep(few))
     labels = [t.get_text() for t in f.axes[0].get_legend().get_texts()]
-    assert len(f.axes) == 1 and labels[:12] == [f"notch {j}" for j in range(1, 13)]
+    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch (1 = proximal)"
+    assert not any("notch" in t for t in labels)
+    assert sorted(int(t.get_text()) for t in f.axes[0].texts) == sorted(2 * list(range(1, 13)))
     f = _drawn(plots._draw_strain, many, checks.sweep(many))
     labels = [t.get_text() for t in f.axes[0].get_legend().get_texts()]
-    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch" and not any("notch" in t for t in labels)
-    assert f.axes[1].get_ylim() == (1.0, 45.0)
+    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch (1 = proximal)" and not f.axes[0].texts
+    assert not any("notch" in t for t in labels)
+    assert f.axes[1].get_ylim() == (0.5, 45.5)  # one band per notch, 1 … 45
     curves = [seg for c in f.axes[0].collections for seg in c.get_segments()]  # every notch, as one artist
     assert len(f.axes[0].collections) == 1 and len(curves) == 45
     peak = checks.sweep(many).strain.max(axis=2)

@@ -30,7 +30,8 @@ from cppr_fab.report.unwrapped import notch_pattern
 __all__ = [
     "DPI", "SIZES", "ShapeCurves", "actuated_shapes", "shape_qs", "workspace_surface", "notch_pattern",
     "figure_shapes", "figure_workspace", "figure_strain", "figure_sections", "figure_pattern", "FIGURES",
-    "render", "all_figures",
+    "render", "all_figures", "strain_top", "spread_labels", "notch_colours", "section_limits",
+    "box_aspect", "workspace_rows",
 ]
 
 DPI = 100
@@ -138,9 +139,18 @@ def workspace_surface(sw: Sweep, turns: int = 37, rows: int = 41) -> tuple[np.nd
     drawing needs no more: 200 rows of 73 facets cost 0.05 s to render and look the same).
     """
     psi = np.linspace(0.0, 2 * np.pi, turns)
-    k = np.unique(np.linspace(0, sw.q.size - 1, min(rows, sw.q.size)).round().astype(int))
+    k = _rows(sw, rows)
     x, z = sw.shape.x[k, -1], sw.shape.z[k, -1]
     return x[:, None] * np.cos(psi)[None], x[:, None] * np.sin(psi)[None], np.repeat(z[:, None], turns, axis=1)
+
+
+def _rows(sw: Sweep, rows: int) -> np.ndarray:
+    return np.unique(np.linspace(0, sw.q.size - 1, min(rows, sw.q.size)).round().astype(int))
+
+
+def workspace_rows(sw: Sweep, rows: int = 41) -> np.ndarray:
+    """The actuation q (mm) of each row of :func:`workspace_surface` (its colour in the figure)."""
+    return sw.q[_rows(sw, rows)]
 
 
 # --------------------------------------------------------------------------- rendering
@@ -195,6 +205,40 @@ def _q_colours(q: np.ndarray, lo: float, hi: float):
     return [cmap(0.5 + 0.5 * (v / pos if v >= 0 else v / neg)) for v in q]
 
 
+def _q_norm(lo: float, hi: float):
+    """The colour map and norm of :func:`_q_colours` (coolwarm, 0 white-ish, each side saturating
+    at its own range end) for a colour bar keyed by q (mm)."""
+    from matplotlib import colormaps
+    from matplotlib.colors import TwoSlopeNorm
+
+    return colormaps["coolwarm"], TwoSlopeNorm(0.0, vmin=min(lo, -1e-12), vmax=max(hi, 1e-12))
+
+
+def section_limits(points: np.ndarray, margin: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Axis limits (lo, hi) of the r–z section for its (N, 2) points (r ≥ 0, z), mm: r from 0, each
+    axis the data's range grown by ``margin`` of the larger range on each side."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    pad = margin * float(max(hi - lo)) or 1.0
+    return np.array([0.0, lo[1] - pad]), np.array([hi[0] + pad, hi[1] + pad])
+
+
+def box_aspect(ax, points: np.ndarray, min_share: float = 0.0) -> float:
+    """Set a 3-D axes to its data's ranges, to scale (``set_box_aspect`` from the (N, 3) points'
+    ranges, mm); an axis with less than ``min_share`` of the largest range is stretched up to that
+    share, and the largest stretch factor is returned (1.0: to scale)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = hi - lo
+    big = float(span.max()) or 1.0
+    floor = max(min_share, 1e-3) * big  # a flat axis (a planar pose) keeps a sliver of height
+    shown = np.maximum(span, floor)
+    mid = 0.5 * (lo + hi)
+    for setter, c, w in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, shown):
+        setter(c - 0.5 * w, c + 0.5 * w)
+    ax.set_box_aspect(tuple(shown / big))
+    stretched = span > 0
+    return float(max(1.0, (shown[stretched] / span[stretched]).max())) if stretched.any() else 1.0
+
+
 def _draw_shapes(fig, resolved: Resolved, sw: Sweep) -> None:
     d = resolved.design
     data = actuated_shapes(resolved, shape_qs(sw))
@@ -238,6 +282,8 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     cols = _q_colours(sw.q[idx], sw.q_lo, sw.q_hi)
     ax.quiver(x[idx], z[idx], L * np.sin(th[idx]), L * np.cos(th[idx]), color=cols, angles="xy",
               scale_units="xy", scale=1.0, width=0.006)
+    # quiver does not grow the data limits: the arrow heads must be inside the axes too
+    ax.update_datalim(np.column_stack([x[idx] + L * np.sin(th[idx]), z[idx] + L * np.cos(th[idx])]))
     k0 = sw.at(0.0)
     ax.plot(x[k0], z[k0], "ko", ms=3)
     mid = 0.5 * (x.min() + x.max())
@@ -253,23 +299,36 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     ax2 = fig.add_subplot(1, 3, 2)
     step = max(1, sw.q.size // 40)
     lines = _centrelines(sw.state, sw.shape, slice(None, None, step))  # only the rows drawn
-    ax2.add_collection(LineCollection([np.column_stack([np.abs(ln[:, 0]), ln[:, 1]]) for ln in lines],
-                                      colors="0.75", linewidths=0.5))  # one artist for all of them
+    rz = [np.column_stack([np.abs(ln[:, 0]), ln[:, 1]]) for ln in lines]
+    ax2.add_collection(LineCollection(rz, colors="0.75", linewidths=0.5))  # one artist for all of them
     ax2.plot(np.abs(x), z, color="C3", lw=1.5, label="tip")
-    ax2.set_aspect("equal", adjustable="datalim")
+    lo, hi = section_limits(np.vstack(rz + [np.column_stack([np.abs(x), z])]))
+    ax2.set_xlim(lo[0], hi[0])  # r ≥ 0: a distance; to scale, the box takes the data's shape
+    ax2.set_ylim(lo[1], hi[1])
+    ax2.set_aspect("equal", adjustable="box")
     ax2.set_xlabel("r = distance from the base axis (mm)")
     ax2.set_ylabel("z (mm)")
     ax2.set_title("r–z section of the volume swept by axial rotation")
     ax2.legend(loc="best")
     ax3 = fig.add_subplot(1, 3, 3, projection="3d")
     X, Y, Z = workspace_surface(sw)
-    ax3.plot_surface(X, Y, Z, cmap="viridis", linewidth=0, antialiased=False, alpha=0.85, rstride=1, cstride=1)
-    ax3.plot(x, np.zeros_like(x), z, color="C3", lw=1.2)
+    qk = workspace_rows(sw)
+    cmap, norm = _q_norm(sw.q_lo, sw.q_hi)
+    face = cmap(norm(np.repeat(qk[:, None], X.shape[1], axis=1)))
+    ax3.plot_surface(X, Y, Z, facecolors=face, shade=False, linewidth=0, antialiased=False, alpha=0.85,
+                     rstride=1, cstride=1)
+    ax3.plot(x, np.zeros_like(x), z, color="k", lw=1.0)
     ax3.set_xlabel("x (mm)")
     ax3.set_ylabel("y (mm)")
     ax3.set_zlabel("z (mm)")
     ax3.view_init(elev=20.0, azim=-60.0)
-    ax3.set_title("tip workspace rotated about the base axis")
+    stretch = box_aspect(ax3, np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]), min_share=0.4)
+    ax3.set_title("tip workspace rotated about the base axis" +
+                  (f"\n(z stretched {stretch:.2g}× to be seen)" if stretch > 1.0 else "\n(to scale)"))
+    from matplotlib.cm import ScalarMappable
+
+    fig.colorbar(ScalarMappable(norm, cmap), ax=ax3, orientation="horizontal", shrink=0.6, pad=0.13, aspect=30,
+                 label="surface colour: q (mm), push < 0 < pull")
 
 
 def figure_workspace(resolved: Resolved, sw: Sweep | None = None) -> bytes:
@@ -277,49 +336,98 @@ def figure_workspace(resolved: Resolved, sw: Sweep | None = None) -> bytes:
     return _render("fig_workspace.png", _draw_workspace, resolved, sweep(resolved) if sw is None else sw)
 
 
-def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
+def strain_top(data_max: float, limits) -> float:
+    """Upper end of the strain figure's axis (a fraction): the data's peak and every limit
+    (ε_FS, ε_max) within twice that peak, with 12 % headroom; a limit further up is named off the
+    scale instead, so the curves keep the height of the plot."""
+    ref = max([data_max] + [v for v in limits if v <= 2.0 * data_max])
+    return 1.12 * ref if ref > 0 else 1.12 * max(limits)
+
+
+def spread_labels(y: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
+    """Label heights near ``y`` (any order) at least ``gap`` apart and inside [lo, hi] where the
+    span allows: pushed up in order, then back down from the top (data units)."""
+    order = np.argsort(y, kind="stable")
+    v = np.clip(np.asarray(y, float)[order], lo, hi)
+    for i in range(1, v.size):
+        v[i] = max(v[i], v[i - 1] + gap)
+    if v.size and v[-1] > hi:
+        v[-1] = hi
+        for i in range(v.size - 2, -1, -1):
+            v[i] = min(v[i], v[i + 1] - gap)
+    out = np.empty_like(v)
+    out[order] = v
+    return out
+
+
+def notch_colours(n: int) -> np.ndarray:
+    """RGBA (n, 4): one colour per notch, notch 1 (proximal) to n, from matplotlib's "turbo" map
+    (its 5–95 % part: hues from blue to red that neighbouring notches can be told apart by)."""
     from matplotlib import colormaps
+
+    return colormaps["turbo"](np.linspace(0.05, 0.95, n) if n > 1 else [0.05])
+
+
+def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.lines import Line2D
 
     d = resolved.design
     ax = fig.add_subplot(1, 1, 1)
+    fig.subplots_adjust(left=0.08, right=0.72)
     peak = sw.strain.max(axis=2)  # (m, n)
     n = peak.shape[1]
-    cmap = colormaps["viridis"]
-    named = n <= _NAMED_NOTCHES  # beyond that a legend entry per notch no longer fits: a colour bar
-    colours = cmap(np.arange(n) / max(n - 1, 1))
-    if named:
-        for j in range(n):
-            ax.plot(sw.q, 100 * peak[:, j], color=colours[j], lw=1.2, label=f"notch {j + 1}")
-    else:  # one artist for every curve
-        from matplotlib.collections import LineCollection
-
-        ax.add_collection(LineCollection(np.stack([np.broadcast_to(sw.q[:, None], peak.shape), 100 * peak],
-                                                  axis=-1).transpose(1, 0, 2), colors=colours, linewidths=1.2))
+    colours = notch_colours(n)
+    # every notch as one artist, coloured by notch; the colour bar is the key
+    ax.add_collection(LineCollection(np.stack([np.broadcast_to(sw.q[:, None], peak.shape), 100 * peak],
+                                              axis=-1).transpose(1, 0, 2), colors=colours, linewidths=1.2))
     laser = None
     if laser_cuts_radial_walls(d):  # what the rotary laser really makes differs from the flat-cut model
         laser = laser_cut_strain(laser_cut_pairs(d), sw.q).max(axis=1)
         ax.plot(sw.q, 100 * peak.max(axis=1), color="0.3", lw=1.2, ls=":", zorder=4, label="model (flat): max")
         ax.plot(sw.q, 100 * laser, color="k", lw=2.0, ls="-.", zorder=4, label="laser-cut: max\n(radial walls, C609)")
+    data_max = max(float(peak.max()) if peak.size else 0.0, float(laser.max()) if laser is not None else 0.0)
     lims = sorted({d.outer.material.strain_max, d.inner.material.strain_max})
+    top = strain_top(data_max, [d.strain_design, *lims])
+    handles = []
     for v in lims:
-        ax.axhline(100 * v, color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} %")
-    ax.axhline(100 * d.strain_design, color="C1", ls="--", lw=1.4, zorder=3,
-               label=f"ε_FS = {100 * d.strain_design:.3g} %")  # drawn over ε_max when they coincide
+        if v <= top:
+            ax.axhline(100 * v, color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} %")
+        else:  # named in the legend, not drawn: the curves keep the height of the plot
+            handles.append(Line2D([], [], color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} % (above this scale)"))
+    fs = f"ε_FS = {100 * d.strain_design:.3g} %"
+    if d.strain_design <= top:
+        ax.axhline(100 * d.strain_design, color="C1", ls="--", lw=1.4, zorder=3, label=fs)  # over ε_max if equal
+    else:
+        handles.append(Line2D([], [], color="C1", ls="--", lw=1.4, label=fs + " (above this scale)"))
     ax.axvline(0.0, color="0.5", lw=0.8)
     ax.set_xlabel("q (mm): push < 0 < pull")
     ax.set_ylabel("peak edge strain (%)")
     ax.set_title(f"{d.name}: peak strain per notch over the actuation range")
-    ax.set_xlim(sw.q_lo, sw.q_hi)
-    top = max(float(peak.max()) if peak.size else 0.0, float(laser.max()) if laser is not None else 0.0, lims[-1])
-    ax.set_ylim(0.0, 100 * top * 1.1)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5)
-    fig.subplots_adjust(left=0.08, right=0.78)
-    if not named:
-        from matplotlib.cm import ScalarMappable
-        from matplotlib.colors import Normalize
-
-        bar = fig.add_axes((0.82, 0.11, 0.02, 0.5))
-        fig.colorbar(ScalarMappable(Normalize(1, n), cmap), cax=bar, label="notch")
+    span = float(sw.q_hi - sw.q_lo) or 1.0
+    room = 0.07 * span if n <= _NAMED_NOTCHES else 0.0  # beside each end: the notch numbers
+    ax.set_xlim(sw.q_lo - room, sw.q_hi + room)
+    ax.set_ylim(0.0, 100 * top)
+    if n <= _NAMED_NOTCHES:  # each line's notch number at both of its ends, spread so none overlap
+        height_pt = ax.get_position().height * fig.get_figheight() * 72.0
+        gap = 100 * top * 8.0 / height_pt  # 8 pt between label centres: 6.5 pt text
+        for k, (x, ha, dx) in enumerate(((sw.q[0], "right", -0.012), (sw.q[-1], "left", 0.012))):
+            y = 100 * peak[-1 if k else 0]
+            ys = spread_labels(y, gap, 0.5 * gap, 100 * top - 0.5 * gap)
+            for j in range(n):
+                ax.annotate(str(j + 1), (x, y[j]), xytext=(x + dx * span, ys[j]), ha=ha, va="center", fontsize=6.5,
+                            color=colours[j], fontweight="bold",
+                            arrowprops={"arrowstyle": "-", "color": colours[j], "lw": 0.5, "shrinkA": 0, "shrinkB": 1})
+    ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              fontsize=6.5)
+    bar = fig.add_axes((0.80, 0.11, 0.02, 0.45))
+    cmap = ListedColormap(colours)
+    norm = BoundaryNorm(np.arange(0.5, n + 1.0), n)
+    cb = fig.colorbar(ScalarMappable(norm, cmap), cax=bar, label="notch (1 = proximal)")
+    step = max(1, -(-n // 10))
+    cb.set_ticks(sorted({*range(1, n + 1, step), n}))
 
 
 def figure_strain(resolved: Resolved, sw: Sweep | None = None) -> bytes:

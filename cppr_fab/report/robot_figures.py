@@ -37,6 +37,35 @@ def poses(rr: ResolvedRobot) -> kin.Joints:
     return kin.joints(0.0, q, th)
 
 
+_SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
+def _sub(k: int) -> str:
+    """k as subscript digits (q₁, θ₁₂)."""
+    return str(k).translate(_SUB)
+
+
+def pose_names(K: int) -> list[str]:
+    """What each of :func:`poses`' five joint sets shows, for the legend."""
+    turned = "segment 2" if K == 2 else f"segments 2–{K}"
+    return ["straight", "segment 1 bent", f"segment {K} bent", "all bent, in one plane",
+            f"all bent, {turned} turned 90°"]
+
+
+def pose_label(j: kin.Joints, i: int, name: str | None = None) -> str:
+    """Legend text of joint set i: its name, then every joint that is not zero, e.g.
+    "segment 1 bent: q₁ = 1.95 mm" or "q₁ = 1.95 mm, θ₂ = 90°" (q in mm, θ in degrees, base
+    translation z₀ in mm); "all joints 0" when none is."""
+    parts = [f"z₀ = {j.z0[i]:.3g} mm"] if j.z0[i] != 0 else []
+    for k in range(j.q.shape[1]):
+        if j.q[i, k] != 0:
+            parts.append(f"q{_sub(k + 1)} = {j.q[i, k]:.3g} mm")
+        if j.theta[i, k] != 0:
+            parts.append(f"θ{_sub(k + 1)} = {np.degrees(j.theta[i, k]):.3g}°")
+    values = ", ".join(parts) if parts else "all joints 0"
+    return f"{name}: {values}" if name else values
+
+
 def _equal(ax, pts: np.ndarray, dims: tuple[int, int]) -> None:
     a, b = dims
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -88,10 +117,8 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
     j = poses(rr) if joints is None else joints
     pose = kin.forward(rr, j)
     line = kin.centreline(rr, pose)
-    labels = []
-    for i in range(j.m):
-        labels.append(", ".join(f"q{k + 1} {j.q[i, k]:.3g} mm θ{k + 1} {np.degrees(j.theta[i, k]):.0f}°"
-                                for k in range(rr.m)))
+    names = pose_names(rr.m) if joints is None else [None] * j.m
+    labels = [pose_label(j, i, names[i]) for i in range(j.m)]
     with rc_context(_RC):
         fig = Figure(figsize=(13.0, 5.0), dpi=DPI)
         ax = fig.add_subplot(1, 3, 1, projection="3d")
@@ -106,13 +133,19 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
         ax.set_xlabel("x mm")
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
-        ax.set_title("robot in joint poses (centreline)")
         allp = line.reshape(-1, 3)
+        stretch = plots.box_aspect(ax, allp, min_share=0.1)  # to scale, a flat axis kept visible
+        from matplotlib.ticker import MaxNLocator
+
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a narrow axis of the to-scale box holds few labels
+            axis.set_major_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
+        ax.set_title("robot in joint poses (centreline)" +
+                     (f"\nto scale, a flat axis stretched {stretch:.2g}×" if stretch > 1.0 else "\nto scale"))
         for v, (a, b), name in zip(views, ((0, 2), (1, 2)), ("x–z", "y–z")):
             v.set_xlabel("xyz"[a] + " mm")
             v.set_ylabel("xyz"[b] + " mm")
             v.set_title(f"side view {name}")
             _equal(v, allp, (a, b))
-        fig.legend(loc="lower center", ncol=2, fontsize=7, frameon=False)
+        fig.legend(loc="lower center", ncol=2 if j.m > 3 else 1, fontsize=7, frameon=False)
         fig.subplots_adjust(left=0.03, right=0.98, bottom=0.22, wspace=0.3)
         return plots._png(fig)
