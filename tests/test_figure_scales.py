@@ -22,6 +22,7 @@ from cppr_fab.model.design import resolve
 from cppr_fab.app.design_file import parse_design
 from cppr_fab.app.robot_file import load_robot
 from cppr_fab.model.robot import resolve_robot
+from cppr_fab.report import figure_scales as scales
 from cppr_fab.report import figures as plots
 from cppr_fab.report import robot_figures as rf
 from helpers import ROOT, template
@@ -66,7 +67,7 @@ def test_strain_axes_hold_the_data_within_a_margin(design):
     n = peak.shape[1]
     assert bar.get_ylabel() == "notch (1 = proximal)" and bar.get_ylim() == (0.5, n + 0.5)
     (lines,) = ax.collections
-    assert np.allclose(lines.get_colors(), plots.notch_colours(n))
+    assert np.allclose(lines.get_colors(), scales.notch_colours(n))
     assert np.allclose([seg[:, 1] for seg in lines.get_segments()], peak.T)
 
 
@@ -88,7 +89,7 @@ def test_strain_end_labels_name_each_line_and_do_not_overlap(design):
         px = ax.transData.transform(np.column_stack([np.zeros(n), ys]))[:, 1]
         assert np.all(np.diff(px) >= 8.0 * f.dpi / 72 - 1e-6)  # 8 pt apart (6.5 pt text)
         assert ys.min() >= lo and ys.max() <= hi
-        for t, c in zip(side, plots.notch_colours(n)):
+        for t, c in zip(side, scales.notch_colours(n)):
             assert np.allclose(matplotlib.colors.to_rgba(t.get_color()), c)
 
 
@@ -97,13 +98,13 @@ def test_strain_end_labels_name_each_line_and_do_not_overlap(design):
 def test_spread_labels_keep_order_and_gap(y, gap):
     y = np.array(y)
     lo, hi = 0.0, 10.0 + 25 * gap  # room for all of them
-    v = plots.spread_labels(y, gap, lo, hi)
+    v = scales.spread_labels(y, gap, lo, hi)
     order = np.argsort(y, kind="stable")
     assert np.all(np.diff(v[order]) >= gap - 1e-9)  # same order, at least gap apart
     assert v.min() >= lo - 1e-9 and v.max() <= hi + 1e-9
     assert np.all(v >= y - 1e-9) or v.max() == pytest.approx(hi)  # only pushed up unless at the top
     spaced = np.arange(y.size) * 2 * gap  # already apart: left where they are
-    assert np.allclose(plots.spread_labels(spaced, gap, lo, hi), spaced)
+    assert np.allclose(scales.spread_labels(spaced, gap, lo, hi), spaced)
 
 
 def test_workspace_section_starts_at_zero_and_the_surface_has_a_key(design):
@@ -121,7 +122,7 @@ def test_workspace_section_starts_at_zero_and_the_surface_has_a_key(design):
     assert x1 - pts[:, 0].max() == pytest.approx(0.05 * big) and z1 - pts[:, 1].max() == pytest.approx(0.05 * big)
     assert "q (mm)" in bar.get_xlabel()
     # the surface rows are coloured by their q with the bar's map
-    cmap, qnorm = plots._q_norm(sw.q_lo, sw.q_hi)
+    cmap, qnorm = scales.q_norm(sw.q_lo, sw.q_hi)
     assert qnorm.vmin == sw.q_lo and qnorm.vmax == sw.q_hi
     (poly,) = [c for c in surface.collections if hasattr(c, "get_facecolor") and len(c.get_facecolor()) > 100]
     qs = plots.workspace_rows(sw)
@@ -133,7 +134,7 @@ def test_workspace_section_starts_at_zero_and_the_surface_has_a_key(design):
 def _box(points):
     with matplotlib.rc_context(plots._RC):
         ax = Figure().add_subplot(projection="3d")
-        stretch = plots.box_aspect(ax, points, min_share=0.1)
+        stretch = scales.box_aspect(ax, points, min_share=0.1)
     return ax, stretch
 
 

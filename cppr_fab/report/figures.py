@@ -25,13 +25,13 @@ from cppr_fab.checks.fabrication import laser_cut_pairs, laser_cut_strain, laser
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.outline import inner_polygon, outer_polygon
 from cppr_fab.model.section_polygons import notch_polygons
+from cppr_fab.report.figure_scales import box_aspect, notch_colours, q_norm, section_limits, spread_labels, strain_top
 from cppr_fab.report.unwrapped import notch_pattern
 
 __all__ = [
     "DPI", "SIZES", "ShapeCurves", "actuated_shapes", "shape_qs", "workspace_surface", "notch_pattern",
     "figure_shapes", "figure_workspace", "figure_strain", "figure_sections", "figure_pattern", "FIGURES",
-    "render", "all_figures", "strain_top", "spread_labels", "notch_colours", "section_limits",
-    "box_aspect", "workspace_rows",
+    "render", "all_figures", "workspace_rows",
 ]
 
 DPI = 100
@@ -205,40 +205,6 @@ def _q_colours(q: np.ndarray, lo: float, hi: float):
     return [cmap(0.5 + 0.5 * (v / pos if v >= 0 else v / neg)) for v in q]
 
 
-def _q_norm(lo: float, hi: float):
-    """The colour map and norm of :func:`_q_colours` (coolwarm, 0 white-ish, each side saturating
-    at its own range end) for a colour bar keyed by q (mm)."""
-    from matplotlib import colormaps
-    from matplotlib.colors import TwoSlopeNorm
-
-    return colormaps["coolwarm"], TwoSlopeNorm(0.0, vmin=min(lo, -1e-12), vmax=max(hi, 1e-12))
-
-
-def section_limits(points: np.ndarray, margin: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
-    """Axis limits (lo, hi) of the r–z section for its (N, 2) points (r ≥ 0, z), mm: r from 0, each
-    axis the data's range grown by ``margin`` of the larger range on each side."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    pad = margin * float(max(hi - lo)) or 1.0
-    return np.array([0.0, lo[1] - pad]), np.array([hi[0] + pad, hi[1] + pad])
-
-
-def box_aspect(ax, points: np.ndarray, min_share: float = 0.0) -> float:
-    """Set a 3-D axes to its data's ranges, to scale (``set_box_aspect`` from the (N, 3) points'
-    ranges, mm); an axis with less than ``min_share`` of the largest range is stretched up to that
-    share, and the largest stretch factor is returned (1.0: to scale)."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    span = hi - lo
-    big = float(span.max()) or 1.0
-    floor = max(min_share, 1e-3) * big  # a flat axis (a planar pose) keeps a sliver of height
-    shown = np.maximum(span, floor)
-    mid = 0.5 * (lo + hi)
-    for setter, c, w in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, shown):
-        setter(c - 0.5 * w, c + 0.5 * w)
-    ax.set_box_aspect(tuple(shown / big))
-    stretched = span > 0
-    return float(max(1.0, (shown[stretched] / span[stretched]).max())) if stretched.any() else 1.0
-
-
 def _draw_shapes(fig, resolved: Resolved, sw: Sweep) -> None:
     d = resolved.design
     data = actuated_shapes(resolved, shape_qs(sw))
@@ -271,6 +237,7 @@ def figure_shapes(resolved: Resolved, sw: Sweep | None = None) -> bytes:
 
 
 def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
+    from matplotlib.cm import ScalarMappable
     from matplotlib.collections import LineCollection
 
     x, z, th = sw.shape.x[:, -1], sw.shape.z[:, -1], sw.shape.theta[:, -1]
@@ -313,7 +280,7 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     ax3 = fig.add_subplot(1, 3, 3, projection="3d")
     X, Y, Z = workspace_surface(sw)
     qk = workspace_rows(sw)
-    cmap, norm = _q_norm(sw.q_lo, sw.q_hi)
+    cmap, norm = q_norm(sw.q_lo, sw.q_hi)
     face = cmap(norm(np.repeat(qk[:, None], X.shape[1], axis=1)))
     ax3.plot_surface(X, Y, Z, facecolors=face, shade=False, linewidth=0, antialiased=False, alpha=0.85,
                      rstride=1, cstride=1)
@@ -325,8 +292,6 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     stretch = box_aspect(ax3, np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]), min_share=0.4)
     ax3.set_title("tip workspace rotated about the base axis" +
                   (f"\n(z stretched {stretch:.2g}× to be seen)" if stretch > 1.0 else "\n(to scale)"))
-    from matplotlib.cm import ScalarMappable
-
     fig.colorbar(ScalarMappable(norm, cmap), ax=ax3, orientation="horizontal", shrink=0.6, pad=0.13, aspect=30,
                  label="surface colour: q (mm), push < 0 < pull")
 
@@ -334,38 +299,6 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
 def figure_workspace(resolved: Resolved, sw: Sweep | None = None) -> bytes:
     """(b) Tip workspace with heading arrows, and its sweep by axial rotation (r–z and 3D)."""
     return _render("fig_workspace.png", _draw_workspace, resolved, sweep(resolved) if sw is None else sw)
-
-
-def strain_top(data_max: float, limits) -> float:
-    """Upper end of the strain figure's axis (a fraction): the data's peak and every limit
-    (ε_FS, ε_max) within twice that peak, with 12 % headroom; a limit further up is named off the
-    scale instead, so the curves keep the height of the plot."""
-    ref = max([data_max] + [v for v in limits if v <= 2.0 * data_max])
-    return 1.12 * ref if ref > 0 else 1.12 * max(limits)
-
-
-def spread_labels(y: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
-    """Label heights near ``y`` (any order) at least ``gap`` apart and inside [lo, hi] where the
-    span allows: pushed up in order, then back down from the top (data units)."""
-    order = np.argsort(y, kind="stable")
-    v = np.clip(np.asarray(y, float)[order], lo, hi)
-    for i in range(1, v.size):
-        v[i] = max(v[i], v[i - 1] + gap)
-    if v.size and v[-1] > hi:
-        v[-1] = hi
-        for i in range(v.size - 2, -1, -1):
-            v[i] = min(v[i], v[i + 1] - gap)
-    out = np.empty_like(v)
-    out[order] = v
-    return out
-
-
-def notch_colours(n: int) -> np.ndarray:
-    """RGBA (n, 4): one colour per notch, notch 1 (proximal) to n, from matplotlib's "turbo" map
-    (its 5–95 % part: hues from blue to red that neighbouring notches can be told apart by)."""
-    from matplotlib import colormaps
-
-    return colormaps["turbo"](np.linspace(0.05, 0.95, n) if n > 1 else [0.05])
 
 
 def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
@@ -392,16 +325,12 @@ def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
     lims = sorted({d.outer.material.strain_max, d.inner.material.strain_max})
     top = strain_top(data_max, [d.strain_design, *lims])
     handles = []
-    for v in lims:
-        if v <= top:
-            ax.axhline(100 * v, color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} %")
+    for v, c, ls, name in [*((v, "C3", "-", "ε_max") for v in lims), (d.strain_design, "C1", "--", "ε_FS")]:
+        label = f"{name} = {100 * v:.3g} %"
+        if v <= top:  # ε_FS last: drawn over ε_max when they coincide
+            ax.axhline(100 * v, color=c, ls=ls, lw=1.4, zorder=3, label=label)
         else:  # named in the legend, not drawn: the curves keep the height of the plot
-            handles.append(Line2D([], [], color="C3", lw=1.4, label=f"ε_max = {100 * v:.3g} % (above this scale)"))
-    fs = f"ε_FS = {100 * d.strain_design:.3g} %"
-    if d.strain_design <= top:
-        ax.axhline(100 * d.strain_design, color="C1", ls="--", lw=1.4, zorder=3, label=fs)  # over ε_max if equal
-    else:
-        handles.append(Line2D([], [], color="C1", ls="--", lw=1.4, label=fs + " (above this scale)"))
+            handles.append(Line2D([], [], color=c, ls=ls, lw=1.4, label=label + " (above this scale)"))
     ax.axvline(0.0, color="0.5", lw=0.8)
     ax.set_xlabel("q (mm): push < 0 < pull")
     ax.set_ylabel("peak edge strain (%)")
@@ -423,11 +352,9 @@ def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, loc="upper left", bbox_to_anchor=(1.01, 1.0),
               fontsize=6.5)
     bar = fig.add_axes((0.80, 0.11, 0.02, 0.45))
-    cmap = ListedColormap(colours)
-    norm = BoundaryNorm(np.arange(0.5, n + 1.0), n)
-    cb = fig.colorbar(ScalarMappable(norm, cmap), cax=bar, label="notch (1 = proximal)")
-    step = max(1, -(-n // 10))
-    cb.set_ticks(sorted({*range(1, n + 1, step), n}))
+    cb = fig.colorbar(ScalarMappable(BoundaryNorm(np.arange(0.5, n + 1.0), n), ListedColormap(colours)), cax=bar,
+                      label="notch (1 = proximal)")  # one band per notch
+    cb.set_ticks(sorted({*range(1, n + 1, max(1, -(-n // 10))), n}))
 
 
 def figure_strain(resolved: Resolved, sw: Sweep | None = None) -> bytes:

@@ -27,9 +27,11 @@ FIGURES: dict[str, tuple[str, str]] = {
                        "notch 1 straight, so the two halves are not mirror images."),
     "fig_workspace.png": ("Workspace", "Left: tip positions over the actuation range with tip-heading arrows. Middle "
                           "and right: the volume swept when the planar shapes are rotated about the base axis "
-                          "(paper Fig. 4), as an r–z section and as the rotated tip surface."),
-    "fig_strain.png": ("Strain over the range", "Peak edge strain of every notch against q, with the design limit "
-                       "ε_FS (dashed) and the material limit ε_max (solid)."),
+                          "(paper Fig. 4), as an r–z section (to scale) and as the rotated tip surface, coloured by "
+                          "q (colour bar)."),
+    "fig_strain.png": ("Strain over the range", "Peak edge strain of every notch against q, coloured by notch "
+                       "(colour bar; up to 20 notches, each line's number at its ends), with the design limit ε_FS (dashed) and "
+                       "the material limit ε_max (solid); a limit far above the curves is named in the legend only."),
     "fig_sections.png": ("Notched sections", "Outer (blue) and inner (orange) notched sections to scale, concentric, "
                          "in the design frame, with their neutral axes and the moment arm d; dotted: the uncut tubes."),
     "fig_pattern.png": ("Notch pattern", "Each tube unwrapped at its outer surface: axial position z against the "

@@ -14,6 +14,7 @@ from cppr_fab.model import kinematics as kin
 from cppr_fab.model.robot import ResolvedRobot
 from cppr_fab.model.workspace import Workspace
 from cppr_fab.report import figures as plots
+from cppr_fab.report.figure_scales import box_aspect
 
 DPI = plots.DPI
 _RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
@@ -134,7 +135,7 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
         allp = line.reshape(-1, 3)
-        stretch = plots.box_aspect(ax, allp, min_share=0.1)  # to scale, a flat axis kept visible
+        stretch = box_aspect(ax, allp, min_share=0.1)  # to scale, a flat axis kept visible
         from matplotlib.ticker import MaxNLocator
 
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a narrow axis of the to-scale box holds few labels
