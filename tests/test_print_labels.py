@@ -39,8 +39,8 @@ def builds(tmp_path_factory):
 def test_a_laser_designs_meshes_say_they_are_for_viewing(builds):
     out, logs = builds
     folder = out / "table1_nitinol"
-    assert "writing view files (STL/3MF to look at, not to print" in logs["table1_nitinol"]
-    assert "writing print files" not in logs["table1_nitinol"]
+    assert ("writing print files (STL/3MF) for viewing only: a laser design is cut by outer.nc, inner.nc, not printed"
+            in logs["table1_nitinol"])
     md = (folder / "report.md").read_text()
     assert "**for viewing, not printing**" in md and "`outer.nc`" in md
     assert json.loads((folder / "report.json").read_text())["plate"]["purpose"] == "view"
@@ -58,7 +58,7 @@ def test_a_laser_designs_meshes_say_they_are_for_viewing(builds):
 def test_a_printed_designs_files_say_they_are_to_print(builds):
     out, logs = builds
     folder = out / "design3_hexagon_arc160"
-    assert "writing print files" in logs["design3_hexagon_arc160"] and "view files" not in logs["design3_hexagon_arc160"]
+    assert "writing print files\n" in logs["design3_hexagon_arc160"] and "viewing" not in logs["design3_hexagon_arc160"]
     assert "for viewing, not printing" not in (folder / "report.md").read_text()
     assert json.loads((folder / "report.json").read_text())["plate"]["purpose"] == "print"
     assert b"VIEW ONLY" not in (folder / "outer.stl").read_bytes()[:80]

@@ -190,8 +190,9 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     dest = out_dir / d.name
     with folder(dest) as stage:
         view_only = d.fabrication.method != "print"
-        progress("writing view files (STL/3MF to look at, not to print: a laser design is cut from outer.nc, "
-                 "inner.nc)" if view_only else "writing print files")
+        # "writing print files" stays the stage's name (tests and scripts wait for it)
+        progress("writing print files (STL/3MF) for viewing only: a laser design is cut by outer.nc, inner.nc, "
+                 "not printed" if view_only else "writing print files")
         labels = print_file_labels(d, bed)
         files = []
 
