@@ -67,6 +67,17 @@ def pose_label(j: kin.Joints, i: int, name: str | None = None) -> str:
     return f"{name}: {values}" if name else values
 
 
+def _to_scale(ax, pts: np.ndarray) -> str:
+    """Make a 3-D panel to scale (its box the points' ranges, mm; an axis under a tenth of the
+    largest range stretched to a tenth) with few tick labels; returns the title's note on scale."""
+    from matplotlib.ticker import MaxNLocator
+
+    stretch = box_aspect(ax, pts, min_share=0.1)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a narrow axis of the to-scale box holds few labels
+        axis.set_major_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
+    return f"\nto scale, a flat axis stretched {stretch:.2g}×" if stretch > 1.0 else "\nto scale"
+
+
 def _equal(ax, pts: np.ndarray, dims: tuple[int, int]) -> None:
     a, b = dims
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -97,7 +108,7 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
         ax.set_xlabel("x mm")
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
-        ax.set_title(f"workspace: {len(t)} tip points")
+        ax.set_title(f"workspace: {len(t)} tip points" + _to_scale(ax, t))
         for i, (a, b, name) in enumerate(((0, 2, "x–z"), (1, 2, "y–z"), (0, 1, "x–y (top)"))):
             axs = fig.add_subplot(1, 4, i + 2)
             axs.scatter(t[:, a], t[:, b], c=colour, s=_DOT_2D, linewidths=0, cmap="viridis")
@@ -135,13 +146,7 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
         allp = line.reshape(-1, 3)
-        stretch = box_aspect(ax, allp, min_share=0.1)  # to scale, a flat axis kept visible
-        from matplotlib.ticker import MaxNLocator
-
-        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a narrow axis of the to-scale box holds few labels
-            axis.set_major_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
-        ax.set_title("robot in joint poses (centreline)" +
-                     (f"\nto scale, a flat axis stretched {stretch:.2g}×" if stretch > 1.0 else "\nto scale"))
+        ax.set_title("robot in joint poses (centreline)" + _to_scale(ax, allp))
         for v, (a, b), name in zip(views, ((0, 2), (1, 2)), ("x–z", "y–z")):
             v.set_xlabel("xyz"[a] + " mm")
             v.set_ylabel("xyz"[b] + " mm")
