@@ -32,7 +32,6 @@ def _drawn(draw, name, *args):
     with matplotlib.rc_context(plots._RC):
         fig = Figure(figsize=plots.SIZES[name], dpi=plots.DPI)
         draw(fig, *args)
-        fig.canvas.draw() if fig.canvas else None
     return fig
 
 
@@ -55,7 +54,8 @@ def test_strain_axes_hold_the_data_within_a_margin(design):
     shown = [v for v in (d.strain_design, d.outer.material.strain_max, d.inner.material.strain_max) if v <= 2 * top]
     ref = max([top] + shown)
     assert lo == 0.0 and max(drawn) <= hi
-    assert hi == pytest.approx(100 * 1.12 * ref, rel=1e-9)  # 12 % headroom over what is in view, no more
+    # 12 % headroom over what is in view, no more (rel 1e-9: the same few float operations)
+    assert hi == pytest.approx(100 * 1.12 * ref, rel=1e-9)
     for v in (d.strain_design, d.outer.material.strain_max):
         named = [t.get_text() for t in ax.get_legend().get_texts() if "above this scale" in t.get_text()]
         assert (100 * v > hi) == any(f"{100 * v:.3g} %" in t for t in named)
@@ -129,6 +129,20 @@ def test_workspace_section_starts_at_zero_and_the_surface_has_a_key(design):
     want = {tuple(np.round(cmap(qnorm(q))[:3], 6)) for q in qs}
     got = {tuple(np.round(c[:3], 6)) for c in poly.get_facecolor()}
     assert got <= want and len(got) >= 0.5 * len(qs)
+    # the surface's box: its data's ranges, an axis under 0.4 of the largest stretched to 0.4 and said so
+    X, Y, Z = plots.workspace_surface(sw)
+    span = np.array([np.ptp(X), np.ptp(Y), np.ptp(Z)])
+    shown = np.maximum(span, 0.4 * span.max())
+    box = np.array(surface.get_box_aspect())
+    assert np.allclose(box / box.max(), shown / shown.max(), rtol=1e-9)
+    note = ", ".join(f"{a} stretched {f:.2g}×" for a, f in zip("xyz", shown / span) if f > 1) or "to scale"
+    assert surface.get_title().endswith(f"({note})")
+
+
+def test_a_flat_axis_is_named():
+    ax, stretch = _box(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 20.0]]))
+    assert stretch[1] == np.inf and scales.scale_note(stretch) == "y flat"
+    assert ax.get_ylim()[1] - ax.get_ylim()[0] == pytest.approx(2.0)  # a tenth of the largest range, 20 mm
 
 
 def _box(points):
@@ -147,7 +161,9 @@ def test_3d_box_is_to_scale(ranges, offset):
     shown = np.maximum(r, 0.1 * r.max())
     box = np.array(ax.get_box_aspect())
     assert np.allclose(box / box.max(), shown / shown.max(), rtol=1e-9)
-    assert stretch == pytest.approx(max(1.0, (shown / r).max()))
+    assert np.allclose(stretch, shown / r, rtol=1e-12)
+    assert scales.scale_note(stretch) == (", ".join(f"{a} stretched {f:.2g}×" for a, f in zip("xyz", shown / r)
+                                                    if f > 1) or "to scale")
     for get, lo, hi in zip((ax.get_xlim, ax.get_ylim, ax.get_zlim), pts.min(axis=0), pts.max(axis=0)):
         a, b = get()
         assert a <= lo + 1e-9 and hi - 1e-9 <= b
@@ -158,7 +174,7 @@ def test_robot_poses_are_to_scale_and_labelled_readably():
     j = rf.poses(rr)
     line = kin.centreline(rr, kin.forward(rr, j)).reshape(-1, 3)
     ax, stretch = _box(line)
-    assert stretch == 1.0  # every axis of this robot's poses spans at least a tenth of the largest
+    assert np.all(stretch == 1.0)  # every axis of this robot's poses spans at least a tenth of the largest
     box = np.array(ax.get_box_aspect())
     assert np.allclose(box / box.max(), np.ptp(line, axis=0) / np.ptp(line, axis=0).max(), rtol=1e-9)
     labels = [rf.pose_label(j, i, name) for i, name in enumerate(rf.pose_names(rr.m))]

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["box_aspect", "notch_colours", "q_norm", "section_limits", "spread_labels", "strain_top"]
+__all__ = ["box_aspect", "notch_colours", "q_norm", "scale_note", "section_limits", "spread_labels",
+           "strain_top"]
 
 
 def strain_top(data_max: float, limits) -> float:
@@ -62,18 +63,25 @@ def section_limits(points: np.ndarray, margin: float = 0.05) -> tuple[np.ndarray
     return np.array([0.0, lo[1] - pad]), np.array([hi[0] + pad, hi[1] + pad])
 
 
-def box_aspect(ax, points: np.ndarray, min_share: float = 0.0) -> float:
+def box_aspect(ax, points: np.ndarray, min_share: float = 0.0) -> np.ndarray:
     """Set a 3-D axes to its data's ranges, to scale (``set_box_aspect`` from the (N, 3) points'
     ranges, mm); an axis with less than ``min_share`` of the largest range is stretched up to that
-    share, and the largest stretch factor is returned (1.0: to scale)."""
+    share. Returns each axis' stretch factor (1: to scale; inf: a flat axis given some depth)."""
     lo, hi = points.min(axis=0), points.max(axis=0)
     span = hi - lo
     big = float(span.max()) or 1.0
-    floor = max(min_share, 1e-3) * big  # a flat axis (a planar pose) keeps a sliver of height
+    floor = max(min_share, 1e-3) * big  # a flat axis (a planar pose) keeps a sliver of depth
     shown = np.maximum(span, floor)
     mid = 0.5 * (lo + hi)
     for setter, c, w in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, shown):
         setter(c - 0.5 * w, c + 0.5 * w)
     ax.set_box_aspect(tuple(shown / big))
-    stretched = span > 0
-    return float(max(1.0, (shown[stretched] / span[stretched]).max())) if stretched.any() else 1.0
+    with np.errstate(divide="ignore"):
+        return np.where(span > 0, shown / np.where(span > 0, span, 1.0), np.inf)
+
+
+def scale_note(stretch: np.ndarray) -> str:
+    """What :func:`box_aspect`'s factors mean for a title: "to scale", or the stretched axes
+    ("z stretched 2.5×"; "y flat" for an axis the data does not span)."""
+    parts = [f"{a} flat" if np.isinf(f) else f"{a} stretched {f:.2g}×" for a, f in zip("xyz", stretch) if f > 1.0]
+    return ", ".join(parts) if parts else "to scale"

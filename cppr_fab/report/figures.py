@@ -25,7 +25,8 @@ from cppr_fab.checks.fabrication import laser_cut_pairs, laser_cut_strain, laser
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.outline import inner_polygon, outer_polygon
 from cppr_fab.model.section_polygons import notch_polygons
-from cppr_fab.report.figure_scales import box_aspect, notch_colours, q_norm, section_limits, spread_labels, strain_top
+from cppr_fab.report.figure_scales import (box_aspect, notch_colours, q_norm, scale_note, section_limits,
+                                          spread_labels, strain_top)
 from cppr_fab.report.unwrapped import notch_pattern
 
 __all__ = [
@@ -290,8 +291,7 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     ax3.set_zlabel("z (mm)")
     ax3.view_init(elev=20.0, azim=-60.0)
     stretch = box_aspect(ax3, np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]), min_share=0.4)
-    ax3.set_title("tip workspace rotated about the base axis" +
-                  (f"\n(z stretched {stretch:.2g}× to be seen)" if stretch > 1.0 else "\n(to scale)"))
+    ax3.set_title(f"tip workspace rotated about the base axis\n({scale_note(stretch)})")
     fig.colorbar(ScalarMappable(norm, cmap), ax=ax3, orientation="horizontal", shrink=0.6, pad=0.13, aspect=30,
                  label="surface colour: q (mm), push < 0 < pull")
 

@@ -14,7 +14,7 @@ from cppr_fab.model import kinematics as kin
 from cppr_fab.model.robot import ResolvedRobot
 from cppr_fab.model.workspace import Workspace
 from cppr_fab.report import figures as plots
-from cppr_fab.report.figure_scales import box_aspect
+from cppr_fab.report.figure_scales import box_aspect, scale_note
 
 DPI = plots.DPI
 _RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
@@ -75,7 +75,7 @@ def _to_scale(ax, pts: np.ndarray) -> str:
     stretch = box_aspect(ax, pts, min_share=0.1)
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a narrow axis of the to-scale box holds few labels
         axis.set_major_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
-    return f"\nto scale, a flat axis stretched {stretch:.2g}×" if stretch > 1.0 else "\nto scale"
+    return f"\n({scale_note(stretch)})"
 
 
 def _equal(ax, pts: np.ndarray, dims: tuple[int, int]) -> None:
