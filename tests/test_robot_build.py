@@ -175,8 +175,9 @@ def test_a_tube_given_g_zero_gets_no_transmission_cut_in_any_file(tmp_path):
 
 def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
     """The unwrapped pattern of segment 2 has both cuts of every transmission notch, where the laser
-    job puts them: the same count, centres r₁·ψ at the job's centre angles, widths its removed arc
-    (g for radial cuts); segment 1 (no transmission) has none."""
+    job puts them: the same count, the job's X less the tube's proximal end (design z; the inner
+    tube starts at z = −inner_extension), centres r₁·ψ at the job's centre angles, widths its
+    removed arc (g for radial cuts); segment 1 (no transmission) has none."""
     from cppr_fab.report.unwrapped import notch_pattern
 
     seg = rr.segments[1]
@@ -186,7 +187,8 @@ def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
         assert len(pat["transmission"]) == len(job) == 2 * seg.pattern.n
         r1 = (seg.design.outer if tube == "outer" else seg.design.inner).od / 2
         got = sorted((round(z, 9), round(s, 9), arc) for z, _h, s, arc in pat["transmission"])
-        want = sorted((round(n.x_start, 9), round(r1 * math.radians(n.centre_angle_deg), 9), n.arc_removed)
+        z0 = 0.0 if tube == "outer" else -seg.design.inner_extension
+        want = sorted((round(n.x_start + z0, 9), round(r1 * math.radians(n.centre_angle_deg), 9), n.arc_removed)
                       for n in job)
         assert [g[:2] for g in got] == [w[:2] for w in want]
         assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=1e-12, atol=0)

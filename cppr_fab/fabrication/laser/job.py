@@ -225,7 +225,8 @@ def laser_job(design: Design, tube: str) -> LaserJob:
 def _transmission_cuts(design: Design, tube: str, s: LaserSettings, first: int) -> list[NotchCut]:
     """The symmetric transmission notches of a robot segment (``design.extras["transmission"]``, a
     :class:`cppr_fab.model.transmission.Pattern`): two equal cuts per notch at ψ = a_j and a_j + π,
-    indexed after the notch rows (``first`` …) and marked ``kind="transmission"``."""
+    indexed after the notch rows (``first`` …) and marked ``kind="transmission"``. The pattern's z is
+    in the design frame; X = z + inner_extension on the inner tube, as for the notch rows."""
     pat = design.extras.get("transmission")
     if pat is None:
         return []
@@ -236,13 +237,15 @@ def _transmission_cuts(design: Design, tube: str, s: LaserSettings, first: int) 
         return []
     arc = cut_width(section, design.cut, g, 0.0)  # a circle's cut is as wide at every angle
     e, r = s.electropolish_mm, s.fillet_radius_mm
+    shift = 0.0 if tube == "outer" else design.inner_extension  # X is from this tube's proximal end
     out = []
-    for x0, a in zip(pat.z_bases(), pat.angles()):
+    for z, a in zip(pat.z_bases(), pat.angles()):
+        x0 = float(z) + shift
         for psi_c in (a, a + math.pi):
             yc = y_of_angle(section, psi_c % (2 * math.pi), s.seam_angle_deg)
             outline = (x0 + e, x0 + pat.h - e, yc - arc / 2 + e, yc + arc / 2 - e, r - e)
             out.append(NotchCut(
-                index=first + len(out), x_start=float(x0), length=pat.h, g=float(g), arc_removed=arc,
+                index=first + len(out), x_start=x0, length=pat.h, g=float(g), arc_removed=arc,
                 centre_angle_deg=math.degrees(psi_c) % 360.0, y_centre=yc, outline=outline,
                 contour=rounded_rect(*outline), crosses_seam=outline[2] < -SEAM_EPS_MM or outline[3] > P + SEAM_EPS_MM,
                 kind="transmission"))
