@@ -133,11 +133,11 @@ def test_build_without_figures_writes_no_png_and_says_so(tmp_path, table1):
     text = (res.folder / "report.md").read_text("utf-8")
     assert "Figures were skipped" in text and "![" not in text and "fig_" not in text
     # the checks are those a build with figures reports (the fixture's report is written from the
-    # design checks alone, without meshes, so it lacks the build's mesh verification rows, C610)
+    # design checks alone, without meshes or laser files, so it lacks the build's rows C610 and C611)
     with_figs = (table1["folder"] / "report.md").read_text("utf-8")
     checks_md = text.split("## Notch table")[0].split("## Checks")[1]
-    assert "| C610 | fab.mesh_verified |" in checks_md
-    assert "".join(ln for ln in checks_md.splitlines(keepends=True) if "C610" not in ln) == \
+    assert "| C610 | fab.mesh_verified |" in checks_md and "| C611 | fab.laser_files_match_mesh |" in checks_md
+    assert "".join(ln for ln in checks_md.splitlines(keepends=True) if "C610" not in ln and "C611" not in ln) == \
         with_figs.split("## Notch table")[0].split("## Checks")[1]
 
 

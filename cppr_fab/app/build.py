@@ -165,9 +165,14 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     verified = {t: verify_pose(getattr(meshes, t), posed[t], verify_tube(d, t, getattr(meshes, t))) for t in TUBES}
     for t, placed in on_plate:
         verified[t] = verify_pose(getattr(meshes, t), placed, verified[t])
+    laser_files, laser_verified = {}, {}
+    if d.fabrication.method == "laser":
+        progress("writing laser jobs and reading them back against the meshes")
+        laser_files, laser_verified = _laser_files(d, meshes, r12)
     progress("running checks")
     sw = checks.sweep(resolved)  # one solve over the actuation range for the checks, q_range and report
-    results = checks.run_checks(resolved, sw=sw) + checks.mesh_checks(verified)
+    results = (checks.run_checks(resolved, sw=sw) + checks.mesh_checks(verified)
+               + checks.laser_checks(laser_verified))
     report = base_report(resolved)
     if fea is not None:
         progress("solving notch cells by FEA")
@@ -215,15 +220,12 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         put("design.resolved.json", dumps(d).encode("utf-8"))
         put("tracking.csv", tracking_csv(tracking).encode("utf-8"))
         if d.fabrication.method == "laser":
-            progress("writing laser jobs")
             from cppr_fab.fabrication import laser
 
-            for t in TUBES:
-                put(f"{t}.dxf", laser.dxf_bytes(d, t))
-                if r12:
-                    put(f"{t}.r12.dxf", laser.dxf_bytes(d, t, r12=True))
-                put(f"{t}.nc", laser.gcode_text(d, t).encode("utf-8"))
+            for name, data in laser_files.items():
+                put(name, data)
             report["laser"] = laser.laser_sheet(d)
+            report["laser"]["verified"] = {t: v.to_dict() for t, v in laser_verified.items()}
             from cppr_fab.model.cut_conversion import flat_to_radial
 
             conversion = flat_to_radial(resolved)
@@ -241,6 +243,23 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         stage.write("report.json", text.encode())
         stage.commit()
     return report, results, meshes
+
+
+def _laser_files(d: Design, meshes, r12: bool) -> tuple[dict[str, bytes], dict]:
+    """Every laser file of ``d`` (name → bytes, in writing order) and each tube's read-back of them
+    against its design-frame mesh (C611: :func:`cppr_fab.fabrication.laser_verify.verify_laser_files`)."""
+    from cppr_fab.fabrication import laser
+    from cppr_fab.fabrication.laser_verify import verify_laser_files
+
+    files, verified = {}, {}
+    for t in TUBES:
+        mine = {f"{t}.dxf": laser.dxf_bytes(d, t)}
+        if r12:
+            mine[f"{t}.r12.dxf"] = laser.dxf_bytes(d, t, r12=True)
+        mine[f"{t}.nc"] = laser.gcode_text(d, t).encode("utf-8")
+        files.update(mine)
+        verified[t] = verify_laser_files(d, t, getattr(meshes, t), mine)
+    return files, verified
 
 
 def _jsonable(x):

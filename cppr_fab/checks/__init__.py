@@ -15,7 +15,8 @@ clearance windows, safety factors).
 
 One module per rule group, each with ``run(resolved, sweep, settings) -> list[Check]`` in code
 order: :mod:`.clearance` (1xx), :mod:`.buckling` (2xx), :mod:`.strain` (3xx), :mod:`.closure` (4xx),
-:mod:`.validity` (5xx), :mod:`.fabrication` (6xx). A new group is a new module listed in
+:mod:`.validity` (5xx), :mod:`.fabrication` (6xx; C611, the laser files against the meshes, in
+:mod:`.laser_files`). A new group is a new module listed in
 :data:`GROUPS` and its codes added to :data:`RULES`. :mod:`.actuation` holds the actuation range and
 the sweep of equilibria over it that every group (and the report) reads.
 """
@@ -28,6 +29,7 @@ from cppr_fab.checks.buckling import compressive_limit
 from cppr_fab.checks.clearance import free_rotation, min_gap
 from cppr_fab.checks.closure import closure_curvature
 from cppr_fab.checks.fabrication import mesh_checks
+from cppr_fab.checks.laser_files import laser_checks
 from cppr_fab.checks.rules import (DEFAULT_SETTINGS, RULES, STATUSES, UPPER_LIMIT_CODES, Check, CheckSettings,
                                    Status, checks_to_json, exit_status, utilisation)
 from cppr_fab.model.design import Resolved
@@ -45,6 +47,7 @@ __all__ = [
     "sweep",
     "run_checks",
     "mesh_checks",
+    "laser_checks",
     "exit_status",
     "checks_to_json",
     "q_range_to_json",

@@ -75,6 +75,9 @@ RULES: dict[str, tuple[str, str]] = {
     "C610": ("fab.mesh_verified", "each tube mesh the build writes is watertight, one body, of positive volume, and "
              "its slices through every notch match the section model's area and centroid within the tessellation "
              "bound (build only)"),
+    "C611": ("fab.laser_files_match_mesh", "laser: every cut each tube's DXF and G-code make is an opening of that "
+             "tube's mesh at the same X and Y, as long and with the same removed arc within the tessellation bound, "
+             "and every opening is cut (build only)"),
     "C701": ("robot.nested_fit", "segment k + 1's outer tube fits segment k's inner bore (gap > 0, fail) within the "
              "clearance window (warn)"),
     "C702": ("robot.lumen", "open lumen (innermost bore) ≥ lumen_min_mm when given (fail)"),
@@ -90,7 +93,7 @@ RULES: dict[str, tuple[str, str]] = {
 
 #: codes whose ``limit`` is an upper bound of ``value`` (the rest are lower bounds, or windows: C103, C506)
 UPPER_LIMIT_CODES = frozenset({"C705", "C706", "C707", "C102", "C104", "C201", "C202", "C203", "C204", "C301", "C401", "C402", "C403",
-                               "C504", "C505", "C507", "C508", "C605", "C607", "C609", "C610"})
+                               "C504", "C505", "C507", "C508", "C605", "C607", "C609", "C610", "C611"})
 _NO_UTILISATION = frozenset({"C103", "C506"})
 
 

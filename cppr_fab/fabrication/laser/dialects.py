@@ -27,7 +27,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["DIALECT_KEYS", "PRESETS", "SCALES", "dialect_problems", "power_value", "preset"]
+__all__ = ["DIALECT_KEYS", "LASER_MODE_CONTROLLERS", "PIERCE_CODE", "PRESETS", "SCALES", "dialect_problems",
+           "power_value", "preset"]
 
 #: Full-scale value of the power word for each ``power_scale``.
 SCALES = {"percent": 100.0, "0-1000": 1000.0, "0-255": 255.0}
@@ -38,6 +39,13 @@ PRESETS: dict[str, dict[str, str]] = {
     "grbl": {"laser_on_code": "M4", "laser_off_code": "M5", "power_word": "S", "power_scale": "0-1000",
              "gas_on_code": "M8", "gas_off_code": "M9"},
 }
+
+#: Controllers whose laser mode fires the beam only in a G1/G2/G3 motion mode, and under M4 only
+#: while moving (GRBL 1.1 ``$32=1``, grblHAL: GRBL's doc/markdown/laser_mode.md). Their pierce
+#: enters G1 without moving and dwells under :data:`PIERCE_CODE`, constant power.
+LASER_MODE_CONTROLLERS = frozenset({"grbl"})
+#: The constant-power code a laser-mode controller pierces with (M3 keeps the power while standing).
+PIERCE_CODE = "M3"
 
 #: The settings a preset fills in (a design may give any of them to override its preset).
 DIALECT_KEYS = ("laser_on_code", "laser_off_code", "power_word", "power_scale", "gas_on_code", "gas_off_code")
