@@ -36,9 +36,9 @@ opening's ends lie on the rays at the cut's exact angles, and polygon outlines a
 cut on a circle meets the inscribed polygon, whose sides lie between the apothem a = r₁ cos(π/n)
 and r₁ (n = :func:`cppr_fab.model.outline.circle_segments`, sagitta r₁ − a ≤ ``chord_mm``). Its
 edge, the line at distance c = r₁ cos θ from the axis (θ the exact half-angle of the opening, from
-the laser's arc 2 r₁ θ), meets a side at a radius ρ ∈ [a, r₁], at the angle arccos(c/ρ); so each
-end of the opening lies within δ = r₁ (θ − arccos(min(1, c/a))) of the exact one: the arc within
-2δ and its centre within δ.
+the laser's arc 2 r₁ θ; c < 0 past the axis), meets a side at a radius ρ ∈ [a, r₁], at the angle
+arccos(c/ρ), monotonic in ρ; so each end of the opening lies within
+δ = r₁ |θ − arccos(clip(c/a, −1, 1))| of the exact one: the arc within 2δ and its centre within δ.
 """
 
 from __future__ import annotations
@@ -343,7 +343,7 @@ def _flat_circle_bound(section: TubeSection, chord_mm: float, arc: float) -> flo
     a = r1 * math.cos(math.pi / n)
     theta = min(arc / (2 * r1), math.pi)
     c = r1 * math.cos(theta)
-    return r1 * (theta - math.acos(min(1.0, c / a)))
+    return r1 * abs(theta - math.acos(max(-1.0, min(1.0, c / a))))
 
 
 def match(cuts, openings, P: float, bound_x: float, bound_y, name: str) -> FileCheck:
