@@ -437,3 +437,26 @@ def test_robot_build_files_match_their_stl_and_pass_c611(robot_build, cases, k):
             first = min(o.x0 for o in openings)
             assert first == pytest.approx(d.extras["transmission"].z_bases()[0] + d.inner_extension, abs=1e-4)
             assert rep["laser"]["verified"]["inner"]["holds"] is True
+
+
+@pytest.mark.parametrize("laser", [{"controller": "grbl"}, {"controller": "grbl", "rotary_axis": "Y",
+                                                             "feed_mode": "surface", "dxf_seam": "extend"}])
+def test_grbl_programs_and_extended_seams_match_the_mesh(laser):
+    """The GRBL pierce (G1 without motion, M3 dwell, M4 cut) is one burn per notch to both readers,
+    and a DXF whose seam-crossing notches run past Y = 0 (``extend``) reads as the same openings."""
+    data = template("table1_nitinol")
+    data["fabrication"].setdefault("laser", {}).update(laser)
+    d = resolve(parse_design(data)).design
+    meshes = geometry.build_meshes(d)
+    files, verified = _laser_files(d, meshes, r12=False)
+    for tube in ("outer", "inner"):
+        assert verified[tube].holds, verified[tube].problems
+        flip = placement.backbones_down(d, tube)
+        openings, _, eps = stl_openings(d, tube, geometry.stl_bytes(geometry.print_pose(getattr(meshes, tube), flip=flip)),
+                                        flip)
+        job = laser_job(d, tube)
+        s, P = job.settings, job.circumference
+        got = gcode_cuts(files[f"{tube}.nc"].decode(), P, job, s.electropolish_mm + s.kerf_mm / 2)
+        assert len(got) == len(job.notches)
+        assert _compare(d, tube, got, openings, P, eps, "nc") == []
+        assert _compare(d, tube, dxf_cuts(files[f"{tube}.dxf"], P, s.electropolish_mm), openings, P, eps, "dxf") == []

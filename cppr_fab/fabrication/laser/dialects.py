@@ -14,7 +14,9 @@ A design picks a preset with ``fabrication.laser.controller`` and may override a
     GRBL 1.1 in laser mode (``$32=1``) and grblHAL: ``M4 S<power>`` is dynamic power (GRBL
     scales the power with the actual speed, so corners and accelerations do not over-burn),
     ``M5`` off, S from 0 to 1000 (the default ``$30=1000``); assist air on the flood-coolant
-    pin, ``M8`` on, ``M9`` off. GRBL 1.1 accepts G93; stock GRBL drives X, Y and Z only, so a
+    pin, ``M8`` on, ``M9`` off. Laser mode fires the beam only in G1/G2/G3 and, under M4, only
+    while moving, so the pierce enters G1 without moving and dwells under M3 (constant power)
+    before the cut's M4 (:data:`LASER_MODE_CONTROLLERS`). GRBL 1.1 accepts G93; stock GRBL drives X, Y and Z only, so a
     rotary attachment wired in place of the Y motor needs ``rotary_axis: Y`` (surface mm, the
     rotary's steps/mm set to the tube's circumference), while grblHAL also drives an A axis.
 

@@ -23,7 +23,9 @@ Comments are parenthesised and carry no ``(``, ``)``, ``;`` or ``%`` (many contr
 take ``%`` for the program delimiter and stop reading there). A program with ``rotary_axis: Y``
 never names an A axis.
 
-Each notch, base to tip: G0 to a pierce point inside the notch (scrap), laser on + G4 dwell, a straight
+Each notch, base to tip: G0 to a pierce point inside the notch (scrap), laser on + G4 dwell (on a
+laser-mode controller, GRBL: G1 without moving, M3 for the dwell, then the cut's M4; see
+:func:`_pierce`), a straight
 lead-in along +X to the middle of the notch's proximal edge, the contour offset inward by half the
 kerf (fillets flattened to ``chord_tol_mm``), a closing overlap, laser off. Marks are cut first (intact
 tube), at the mark power and feed, without a dwell. The program ends with the laser off and M30.
@@ -35,7 +37,7 @@ import math
 import textwrap
 
 from cppr_fab.model.values import Design
-from cppr_fab.fabrication.laser.dialects import PRESETS, SCALES, power_value
+from cppr_fab.fabrication.laser.dialects import LASER_MODE_CONTROLLERS, PIERCE_CODE, PRESETS, SCALES, power_value
 from cppr_fab.fabrication.laser.job import LaserJob, LaserSettings, beam_path, laser_job
 
 #: Decimals of the X/Y/A words: 1e-4 mm (X, Y) and 1e-4° (≈ 3.5 nm of surface on a 4 mm tube),
@@ -125,6 +127,25 @@ def _power(s: LaserSettings, pct: float) -> str:
     return f"{s.laser_on_code} {s.power_word}{_g(power_value(pct, s.power_scale))}"
 
 
+def _pierce(s: LaserSettings, w: "_Writer") -> list[str]:
+    """The blocks that turn the beam on at a pierce point and dwell there.
+
+    Most dialects: laser on, then G4. A laser-mode controller (GRBL 1.1 ``$32=1``; its
+    doc/markdown/laser_mode.md) fires only in a G1/G2/G3 motion mode, and under M4 only while
+    moving: after the rapid to the pierce point the program enters G1 without moving (GRBL accepts
+    a G1 with no axis words; it needs a feed, the cut feed here, which in G93 moves nothing),
+    pierces under M3 (constant power, on while standing) for the dwell, and then cuts under the
+    dialect's laser-on code (M4, dynamic power)."""
+    on = _power(s, s.power_pct)
+    if s.controller not in LASER_MODE_CONTROLLERS or s.pierce_s <= 0:
+        return [on] + ([f"G4 P{_g(s.pierce_s)}"] if s.pierce_s > 0 else [])
+    if not w.inverse:
+        w.feed_set = s.feed_mm_min
+    out = [f"G1 F{_f(s.feed_mm_min)}", f"{PIERCE_CODE} {s.power_word}{_g(power_value(s.power_pct, s.power_scale))}",
+           f"G4 P{_g(s.pierce_s)}"]
+    return out + ([on] if s.laser_on_code != PIERCE_CODE else [])
+
+
 def _header(job: LaserJob) -> list[str]:
     s = job.settings
     sec = job.section
@@ -166,6 +187,11 @@ def _header(job: LaserJob) -> list[str]:
         dialect,
         f"laser: {s.laser_on_code} {s.power_word}<power> on, {s.laser_off_code} off, {s.power_word} in {scale}; "
         "pierce dwell G4 P<seconds> [notches only: marks start without a dwell]",
+        *([f"laser mode [GRBL 1.1 $32=1, doc/markdown/laser_mode.md]: the beam fires only in G1/G2/G3 motion "
+           f"mode, and under M4 only while moving; so each pierce enters G1 without moving [G1 F{_g(s.feed_mm_min)}], "
+           f"pierces under {PIERCE_CODE} constant power during the G4 dwell, then cuts under "
+           f"{s.laser_on_code} {'dynamic' if s.laser_on_code == 'M4' else 'constant'} power; rapids G0 "
+           "always run dark"] if s.controller in LASER_MODE_CONTROLLERS and s.pierce_s > 0 else []),
         gas,
         f"cut power {_g(s.power_pct)} % [{_power(s, s.power_pct)}], mark power {_g(s.mark_power_pct)} % "
         f"[{_power(s, s.mark_power_pct)}]",
@@ -211,9 +237,7 @@ def job_gcode_text(job: LaserJob) -> str:
                           else f"notch {n.index + 1} of {len(job.notches)} [rows[{n.index}]]")
         dy = w.shift_for(pts[0][1])
         w.rapid(pts[0][0], pts[0][1] + dy)
-        lines.append(_power(s, s.power_pct))
-        if s.pierce_s > 0:
-            lines.append(f"G4 P{_g(s.pierce_s)}")
+        lines += _pierce(s, w)
         for x, y in pts[1:]:
             w.cut(x, y + dy, s.feed_mm_min)
         lines.append(s.laser_off_code)
