@@ -78,7 +78,7 @@ def test_audit_units_layers(name, tube, r12):
     for layer in ("CUT", "MARK", "OUTLINE", "NOTE"):
         assert layer in doc.layers
     msp = doc.modelspace()
-    note = "\n".join(t.dxf.text for t in msp.query("TEXT"))
+    note = " ".join(" ".join(t.dxf.text for t in msp.query("TEXT")).split())  # lines wrapped to the part
     assert all(t.dxf.layer == "NOTE" for t in msp.query("TEXT"))
     job = laser_job(design, tube)
     assert "millimetres" in note and design.name in note and f"{tube} tube" in note
@@ -198,7 +198,7 @@ def test_seam_split_gives_closed_pieces_inside_the_strip(seam_deg):
                 assert ys.min() >= -TOL and ys.max() <= P + TOL  # inside the strip
                 if n.crosses_seam:  # each piece ends on the seam
                     assert ys.min() == pytest.approx(0, abs=TOL) or ys.max() == pytest.approx(P, abs=TOL)
-        note = "\n".join(t.dxf.text for t in doc.modelspace().query("TEXT"))
+        note = " ".join(" ".join(t.dxf.text for t in doc.modelspace().query("TEXT")).split())
         assert "SEAM HANDLING: split" in note
 
 
@@ -214,3 +214,35 @@ def test_deterministic_and_option_restored(r12, initial):
         assert a == b
     finally:
         ezdxf.options.write_fixed_meta_data_for_testing = old
+
+
+def _note_cases():
+    short = F.with_rows(F.table1(), F.TABLE1_ROWS[:1])
+    return {**{k: f() for k, f in DESIGNS.items()}, "one-notch": short}
+
+
+@pytest.mark.parametrize("r12", [False, True])
+@pytest.mark.parametrize("name", ["table1", "square", "hexagon", "one-notch"])
+def test_note_stays_within_the_part(name, r12):
+    """LibreCAD zooms to the part and clips text past it: every NOTE line starts at X = 0 and ends
+    before X = L, measured two ways — ezdxf's text extents (its DejaVu metrics) and the worst case
+    of one text height per character — above the strip, and the wrapped lines hold the whole note."""
+    from ezdxf import bbox
+
+    from cppr_fab.fabrication.laser.dxf import _note
+
+    design = _note_cases()[name]
+    job = laser_job(design, "outer")
+    doc = _read(dxf_bytes(design, "outer", r12=r12), r12)
+    texts = list(doc.modelspace().query('TEXT[layer=="NOTE"]'))
+    assert len(texts) > len(_note(job, r12))  # wrapped: the long lines became several
+    for t in texts:
+        h = t.dxf.height
+        assert 0 < h <= 0.4 and t.dxf.insert.x == 0.0 and t.dxf.insert.y > job.circumference
+        assert len(t.dxf.text) * h <= job.length + 1e-9, t.dxf.text  # one height per character
+        ext = bbox.extents([t])
+        assert ext.extmin.x >= -1e-9 and ext.extmax.x <= job.length, (t.dxf.text, ext.extmax.x, job.length)
+    got = " ".join(" ".join(t.dxf.text for t in texts).split())
+    assert got == " ".join(" ".join(_note(job, r12)).split())  # nothing lost or reordered
+    if name == "one-notch":  # a ~10 mm part: 40 characters a line, the text made smaller to fit
+        assert job.length < 16 and all(t.dxf.height < 0.4 for t in texts)

@@ -7,7 +7,8 @@ Layers (by convention, written in the file's note as well):
   the outline is the material to remove (the CAM offsets the beam half a kerf inward).
 * ``MARK`` — low-power centreline marks (LINE).
 * ``OUTLINE`` — the unwrapped tube boundary [0, L] × [0, P] (not cut).
-* ``NOTE`` — the text note: units, unwrap, seam, seam handling, layers, design name (not cut).
+* ``NOTE`` — the text note: units, unwrap, seam, seam handling, layers, design name (not cut), as
+  TEXT lines above the strip, wrapped to stay within the part's length (:func:`note_layout`).
 
 Seam handling follows ``fabrication.laser.dxf_seam``: ``split`` (default) clips a notch that
 crosses the seam into closed pieces that meet along Y = 0 / Y = P, so every CUT contour lies inside
@@ -20,6 +21,7 @@ The file is deterministic: ezdxf's fixed-metadata switch is set for the write (a
 from __future__ import annotations
 
 import io
+import textwrap
 
 import ezdxf
 from ezdxf import units
@@ -31,6 +33,12 @@ from cppr_fab.fabrication.laser.job import LaserJob, clip_y, flatten, laser_job
 LAYERS = {"CUT": 1, "MARK": 5, "OUTLINE": 8, "NOTE": 7}  # name: ACI colour (red, blue, grey, white)
 #: Text height of the note, mm: readable next to a ~10 mm wide strip, small enough to stay clear.
 TEXT_HEIGHT_MM = 0.4
+#: The widest a note character may be, in text heights: no glyph of the usual CAD fonts (LibreCAD's
+#: standard, DejaVu, Arial; ezdxf measures DejaVu Sans Condensed at 0.6-0.7 on these lines) is wider
+#: than its height with its spacing, so a line of n characters is at most n × height long.
+CHAR_WIDTH = 1.0
+#: Fewest characters per note line: a part too short for this many at TEXT_HEIGHT_MM gets smaller text.
+MIN_CHARS = 40
 
 
 def dxf_bytes(design: Design, tube: str, *, r12: bool = False) -> bytes:
@@ -99,6 +107,18 @@ def _note(job: LaserJob, r12: bool) -> list[str]:
     ]
 
 
+def note_layout(job: LaserJob, r12: bool) -> tuple[float, list[str]]:
+    """Text height (mm) and the note's lines, wrapped at word boundaries so that every line, at
+    :data:`CHAR_WIDTH` × height per character, fits within the part's length (X from 0 to L):
+    viewers such as LibreCAD zoom to the part and clip what runs past it. Continuation lines are
+    indented by two spaces."""
+    height = min(TEXT_HEIGHT_MM, job.length / (MIN_CHARS * CHAR_WIDTH))
+    width = max(MIN_CHARS, int(job.length / (height * CHAR_WIDTH) + 1e-9))
+    lines = [part for text in _note(job, r12)
+             for part in textwrap.wrap(text, width, subsequent_indent="  ", break_on_hyphens=False)]
+    return height, lines
+
+
 def job_dxf_bytes(job: LaserJob, *, r12: bool = False) -> bytes:
     """DXF bytes of a :class:`LaserJob` (see the module docstring for the content)."""
     fixed = ezdxf.options.write_fixed_meta_data_for_testing
@@ -129,10 +149,10 @@ def job_dxf_bytes(job: LaserJob, *, r12: bool = False) -> bytes:
             msp.add_lwpolyline(box, format="xy", close=True, dxfattribs={"layer": "OUTLINE"})
         for m in job.marks:
             msp.add_line((m.x_start, m.y), (m.x_end, m.y), dxfattribs={"layer": "MARK"})
-        lines = _note(job, r12)
+        height, lines = note_layout(job, r12)
         for i, text in enumerate(lines):
-            y = y_top + 1.0 + (len(lines) - 1 - i) * 1.75 * TEXT_HEIGHT_MM
-            msp.add_text(text, height=TEXT_HEIGHT_MM, dxfattribs={"layer": "NOTE", "insert": (0.0, y)})
+            y = y_top + 1.0 + (len(lines) - 1 - i) * 1.75 * height
+            msp.add_text(text, height=height, dxfattribs={"layer": "NOTE", "insert": (0.0, y)})
         # ezdxf adds its required CLASSES from a set at write time, so their order would follow
         # PYTHONHASHSEED: add them now, sorted, for byte-identical files across processes
         if not r12:
