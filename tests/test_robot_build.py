@@ -106,8 +106,10 @@ def test_transmission_angles_alternate(rr):
 
 def test_dxf_transmission_contours_are_the_pattern(rr):
     """Read the DXF back (ezdxf) and compare every transmission contour with the pattern itself,
-    computed here from the Pattern (not from the laser job): x ∈ [s_j, s_j + h] and two arcs of g
-    centred at r₁·(a_j − seam) and half a turn on, each shrunk by the electropolish allowance."""
+    computed here from the Pattern (not from the laser job): X ∈ [s_j, s_j + h] from the tube's
+    proximal end (design z s_j, plus inner_extension on the inner tube, which starts that much
+    before the outer) and two arcs of g centred at r₁·(a_j − seam) and half a turn on, each shrunk
+    by the electropolish allowance."""
     seg = rr.segments[1]
     d = seg.design
     fab = dataclasses.replace(d.fabrication, laser={**d.fabrication.laser, "dxf_seam": "extend"})
@@ -115,7 +117,7 @@ def test_dxf_transmission_contours_are_the_pattern(rr):
     pat = seg.pattern
     e = d.fabrication.laser["electropolish_mm"]
     seam = math.radians(d.fabrication.laser["seam_angle_deg"])
-    for tube, t, g in (("outer", d.outer, pat.g_outer), ("inner", d.inner, pat.g_inner)):
+    for tube, t, g, shift in (("outer", d.outer, pat.g_outer, 0.0), ("inner", d.inner, pat.g_inner, d.inner_extension)):
         r1 = t.od / 2
         P = 2 * math.pi * r1
         doc = ezdxf.read(io.StringIO(laser.dxf_bytes(d, tube).decode("utf-8")))
@@ -124,10 +126,10 @@ def test_dxf_transmission_contours_are_the_pattern(rr):
             p = np.array([q[:2] for q in ent.get_points("xy")])
             boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max()))
         boxes = np.array(boxes)
-        x0s = pat.z_bases() + e
+        x0s = pat.z_bases() + shift + e
         got = boxes[np.isin(np.round(boxes[:, 0], 9), np.round(x0s, 9))]
         assert len(got) == 2 * pat.n  # one closed contour per cut ("extend" keeps seam-crossers whole)
-        for j, (x0, a) in enumerate(zip(pat.z_bases(), pat.angles())):
+        for j, (x0, a) in enumerate(zip(pat.z_bases() + shift, pat.angles())):
             rows = got[np.isclose(got[:, 0], x0 + e, atol=1e-9)]
             assert np.allclose(rows[:, 1], x0 + pat.h - e, atol=1e-6)
             centres = 0.5 * (rows[:, 2] + rows[:, 3])
