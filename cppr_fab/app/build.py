@@ -167,7 +167,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         verified[t] = verify_pose(getattr(meshes, t), placed, verified[t])
     laser_files, laser_verified = {}, {}
     if d.fabrication.method == "laser":
-        progress("writing laser jobs and reading them back against the meshes")
+        progress("making the laser jobs and reading them back against the meshes")
         laser_files, laser_verified = _laser_files(d, meshes, r12)
     progress("running checks")
     sw = checks.sweep(resolved)  # one solve over the actuation range for the checks, q_range and report
@@ -220,6 +220,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         put("design.resolved.json", dumps(d).encode("utf-8"))
         put("tracking.csv", tracking_csv(tracking).encode("utf-8"))
         if d.fabrication.method == "laser":
+            progress("writing laser jobs")
             from cppr_fab.fabrication import laser
 
             for name, data in laser_files.items():
