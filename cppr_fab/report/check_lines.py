@@ -15,9 +15,10 @@ __all__ = ["BUILD_ONLY_CODES", "STATUSES", "check_line", "counts", "summary", "b
 
 STATUSES = ("pass", "warn", "fail")
 
-#: checks that judge the files a build writes (checks.mesh_checks: every tube mesh), which
-#: ``cppr-fab check`` has no files for; a build's counts exceed check's by exactly these.
-BUILD_ONLY_CODES = frozenset({"C610"})
+#: checks that judge the files a build writes (C610: every tube mesh; C611: every laser file read
+#: back against its mesh), which ``cppr-fab check`` has no files for; a build's counts exceed
+#: check's by exactly these.
+BUILD_ONLY_CODES = frozenset({"C610", "C611"})
 
 
 def _message(message: str, notch: int | None) -> str:
@@ -62,5 +63,5 @@ def build_summary(checks: Iterable[dict]) -> str:
         return line
     codes = ", ".join(sorted({c["code"] for c in extra}))
     rest = summary(c["status"] for c in checks if c["code"] not in BUILD_ONLY_CODES)
-    return (f"{line} ({len(extra)} of them, {codes}, judge the written meshes, which 'cppr-fab check' has no files "
+    return (f"{line} ({len(extra)} of them, {codes}, judge the written files, which 'cppr-fab check' has no files "
             f"for; without them {rest}, as check counts)")
