@@ -160,7 +160,7 @@ def test_quiet_build_prints_only_failures_and_the_folder(tmp_path, capsys):
     assert [ln for ln in err2 if ln.startswith("FAIL ")] == err
     assert any(ln.startswith("[1/6]") for ln in err2)
     # the build also runs C610 on its meshes, which the line says (check has no meshes)
-    assert re.fullmatch(r"checks: \d+ pass, \d+ warn, \d+ fail \(2 of them, C610, judge the written meshes, .*\)",
+    assert re.fullmatch(r"checks: \d+ pass, \d+ warn, \d+ fail \(2 of them, C610, judge the written files, .*\)",
                         err2[-1]), err2[-1]
     counts = _summary_counts(err2[-1].removeprefix("checks: ").split(" (")[0])
     assert counts["fail"] == len(err)
