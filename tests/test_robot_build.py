@@ -199,7 +199,7 @@ def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
 
 def test_a_robot_build_counts_and_names_every_segments_check(tmp_path, capsys):
     """#18 item 1: the build's summary counts every segment's checks as ``check`` does (plus the
-    C610 mesh checks only a build can run), and every warning and failure is one line naming code,
+    C610 and C611 file checks only a build can run), and every warning and failure is one line naming code,
     segment, notch and message in the build's output, check's output and the robot's report.md."""
     import re
 
@@ -223,7 +223,7 @@ def test_a_robot_build_counts_and_names_every_segments_check(tmp_path, capsys):
     total, n_mesh, without = [int(v) for v in m.groups()[:3]], int(m[4]), [int(v) for v in m.groups()[4:]]
     want = [sum(c["status"] == s for c in every) for s in ("pass", "warn", "fail")]
     assert without == want
-    assert n_mesh == 4  # one C610 per tube, two tubes per segment
+    assert n_mesh == 8  # one C610 (its mesh) and one C611 (its laser files) per tube, two tubes per segment
     assert total == [want[0] + n_mesh, want[1], want[2]]  # every C610 passes (the robot build's own tests)
 
     report = (tmp_path / NAME / "report.md").read_text()
