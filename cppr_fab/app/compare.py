@@ -9,53 +9,74 @@ as a share of the robot length, every notch's distance, the tip's) and ``fig_com
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
+from cppr_fab.app.input_files import MAX_LISTED, Problems
 from cppr_fab.app.output import StagingFolder
-from cppr_fab.app.tracking_io import MeasurementError, read_measured_csv
+from cppr_fab.app.tracking_io import Measured, MeasurementError, read_measured_file
+from cppr_fab.model import mechanics as mech
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.errors import Problem
 from cppr_fab.model.tracking import rms_shape_error, tracking_points
 
-__all__ = ["compare", "write_compare"]
+__all__ = ["compare", "dumps_compare", "write_compare"]
 
 DEFINITION = ("err = sqrt(sum_j |P_j - P^_j|^2 / n) / L over the n notch bases (paper Sec. IV-C); P_j measured, "
               "P^_j the model at the same q, L = centreline length from notch 1's base to the tip")
 
 
-def compare(resolved: Resolved, csv_text: str, source: str) -> dict:
-    """compare.json's content for a measurement; MeasurementError naming the line and column of bad input."""
+def compare(resolved: Resolved, path: Path) -> dict:
+    """compare.json's content for the measurement file at ``path``; MeasurementError naming the file,
+    line and column of bad input (OSError when it cannot be opened)."""
     d = resolved.design
-    m = read_measured_csv(csv_text, d.notches.n, source)
+    source = str(path)
+    m = read_measured_file(path, d.notches.n)
+    _check_reach(d, m, source)
     try:
         model = tracking_points(d, m.q)
-    except ValueError:  # find the q values the model cannot reach, each by its line
-        problems = []
-        for q, line in zip(m.q, m.rows):
-            try:
-                tracking_points(d, [q])
-            except ValueError as e:
-                problems.append(Problem(f"{source}: line {line}, column q_mm", str(e), float(q)))
-        raise MeasurementError(problems or [Problem(f"{source}: column q_mm", "the model cannot be solved")]) from None
+    except ValueError as e:  # _check_reach lets through only what the model solves
+        raise MeasurementError(Problem(f"{source}: column q_mm", f"the model cannot be solved: {e}")) from None
     n = d.notches.n
     pred = np.stack([model.x[:, :n], model.z[:, :n]], axis=-1)
     share = rms_shape_error(m.bases, pred, model.length)
     dist = np.linalg.norm(m.bases - pred, axis=2)
     tip_pred = np.column_stack([model.x[:, n], model.z[:, n]])
     tip_err = np.linalg.norm(m.tips - tip_pred, axis=1)
-    results = []
-    for k, q in enumerate(m.q):
-        results.append({
-            "q_mm": float(q), "line": m.rows[k],
-            "rms_error_mm": float(share[k] * model.length), "rms_error_share_of_length": float(share[k]),
-            "max_notch_error_mm": float(dist[k].max()), "notch_error_mm": [float(v) for v in dist[k]],
-            "tip_error_mm": float(tip_err[k]) if np.isfinite(tip_err[k]) else None,
-        })
+    rms = (share * model.length).tolist()
+    results = [{"q_mm": q, "line": line, "rms_error_mm": r, "rms_error_share_of_length": s,
+                "max_notch_error_mm": mx, "notch_error_mm": ds, "tip_error_mm": t if math.isfinite(t) else None}
+               for q, line, r, s, mx, ds, t in zip(m.q.tolist(), m.rows, rms, share.tolist(), dist.max(axis=1).tolist(),
+                                                   dist.tolist(), tip_err.tolist())]
     return {"name": d.name, "source": source, "definition": DEFINITION, "length_mm": model.length,
             "notches": n, "results": results,
             "_measured": {"q": m.q, "bases": m.bases, "tips": m.tips, "share": share}}
+
+
+def _check_reach(d, m: Measured, source: str) -> None:
+    """MeasurementError naming the line of every q the model cannot reach: pulling to Σh or beyond
+    (the pull limit of :func:`mechanics.solve_q`), pushing a one-notch robot."""
+    p = mech.notch_pairs(d)
+    q_sup = float(np.sum(p.h))
+    bad = (m.q >= q_sup) | ((m.q < 0) if p.n == 1 else False)
+    problems = Problems()
+    for i in np.flatnonzero(bad)[:MAX_LISTED]:
+        why = (f"is at or beyond the pull limit Σh = {q_sup:.6g} mm" if m.q[i] >= q_sup
+               else "is a push, and a one-notch robot cannot be pushed (notch 1 is blocked for q < 0)")
+        problems.add(Problem(f"{source}: line {m.rows[i]}, column q_mm", why, float(m.q[i])))
+    problems.count = int(np.count_nonzero(bad))
+    problems.raise_if_any(MeasurementError)
+
+
+def dumps_compare(result: dict) -> str:
+    """compare.json's text: indented, one line per measured actuation (a long measurement stays
+    quick to write and to read: json's indenting encoder is pure Python, 20 times slower)."""
+    data = {k: v for k, v in result.items() if not k.startswith("_") and k != "results"}
+    head = json.dumps(data, indent=2, allow_nan=False)
+    rows = ",\n".join("    " + json.dumps(r, allow_nan=False) for r in result["results"])
+    return head[:-2] + ',\n  "results": [\n' + rows + "\n  ]\n}\n"
 
 
 def write_compare(resolved: Resolved, result: dict, out_dir: Path) -> Path:
@@ -65,10 +86,9 @@ def write_compare(resolved: Resolved, result: dict, out_dir: Path) -> Path:
     meas = result["_measured"]
     share = meas["share"]
     png = figure_compare(resolved, meas["q"], meas["bases"], meas["tips"], share * result["length_mm"], share)
-    data = {k: v for k, v in result.items() if not k.startswith("_")}
     dest = out_dir / f"{resolved.design.name}_compare"
     with StagingFolder(dest) as stage:
-        stage.write("compare.json", (json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
+        stage.write("compare.json", dumps_compare(result).encode())
         stage.write("fig_compare.png", png)
         stage.commit()
     return dest

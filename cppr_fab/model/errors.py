@@ -29,13 +29,16 @@ class DesignError(Exception):
 
     kind = "invalid design"
 
-    def __init__(self, problems: list[Problem] | Problem):
+    def __init__(self, problems: list[Problem] | Problem, more: int = 0):
         self.problems = [problems] if isinstance(problems, Problem) else list(problems)
+        self.more = more  # problems found but not listed (a file with a million bad rows lists a few)
         super().__init__(self.format())
 
     def format(self) -> str:
-        lines = [f"{self.kind}: {len(self.problems)} problem(s)"]
+        lines = [f"{self.kind}: {len(self.problems) + self.more} problem(s)"]
         lines += [f"  - {p}" for p in self.problems]
+        if self.more:
+            lines.append(f"  … and {self.more} more (the first {len(self.problems)} are listed)")
         return "\n".join(lines)
 
 

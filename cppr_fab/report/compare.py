@@ -14,9 +14,26 @@ import numpy as np
 from cppr_fab.model.design import Resolved
 from cppr_fab.report import figures as plots
 
-__all__ = ["SIZE", "figure_compare"]
+__all__ = ["MAX_DRAWN", "SIZE", "drawn", "figure_compare"]
 
 SIZE = (8.0, 7.0)  # inches, at plots.DPI
+#: Measured actuations drawn at most: more lines and legend entries cannot be told apart (and
+#: matplotlib's legend placement grows with the square of the entries: 9 090 took minutes).
+MAX_DRAWN = 12
+
+
+def drawn(share) -> np.ndarray:
+    """Indices (ascending) of the configurations drawn: all up to :data:`MAX_DRAWN`, else the largest
+    RMS error and the others spread evenly over the file order."""
+    m = len(share)
+    if m <= MAX_DRAWN:
+        return np.arange(m)
+    pick = set(np.linspace(0, m - 1, MAX_DRAWN - 1).round().astype(int).tolist())
+    pick.add(int(np.argmax(share)))
+    extra = iter(i for i in range(m) if i not in pick)
+    while len(pick) < MAX_DRAWN:
+        pick.add(next(extra))
+    return np.array(sorted(pick))
 
 
 def figure_compare(resolved: Resolved, q, bases, tips, rms_mm, share) -> bytes:
@@ -29,7 +46,11 @@ def figure_compare(resolved: Resolved, q, bases, tips, rms_mm, share) -> bytes:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    q = np.asarray(q, dtype=float)
+    share = np.asarray(share, dtype=float)
+    show = drawn(share)
+    total = share.size
+    q, bases, tips = np.asarray(q, dtype=float)[show], np.asarray(bases)[show], np.asarray(tips)[show]
+    rms_mm, share = np.asarray(rms_mm, dtype=float)[show], share[show]
     model = plots.actuated_shapes(resolved, q)
     with matplotlib.rc_context(plots._RC):
         fig = Figure(figsize=SIZE, dpi=plots.DPI)
@@ -50,6 +71,8 @@ def figure_compare(resolved: Resolved, q, bases, tips, rms_mm, share) -> bytes:
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("z (mm)")
         ax.set_title(f"{resolved.design.name}: measured (crosses) against the model (lines; circles: notch "
-                     "bases, squares: tip)\nRMS shape error over the notch bases, paper Sec. IV-C")
+                     "bases, squares: tip)\nRMS shape error over the notch bases, paper Sec. IV-C"
+                     + (f"\n{q.size} of {total} measured actuations drawn (the largest error and an even "
+                        "spread; compare.json has all)" if total > q.size else ""))
         ax.legend(loc="best", fontsize=6.5)
         return plots._png(fig)
