@@ -69,7 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     how = s.add_mutually_exclusive_group(required=True)
     how.add_argument("--q", help="one segment: comma-separated actuations in mm, e.g. --q=-4,0,4")
     how.add_argument("--joints", type=Path, help="JOINTS.json: a list of {\"z0_mm\": mm, \"segments\": "
-                     "[{\"q_mm\": mm, \"theta_deg\": deg}, ...]} (proximal segment first); spatial results")
+                     "[{\"q_mm\": mm, \"theta_deg\": deg}, ...]} (proximal segment first); spatial results. "
+                     "Many sets: a .csv (columns z0_mm,q1_mm,theta1_deg,q2_mm,...) or .npy file, answered by one "
+                     "CSV line per set (JSON lines with --json); see docs/inputs.md")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
@@ -262,6 +264,9 @@ def _simulate_joints(args) -> int:
     from cppr_fab.model.robot import resolve_robot
 
     rr = resolve_robot(_load_robot(args.design))
+    if robot_cli.is_batch(args.joints):  # many sets: a CSV (or JSON-lines) stream, one line per set
+        robot_cli.simulate_batch(rr, args.joints, sys.stdout, args.json)
+        return EXIT_OK
     out = robot_cli.simulate_joints(rr, args.joints)
     if args.json:
         print(robot_cli.dumps(out))

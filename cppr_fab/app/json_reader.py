@@ -116,16 +116,20 @@ def _plain(value: Any, path: list, problems: list[Problem]) -> Any:
     return value  # other Python values: the schema names their wrong type
 
 
-def read_json(path: Path) -> Any:
-    """The decoded content of the JSON file at ``path``, plain, or DesignError naming every problem.
+def read_json(path: Path, what: str = "design file", max_bytes: int = MAX_FILE_BYTES,
+              limit_note: str = "2 000 notch rows take about 150 kB") -> Any:
+    """The decoded content of the JSON file at ``path`` (a regular file of at most ``max_bytes``), plain,
+    or DesignError naming every problem (``what`` names the file in the size message).
 
     Raises OSError when the file cannot be read.
     """
-    with open(path, "rb") as f:
-        raw = f.read(MAX_FILE_BYTES + 1)
-    if len(raw) > MAX_FILE_BYTES:
-        raise DesignError(Problem("(file)", f"larger than the {MAX_FILE_BYTES // 1024} KiB limit for design "
-                                  "files (2 000 notch rows take about 150 kB)"))
+    from cppr_fab.app.input_files import open_regular
+
+    with open_regular(path, what, 1 << 62) as f:  # a FIFO or a device is refused, not waited on
+        raw = f.read(max_bytes + 1)
+    if len(raw) > max_bytes:
+        raise DesignError(Problem("(file)", f"larger than the {max_bytes // 1024} KiB limit for {what}s "
+                                  f"({limit_note})"))
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:

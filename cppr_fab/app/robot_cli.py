@@ -1,7 +1,8 @@
 """The robot commands of the CLI: ``simulate --joints`` and ``ik`` (multi-segment kinematics).
 
 JOINTS.json is a list of joint sets ``{"z0_mm": .., "segments": [{"q_mm": .., "theta_deg": ..}, …]}``
-(proximal segment first). ``ik`` prints one joint set in that form, ready for ``simulate``.
+(proximal segment first); many sets come as .csv or .npy (:mod:`cppr_fab.app.joints_file`,
+evaluated by :mod:`cppr_fab.app.joint_batch`). ``ik`` prints one joint set in that form, ready for ``simulate``.
 Exit codes as the rest of the CLI: 0 ok, 1 target out of reach (the nearest point is printed),
 2 bad input.
 """
@@ -14,47 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cppr_fab.app.joints_file import JointsError
 from cppr_fab.model.errors import DesignError, Problem
-
-_MAX_SETS = 1_000_000
-
-
-def parse_joints(data, K: int, field: str = "joints") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(z0 (m,), q (m, K) mm, theta (m, K) rad) from decoded JOINTS.json; DesignError naming the entry."""
-    problems = []
-    if not isinstance(data, list) or not data:
-        raise DesignError(Problem(field, "expected a non-empty list of joint sets"))
-    if len(data) > _MAX_SETS:
-        raise DesignError(Problem(field, f"at most {_MAX_SETS} joint sets", len(data)))
-    z0, q, th = np.zeros(len(data)), np.zeros((len(data), K)), np.zeros((len(data), K))
-
-    def num(v, where):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            problems.append(Problem(where, "expected a finite number", v if isinstance(v, (int, float, str)) else None))
-            return 0.0
-        return float(v)
-
-    for i, js in enumerate(data):
-        where = f"{field}[{i}]"
-        if not isinstance(js, dict) or set(js) - {"z0_mm", "segments"} or "segments" not in js:
-            problems.append(Problem(where, "expected {\"z0_mm\": mm, \"segments\": [{\"q_mm\": mm, \"theta_deg\": deg}, …]}"))
-            continue
-        z0[i] = num(js.get("z0_mm", 0.0), f"{where}.z0_mm")
-        segs = js["segments"]
-        if not isinstance(segs, list) or len(segs) != K:
-            problems.append(Problem(f"{where}.segments", f"the robot has {K} segment(s): give one entry each"))
-            continue
-        for k, s in enumerate(segs):
-            w = f"{where}.segments[{k}]"
-            if not isinstance(s, dict) or set(s) - {"q_mm", "theta_deg"} or "q_mm" not in s:
-                problems.append(Problem(w, "expected {\"q_mm\": mm, \"theta_deg\": deg} (theta_deg optional, 0)"))
-                continue
-            q[i, k] = num(s["q_mm"], f"{w}.q_mm")
-            th[i, k] = math.radians(num(s.get("theta_deg", 0.0), f"{w}.theta_deg"))
-    if problems:
-        raise DesignError(problems[:50])
-    return z0, q, th
-
 
 def joints_dict(z0: float, q, theta) -> dict:
     return {"z0_mm": float(z0), "segments": [{"q_mm": float(a), "theta_deg": float(math.degrees(b))}
@@ -65,32 +27,26 @@ def _frame(T) -> list:
     return [[float(v) for v in row] for row in T]
 
 
-def _limits(rr, z0, q) -> np.ndarray:
-    """(m,) True where every joint is within its range (q: the checks' range; z0: z0_range)."""
-    ok = np.ones(len(z0), bool)
-    for k, s in enumerate(rr.segments):
-        ok &= (q[:, k] >= s.q_range[0] - 1e-12) & (q[:, k] <= s.q_range[1] + 1e-12)
-    if rr.robot.z0_range is not None:
-        ok &= (z0 >= rr.robot.z0_range[0]) & (z0 <= rr.robot.z0_range[1])
-    return ok
-
-
 def simulate_joints(rr, joints_path: Path) -> dict:
-    """The ``simulate --joints`` result for a resolved robot."""
-    from cppr_fab.app.json_reader import read_json
+    """The ``simulate --joints`` result for a resolved robot and a JSON joints file (a .csv or .npy
+    file: :func:`simulate_batch`)."""
+    from cppr_fab.app.joint_batch import limits
     from cppr_fab.model import kinematics as kin
     from cppr_fab.model import mechanics as mech
     from cppr_fab.model.robot import pairs_at
 
-    z0, q, th = parse_joints(read_json(Path(joints_path)), rr.m)
+    sets = read_checked_joints(rr, joints_path)
+    z0, q, th = sets.arrays()
     j = kin.joints(z0, q, th)
     try:
         pose = kin.forward(rr, j)
     except ValueError as e:
-        raise DesignError(Problem("joints", str(e))) from None
+        raise JointsError(Problem(f"{sets.source}", f"the model cannot be solved: {e}")) from None
     line = kin.centreline(rr, pose)
     peaks = [mech.peak_strain(pairs_at(s, k, j.theta), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
-    within = _limits(rr, z0, q)
+    _finite(sets, [pose.tip.reshape(j.m, -1), pose.tips.reshape(j.m, -1), line.reshape(j.m, -1), *peaks,
+                   *(st.tau for st in pose.states)])
+    within = limits(rr, z0, q)
     results = []
     for i in range(j.m):
         results.append({
@@ -107,6 +63,40 @@ def simulate_joints(rr, joints_path: Path) -> dict:
             "joint_limits": {"q_mm": [list(s.q_range) for s in rr.segments],
                              "z0_mm": None if rr.robot.z0_range is None else list(rr.robot.z0_range)},
             "results": results}
+
+
+def is_batch(joints_path: Path) -> bool:
+    """A .csv or .npy joints file: many sets, evaluated by :func:`simulate_batch`."""
+    return Path(joints_path).suffix.lower() in (".csv", ".npy")
+
+
+def read_checked_joints(rr, joints_path: Path):
+    """The joint sets of the file, every joint within its absolute bound (:mod:`joints_file`)."""
+    from cppr_fab.app.joints_file import check_bounds, read_joints
+
+    sets = read_joints(Path(joints_path), rr.m)
+    check_bounds(rr, sets)
+    return sets
+
+
+def _finite(sets, arrays) -> None:
+    """JointsError naming the sets whose results (arrays of m rows) are not all finite."""
+    bad = np.zeros(sets.m, bool)
+    for a in arrays:
+        bad |= ~np.isfinite(np.asarray(a).reshape(sets.m, -1)).all(axis=1)
+    if bad.any():
+        raise JointsError([Problem(f"{sets.source}: {sets.where(i, None)}", "the model gives no finite pose for "
+                                   "this set") for i in np.flatnonzero(bad)[:20].tolist()],
+                          more=max(0, int(bad.sum()) - 20))
+
+
+def simulate_batch(rr, joints_path: Path, out, as_json: bool) -> None:
+    """``simulate --joints`` of a .csv or .npy file: every set evaluated, then one CSV line (or JSON
+    line) per set written to the text stream ``out`` (:mod:`joint_batch`)."""
+    from cppr_fab.app import joint_batch
+
+    batch = joint_batch.evaluate(rr, read_checked_joints(rr, joints_path))
+    (joint_batch.write_jsonl if as_json else joint_batch.write_csv)(batch, out)
 
 
 def _vector(text: str, what: str) -> np.ndarray:
