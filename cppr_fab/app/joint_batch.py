@@ -95,11 +95,14 @@ def fixed(values, decimals: int) -> np.ndarray:
     """(m, W) ASCII bytes of each value written with ``decimals`` decimals (as ``f"{v:.{decimals}f}"``
     up to the last digit's rounding, −0 written as 0), right-aligned in W columns padded with zero
     bytes (removed when the rows are joined). Values must be finite; a column with |v| · 10^decimals
-    ≥ 2⁶² is written by Python's formatting instead."""
+    ≥ 2⁴⁰ (10⁶ mm at 6 decimals; no joint set's result comes near) is written by Python's formatting."""
     v = np.asarray(values, dtype=float)
     scale = 10 ** decimals
-    if v.size and not float(np.max(np.abs(v))) * scale < 2.0 ** 62:  # too large for int64 digits: Python's
-        text = [f"{x:.{decimals}f}" for x in v.tolist()]  # (numpy pads "S" strings with zero bytes)
+    if v.size and not float(np.max(np.abs(v))) * scale < 2.0 ** 40:
+        # v · 10^d then carries less than 12 bits below the point (its rounding may cross a tie of the
+        # last decimal): Python's formatting, exact (numpy pads "S" strings with zero bytes)
+        text = [f"{x:.{decimals}f}" for x in v.tolist()]
+        text = [t[1:] if t[0] == "-" and not t.strip("-0.") else t for t in text]  # −0 written as 0
         return np.array(text, dtype="S").view(np.uint8).reshape(v.size, -1)
     r = np.rint(v * scale).astype(np.int64)
     neg = r < 0

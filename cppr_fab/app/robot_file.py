@@ -55,7 +55,7 @@ def segment_data(data: dict, k: int) -> dict:
 
 def _rename(p: Problem, k: int, seg: dict) -> Problem:
     head = p.field.split(".")[0].split("[")[0]
-    own = head in OWN and (head != "material" or "material" in seg)
+    own = head in OWN and (head != "material" or "material" in seg) or head == "notches|target"  # both segment keys
     if head in ("strain_design", "safety_factor", "strain_design|safety_factor") and (
             "strain_design" in seg or "safety_factor" in seg):
         own = True
