@@ -383,12 +383,8 @@ def _check_robot(args, robot) -> int:
     return checks.exit_status(results)
 
 
-#: Rows of compare's table at most; a longer measurement prints its largest errors (compare.json has all).
-COMPARE_TABLE_ROWS = 50
-
-
 def cmd_compare(args) -> int:
-    from cppr_fab.app.compare import compare, dumps_compare, write_compare
+    from cppr_fab.app.compare import compare, dumps_compare, table, write_compare
     from cppr_fab.model.design import resolve
 
     resolved = resolve(_load(args.design))
@@ -397,19 +393,7 @@ def cmd_compare(args) -> int:
     if args.json:
         sys.stdout.write(dumps_compare(result))
         return EXIT_OK
-    print(f"RMS shape error over the {result['notches']} notch bases / L = {result['length_mm']:.4g} mm "
-          "(paper Sec. IV-C)")
-    print(f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}")
-    rows = result["results"]
-    if len(rows) > COMPARE_TABLE_ROWS:  # a long measurement: the worst rows here, all of them in compare.json
-        worst = sorted(range(len(rows)), key=lambda i: -rows[i]["rms_error_mm"])[:COMPARE_TABLE_ROWS]
-        print(f"(the {COMPARE_TABLE_ROWS} largest RMS errors of {len(rows)} measured actuations, in file order; "
-              f"compare.json has all)")
-        rows = [rows[i] for i in sorted(worst)]
-    for r in rows:
-        tip = "—" if r["tip_error_mm"] is None else f"{r['tip_error_mm']:.4f}"
-        print(f"{r['q_mm']:9.4f} {r['rms_error_mm']:9.4f} {100 * r['rms_error_share_of_length']:7.3g} % "
-              f"{r['max_notch_error_mm']:13.4f} {tip:>9}")
+    print(table(result))
     print(f"wrote {folder}")
     return EXIT_OK
 

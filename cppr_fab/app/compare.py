@@ -22,7 +22,7 @@ from cppr_fab.model.design import Resolved
 from cppr_fab.model.errors import Problem
 from cppr_fab.model.tracking import rms_shape_error, tracking_points
 
-__all__ = ["compare", "dumps_compare", "write_compare"]
+__all__ = ["TABLE_ROWS", "compare", "dumps_compare", "table", "write_compare"]
 
 DEFINITION = ("err = sqrt(sum_j |P_j - P^_j|^2 / n) / L over the n notch bases (paper Sec. IV-C); P_j measured, "
               "P^_j the model at the same q, L = centreline length from notch 1's base to the tip")
@@ -68,6 +68,28 @@ def _check_reach(d, m: Measured, source: str) -> None:
         problems.add(Problem(f"{source}: line {m.rows[i]}, column q_mm", why, float(m.q[i])))
     problems.count = int(np.count_nonzero(bad))
     problems.raise_if_any(MeasurementError)
+
+
+#: Rows of the printed table at most; a longer measurement prints its largest errors (compare.json has all).
+TABLE_ROWS = 50
+
+
+def table(result: dict) -> str:
+    """The printed table: per measured q (up to :data:`TABLE_ROWS`, else the largest errors) the RMS
+    error in mm and as a share of L, the largest notch distance and the tip's, mm."""
+    lines = [f"RMS shape error over the {result['notches']} notch bases / L = {result['length_mm']:.4g} mm "
+             "(paper Sec. IV-C)", f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}"]
+    rows = result["results"]
+    if len(rows) > TABLE_ROWS:
+        worst = sorted(range(len(rows)), key=lambda i: -rows[i]["rms_error_mm"])[:TABLE_ROWS]
+        lines.append(f"(the {TABLE_ROWS} largest RMS errors of {len(rows)} measured actuations, in file order; "
+                     "compare.json has all)")
+        rows = [rows[i] for i in sorted(worst)]
+    for r in rows:
+        tip = "—" if r["tip_error_mm"] is None else f"{r['tip_error_mm']:.4f}"
+        lines.append(f"{r['q_mm']:9.4f} {r['rms_error_mm']:9.4f} {100 * r['rms_error_share_of_length']:7.3g} % "
+                     f"{r['max_notch_error_mm']:13.4f} {tip:>9}")
+    return "\n".join(lines)
 
 
 def dumps_compare(result: dict) -> str:
