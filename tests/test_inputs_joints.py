@@ -231,3 +231,17 @@ def test_a_robot_segment_with_both_or_neither_of_notches_and_target_is_named(key
     err = capsys.readouterr().err
     assert "segments[1].notches|target:" in err
     assert ("not both" in err) == bool(keys)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this platform")
+def test_a_design_file_that_is_a_fifo_or_a_directory_is_refused_by_name(tmp_path, capsys):
+    folder = tmp_path / "robot.json"
+    folder.mkdir()
+    assert main(["check", str(folder)]) == 2
+    assert f"design file {folder}: is a directory" in capsys.readouterr().err
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-m", "cppr_fab", "check", str(fifo)], capture_output=True, text=True,
+                       timeout=120, env=env)  # a reader waiting for a writer would hang: the timeout fails it
+    assert r.returncode == 2 and f"design file {fifo}: is a FIFO" in r.stderr

@@ -127,7 +127,7 @@ def _load_robot(path: Path):
     """The robot a design file describes (a single-segment file: a robot of one segment)."""
     from cppr_fab.app.robot_file import load_robot
 
-    if not path.is_file():
+    if not path.exists():  # a FIFO, device or directory: refused by name when it is opened
         raise FileNotFoundError(f"no such design file: {path}")
     return load_robot(path)
 

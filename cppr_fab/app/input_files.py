@@ -99,7 +99,7 @@ def decode_problem(head: bytes, offset: int, where: str) -> Problem:
     return Problem(where, f"is not UTF-8 text: byte {offset}{byte} does not decode{hint}")
 
 
-def _first_bad_byte(f: BinaryIO) -> tuple[bytes, int]:
+def first_bad_byte(f: BinaryIO) -> tuple[bytes, int]:
     """The file's first 4 KiB and the offset of its first byte that is not UTF-8 (read again in blocks)."""
     f.seek(0)
     dec = codecs.getincrementaldecoder("utf-8")()
@@ -139,6 +139,6 @@ def text_lines(f: BinaryIO, where: str, max_chars: int,
                                     "or UTF-16 text (save it as UTF-8 text)"))
             yield line_no, body
     except UnicodeDecodeError:
-        raise error(decode_problem(*_first_bad_byte(f), where)) from None
+        raise error(decode_problem(*first_bad_byte(f), where)) from None
     finally:
         text.detach()

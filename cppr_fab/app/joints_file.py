@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cppr_fab.app.input_files import MAX_LISTED, NUMBER, Problems, decode_problem, open_regular, text_lines
+from cppr_fab.app.input_files import MAX_LISTED, NUMBER, Problems, decode_problem, first_bad_byte, open_regular
 from cppr_fab.model.errors import DesignError, Problem
 
 __all__ = ["JointsError", "MAX_CSV_BYTES", "MAX_JSON_BYTES", "MAX_SETS", "Q_BOUND_MM", "THETA_BOUND_DEG",
@@ -182,9 +182,7 @@ def _read_csv(path: Path, K: int) -> JointSets:
         try:
             return _csv_sets(text, K, source)
         except UnicodeDecodeError:
-            from cppr_fab.app.input_files import _first_bad_byte
-
-            raise JointsError(decode_problem(*_first_bad_byte(f), source)) from None
+            raise JointsError(decode_problem(*first_bad_byte(f), source)) from None
         finally:
             text.detach()
 
