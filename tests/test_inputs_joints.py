@@ -245,3 +245,18 @@ def test_a_design_file_that_is_a_fifo_or_a_directory_is_refused_by_name(tmp_path
     r = subprocess.run([sys.executable, "-m", "cppr_fab", "check", str(fifo)], capture_output=True, text=True,
                        timeout=120, env=env)  # a reader waiting for a writer would hang: the timeout fails it
     assert r.returncode == 2 and f"design file {fifo}: is a FIFO" in r.stderr
+
+
+def test_non_finite_results_are_refused_naming_the_sets():
+    from cppr_fab.app.joint_batch import refuse_non_finite
+
+    sets = joints_file.parse_joints([{"segments": [{"q_mm": 0}, {"q_mm": 0}]}] * 30, 2, "s.json")
+    tips = np.zeros((30, 4, 4))
+    tips[[3, 7], 2, 1] = np.nan
+    tips[11:30, 0, 0] = np.inf
+    refuse_non_finite(sets, [np.zeros((30, 2))])  # all finite: nothing raised
+    with pytest.raises(joints_file.JointsError) as e:
+        refuse_non_finite(sets, [np.zeros((30, 2)), tips])
+    text = e.value.format()
+    assert "21 problem(s)" in text and "s.json: joints[3]: the model gives no finite pose" in text
+    assert "joints[7]" in text and "… and 1 more" in text

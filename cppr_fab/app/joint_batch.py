@@ -27,7 +27,7 @@ from cppr_fab.app.input_files import MAX_LISTED, Problems
 from cppr_fab.app.joints_file import JointsError, JointSets
 from cppr_fab.model.errors import Problem
 
-__all__ = ["BLOCK", "Batch", "evaluate", "fixed", "limits", "write_csv", "write_jsonl"]
+__all__ = ["BLOCK", "Batch", "evaluate", "fixed", "limits", "refuse_non_finite", "write_csv", "write_jsonl"]
 
 #: Joint sets per model call.
 BLOCK = 4096
@@ -79,16 +79,23 @@ def evaluate(rr, sets: JointSets) -> Batch:
         for k, (s, st) in enumerate(zip(rr.segments, pose.states)):
             tau[a:b, k] = st.tau
             peak[a:b, k] = mech.peak_strain(pairs_at(s, k, j.theta), st)
-    bad = ~(np.isfinite(tip).all(axis=1) & np.isfinite(direction).all(axis=1) & np.isfinite(tau).all(axis=1)
-            & np.isfinite(peak).all(axis=1))
+    refuse_non_finite(sets, [tip, direction, tau, peak])
+    return Batch(tip=tip, direction=direction, tau=tau, peak=peak, within=limits(rr, z0, q))
+
+
+def refuse_non_finite(sets: JointSets, arrays) -> None:
+    """JointsError naming the sets (the first 20, and how many more) whose results — arrays of m rows
+    of any shape — are not all finite."""
+    bad = np.zeros(sets.m, bool)
+    for a in arrays:
+        bad |= ~np.isfinite(np.asarray(a).reshape(sets.m, -1)).all(axis=1)
     if bad.any():
         problems = Problems()
         for i in np.flatnonzero(bad)[:MAX_LISTED].tolist():
-            problems.add(Problem(f"{sets.source}: {sets.where(i, None)}",
-                                 "the model gives no finite pose for this set"))
+            problems.add(Problem(f"{sets.source}: {sets.where(i, None)}", "the model gives no finite pose for "
+                                 "this set"))
         problems.count = int(bad.sum())
         problems.raise_if_any(JointsError)
-    return Batch(tip=tip, direction=direction, tau=tau, peak=peak, within=limits(rr, z0, q))
 
 
 def fixed(values, decimals: int) -> np.ndarray:

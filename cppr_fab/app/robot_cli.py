@@ -30,7 +30,7 @@ def _frame(T) -> list:
 def simulate_joints(rr, joints_path: Path) -> dict:
     """The ``simulate --joints`` result for a resolved robot and a JSON joints file (a .csv or .npy
     file: :func:`simulate_batch`)."""
-    from cppr_fab.app.joint_batch import limits
+    from cppr_fab.app.joint_batch import limits, refuse_non_finite
     from cppr_fab.model import kinematics as kin
     from cppr_fab.model import mechanics as mech
     from cppr_fab.model.robot import pairs_at
@@ -44,8 +44,7 @@ def simulate_joints(rr, joints_path: Path) -> dict:
         raise JointsError(Problem(f"{sets.source}", f"the model cannot be solved: {e}")) from None
     line = kin.centreline(rr, pose)
     peaks = [mech.peak_strain(pairs_at(s, k, j.theta), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
-    _finite(sets, [pose.tip.reshape(j.m, -1), pose.tips.reshape(j.m, -1), line.reshape(j.m, -1), *peaks,
-                   *(st.tau for st in pose.states)])
+    refuse_non_finite(sets, [pose.tip, pose.tips, line, *peaks, *(st.tau for st in pose.states)])
     within = limits(rr, z0, q)
     results = []
     for i in range(j.m):
@@ -77,17 +76,6 @@ def read_checked_joints(rr, joints_path: Path):
     sets = read_joints(Path(joints_path), rr.m)
     check_bounds(rr, sets)
     return sets
-
-
-def _finite(sets, arrays) -> None:
-    """JointsError naming the sets whose results (arrays of m rows) are not all finite."""
-    bad = np.zeros(sets.m, bool)
-    for a in arrays:
-        bad |= ~np.isfinite(np.asarray(a).reshape(sets.m, -1)).all(axis=1)
-    if bad.any():
-        raise JointsError([Problem(f"{sets.source}: {sets.where(i, None)}", "the model gives no finite pose for "
-                                   "this set") for i in np.flatnonzero(bad)[:20].tolist()],
-                          more=max(0, int(bad.sum()) - 20))
 
 
 def simulate_batch(rr, joints_path: Path, out, as_json: bool) -> None:
