@@ -9,6 +9,11 @@ CSV columns, one row per point and actuation (the same for the model's points an
 heading from +z toward +x. In a measurement ``angle_deg`` may be left out (a camera tracking dots
 gives positions only); every q must give every notch 1 … n once (the shape error averages over all
 of them), the tip is optional.
+
+A measurement file is read as every input file is (:mod:`cppr_fab.app.input_files`: a regular
+file, strict UTF-8, ASCII numbers, the first 20 problems listed), streamed line by line into
+arrays of at most :data:`MAX_ROWS` rows, each number within :data:`BOUNDS`. Rows are grouped by
+q in numpy (sorting, not a dict per row), so 10⁵ rows read in about half a second of CPU.
 """
 
 from __future__ import annotations
