@@ -73,7 +73,9 @@ def _parser() -> argparse.ArgumentParser:
     how = s.add_mutually_exclusive_group(required=True)
     how.add_argument("--q", help="one segment: comma-separated actuations in mm, e.g. --q=-4,0,4")
     how.add_argument("--joints", type=Path, help="JOINTS.json: a list of {\"z0_mm\": mm, \"segments\": "
-                     "[{\"q_mm\": mm, \"theta_deg\": deg}, ...]} (proximal segment first); spatial results")
+                     "[{\"q_mm\": mm, \"theta_deg\": deg}, ...]} (proximal segment first); spatial results. "
+                     "Many sets: a .csv (columns z0_mm,q1_mm,theta1_deg,q2_mm,...) or .npy file, answered by one "
+                     "CSV line per set (JSON lines with --json); see docs/inputs.md")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
@@ -129,7 +131,7 @@ def _load_robot(path: Path):
     """The robot a design file describes (a single-segment file: a robot of one segment)."""
     from cppr_fab.app.robot_file import load_robot
 
-    if not path.is_file():
+    if not path.exists():  # a FIFO, device or directory: refused by name when it is opened
         raise FileNotFoundError(f"no such design file: {path}")
     return load_robot(path)
 
@@ -270,6 +272,9 @@ def _simulate_joints(args) -> int:
     from cppr_fab.model.robot import resolve_robot
 
     rr = resolve_robot(_load_robot(args.design))
+    if robot_cli.is_batch(args.joints):  # many sets: a CSV (or JSON-lines) stream, one line per set
+        robot_cli.simulate_batch(rr, args.joints, sys.stdout, args.json)
+        return EXIT_OK
     out = robot_cli.simulate_joints(rr, args.joints)
     if args.json:
         print(robot_cli.dumps(out))
@@ -393,25 +398,16 @@ def _check_robot(args, robot) -> int:
 
 
 def cmd_compare(args) -> int:
-    from cppr_fab.app.compare import compare, write_compare
+    from cppr_fab.app.compare import compare, dumps_compare, table, write_compare
     from cppr_fab.model.design import resolve
 
     resolved = resolve(_load(args.design))
-    if not args.measured.is_file():
-        raise FileNotFoundError(f"no such measurement file: {args.measured}")
-    result = compare(resolved, args.measured.read_text(encoding="utf-8-sig"), str(args.measured))
+    result = compare(resolved, args.measured)
     folder = write_compare(resolved, result, args.out)
-    shown = {k: v for k, v in result.items() if not k.startswith("_")}
     if args.json:
-        print(json.dumps(shown, indent=2))
+        sys.stdout.write(dumps_compare(result))
         return EXIT_OK
-    print(f"RMS shape error over the {result['notches']} notch bases / L = {result['length_mm']:.4g} mm "
-          "(paper Sec. IV-C)")
-    print(f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}")
-    for r in result["results"]:
-        tip = "—" if r["tip_error_mm"] is None else f"{r['tip_error_mm']:.4f}"
-        print(f"{r['q_mm']:9.4f} {r['rms_error_mm']:9.4f} {100 * r['rms_error_share_of_length']:7.3g} % "
-              f"{r['max_notch_error_mm']:13.4f} {tip:>9}")
+    print(table(result))
     print(f"wrote {folder}")
     return EXIT_OK
 
