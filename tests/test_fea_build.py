@@ -115,7 +115,7 @@ def test_build_refuses_a_bad_notch_list_of_a_designed_target_before_any_mesh(not
 
 
 def test_notch_lists_are_read_exactly():
-    from cppr_fab.app.fea_cli import notch_indices
+    from cppr_fab.app.fea_check import notch_indices
 
     assert notch_indices("3, 1,2", 5, 0) == [0, 1, 2]  # sorted, 0-based, spaces allowed
     assert notch_indices(" all ", 3, 0) == [0, 1, 2]

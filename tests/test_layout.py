@@ -72,6 +72,22 @@ def test_imports_point_down(path):
         assert LAYERS[parts[1]] <= LAYERS[here], f"{path.relative_to(PKG)}:{line} imports {name} (upward)"
 
 
+def _is_command_module(name: str) -> bool:
+    """``cppr_fab.app.cli`` and the command modules beside it (``…_cli``)."""
+    parts = name.split(".")
+    return parts[:2] == ["cppr_fab", "app"] and len(parts) == 3 and (parts[2] == "cli" or parts[2].endswith("_cli"))
+
+
+@pytest.mark.parametrize("path", [p for p in modules() if layer_of(p) == "app" and p.name != "cli.py"],
+                         ids=lambda p: p.name)
+def test_only_the_cli_imports_command_modules(path):
+    """Below the entry point the app layer is one-way too: the build, files and shared CLI helpers
+    (cli_common, fea_check) never import a command module, and no command module imports another
+    (#23: cli.py and fea_cli.py imported each other, build.py the fea command)."""
+    for line, name in imported_names(path):
+        assert not _is_command_module(name), f"app/{path.name}:{line} imports the command module {name}"
+
+
 @pytest.mark.parametrize("path", [p for p in modules() if layer_of(p) == "model"],
                          ids=lambda p: p.name)
 def test_model_core_does_no_io(path):

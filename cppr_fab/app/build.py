@@ -125,7 +125,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     progress("designing" if design.notches is None else "resolving the notch table")
     resolved = resolve(design)
     if fea is not None:  # a bad --fea-notches is refused now, not after the meshes are built
-        from cppr_fab.app.fea_cli import build_notches
+        from cppr_fab.app.fea_check import build_notches
 
         fea = build_notches(resolved, fea)
     report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=want_step(step))
@@ -188,7 +188,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     report = base_report(resolved)
     if fea is not None:
         progress("solving notch cells by FEA")
-        from cppr_fab.app.fea_cli import design_check
+        from cppr_fab.app.fea_check import design_check
 
         report["fea"], c508 = design_check(resolved, fea, None)
         results = sorted(results + c508, key=lambda c: c.code)  # stable: each rule keeps its order

@@ -17,21 +17,13 @@ import sys
 from pathlib import Path
 
 from cppr_fab import __version__
+from cppr_fab.app.cli_common import Progress as _Progress
+from cppr_fab.app.cli_common import fail as _fail
+from cppr_fab.app.cli_common import load as _load
+from cppr_fab.app.cli_common import load_robot_file as _load_robot
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
 from cppr_fab.app.exits import snapshot as _snapshot
-
-
-class _Progress:
-    """Stage messages on stderr for long commands; silent with -q."""
-
-    def __init__(self, quiet: bool, total: int):
-        self.quiet, self.total, self.k = quiet, total, 0
-
-    def __call__(self, message: str) -> None:
-        self.k += 1
-        if not self.quiet:
-            print(f"[{self.k}/{self.total}] {message}", file=sys.stderr, flush=True)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -120,32 +112,6 @@ def _fix_negative_q(argv: list[str]) -> list[str]:
             out.append(argv[i])
             i += 1
     return out
-
-
-def _fail(message: str) -> int:
-    print(f"cppr-fab: {message}", file=sys.stderr)
-    return EXIT_BAD_INPUT
-
-
-def _load_robot(path: Path):
-    """The robot a design file describes (a single-segment file: a robot of one segment)."""
-    from cppr_fab.app.robot_file import load_robot
-
-    if not path.exists():  # a FIFO, device or directory: refused by name when it is opened
-        raise FileNotFoundError(f"no such design file: {path}")
-    return load_robot(path)
-
-
-def _load(path: Path):
-    """A single-segment design (a one-segment ``segments`` file is the same design); DesignError
-    for a multi-segment file, which this command does not take."""
-    from cppr_fab.model.errors import DesignError, Problem
-
-    robot = _load_robot(path)
-    if robot.m > 1:
-        raise DesignError(Problem("segments", f"this command takes one tube pair; the file has {robot.m} "
-                                  "(multi-segment designs: simulate --joints, ik, check, build)"))
-    return robot.segments[0].design
 
 
 def _notch_table(resolved) -> str:
