@@ -1,0 +1,374 @@
+"""Planar statics of one CPPR segment under external load at fixed actuation q (docs/loads.md).
+
+The segment is a chain of **pieces** in the base frame (origin at the outer tube's proximal end,
+bending plane x–z, heading θ from +z toward +x): the rigid base (``base_length``), then for every
+notch j its ``k`` constant-curvature **elements** of material length h_j / k followed by its rigid
+part c (the last one also carries ``tip_length``). Rigid parts are rigid, as in the paper.
+
+Unknowns: the outer-tube curvature κ_o,e of every free element and the change Δτ of the inner
+tube's tension from the unloaded state (τ = τ₀ + Δτ). Equations (eqs 4, 7–10 extended):
+
+* moment balance at every element's midpoint, about the centreline point, in the deformed shape:
+  E_o I_o κ_o + E_i I_i κ_o / (1 − d κ_o) [+ EI_t κ] = τ d + N γ_o + m_ext, where m_ext is the
+  moment (about y) of every load distal to the midpoint and N their axial resultant along the
+  local tangent (the outer tube carries N − τ, the inner τ: no friction, τ set by the actuator);
+* the length constraint at the actuator, first order in the axial strains and counted from the
+  unloaded state (so zero load is today's model exactly):
+  Σ_e d h_e (κ_o,e − κ_o,e⁰) + Δτ Σ_inner ℓ/(E_i A_i) − Σ_outer ℓ Δε_o + Δτ / k_act = 0,
+  Δε_o = (N − Δτ) / (E_o A_o) over every outer piece (notched A in the elements, full elsewhere).
+
+Geometry: an element has centreline curvature κ = κ_o / (1 + γ_o κ_o) (eq 9), turning a = κ l₀
+with l₀ = h_e / (1 − γ_o κ) (eq 10), and length l₀ + h_e Δε_o; a rigid piece of length ℓ is
+ℓ (1 + Δε_o) long. The stacked balance is solved with ``scipy.optimize.root`` (hybr) from the
+unloaded solution with an exact complex-step Jacobian (one vectorised call), and by load
+continuation when a full step fails. Units: mm, N, N·mm, N/mm², rad.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from cppr_fab.model import loads as ld
+from cppr_fab.model import mechanics as mech
+from cppr_fab.model.sections import uncut_section
+
+_H = 1e-30  # complex step: exact first derivatives to round-off at any step this small
+
+
+class EquilibriumLost(ArithmeticError):
+    """The loaded solve found no static state; ``fraction`` of the load last converged."""
+
+    def __init__(self, fraction: float, state: "Loaded | None"):
+        super().__init__(f"no static equilibrium beyond {fraction:.4g} of the load")
+        self.fraction = fraction
+        self.state = state
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One segment discretised for statics: per-piece (Np,) and per-element (E,) arrays.
+
+    Pieces in order from the base; ``elem`` (E,) the piece index of every element, ``notch`` (E,) its
+    notch (0-based), ``free`` (E,) whether it may bend (notch 1 is held straight when the unloaded
+    pair is pushed, Sec. II-E). ``flex_o`` (Np,) 1/(E_o A_o) of each piece (1/N); ``C_i`` the inner
+    tube's axial compliance Σ ℓ/(E_i A_i) from the tip to the actuator plus 1/k_act (mm/N);
+    ``wpm`` (Np,) the two tubes' mass per length (kg/mm) or None without densities.
+    """
+
+    pairs: mech.NotchPairs
+    k: int
+    starts: np.ndarray
+    lengths: np.ndarray
+    is_elem: np.ndarray
+    elem: np.ndarray
+    notch: np.ndarray
+    flex_o: np.ndarray
+    C_i: float
+    wpm: np.ndarray | None
+    q: float
+    tau0: float
+    ko0: np.ndarray  # (E,) unloaded κ_o
+    free: np.ndarray
+    density_problem: str = ""
+
+    @property
+    def length(self) -> float:
+        """S: arc length of the undeformed robot from the base to the tip, mm."""
+        return float(self.starts[-1] + self.lengths[-1])
+
+    @property
+    def E(self) -> int:
+        return int(self.elem.size)
+
+
+def chain(design, q: float, k: int = 8, pairs: mech.NotchPairs | None = None,
+          actuator_stiffness: float | None = None) -> Chain:
+    """Discretise a resolved notch-table ``design`` at actuation q (mm) into k elements per notch.
+
+    ``pairs`` overrides :func:`mechanics.notch_pairs` (coupled pairs of a robot, or a hand-built
+    pair); ``actuator_stiffness`` (N/mm, None: rigid) adds 1/k_act to the axial compliance.
+    Raises ValueError for a q the model cannot reach (:func:`mechanics.solve_q`).
+    """
+    p = pairs if pairs is not None else mech.notch_pairs(design)
+    if k < 1:
+        raise ValueError(f"k (elements per notch) must be ≥ 1, got {k}")
+    if p.EI_t is not None and np.ndim(p.EI_t) == 2:
+        raise ValueError("statics takes one joint set: pass pairs with EI_t of shape (n,)")
+    st = mech.solve_q(p, [q]) if q != 0.0 else mech.state_from_tension(p, [0.0])
+    n = p.n
+    lengths, is_elem = [float(design.base_length)], [False]
+    for j in range(n):
+        lengths += [p.h[j] / k] * k + [p.c + (design.tip_length if j == n - 1 else 0.0)]
+        is_elem += [True] * k + [False]
+    lengths, is_elem = np.array(lengths), np.array(is_elem)
+    starts = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+    elem = np.flatnonzero(is_elem)
+    notch = np.repeat(np.arange(n), k)
+    uo, ui = uncut_section(design.outer.section), uncut_section(design.inner.section)
+    A_o = np.full(lengths.size, float(uo.area))
+    A_i = np.full(lengths.size, float(ui.area))
+    A_o[elem], A_i[elem] = p.area_o[notch], p.area_i[notch]
+    flex_o = 1.0 / (p.E_o * A_o)
+    C_i = float(np.sum(lengths / (p.E_i * A_i))) + design.inner_extension / (p.E_i * float(ui.area))
+    if actuator_stiffness is not None:
+        C_i += 1.0 / float(actuator_stiffness)
+    wpm, problem = None, ""
+    try:
+        rho_o = ld.density(design.outer.material, "outer") * ld.KG_MM3_PER_G_CM3
+        rho_i = ld.density(design.inner.material, "inner") * ld.KG_MM3_PER_G_CM3
+        wpm = rho_o * A_o + rho_i * A_i
+    except ValueError as e:
+        problem = str(e)
+    tau0 = float(st.tau[0])
+    free = np.ones(elem.size, bool)
+    if tau0 < 0:
+        free[notch == 0] = False
+    return Chain(pairs=p, k=k, starts=starts, lengths=lengths, is_elem=is_elem, elem=elem, notch=notch,
+                 flex_o=flex_o, C_i=C_i, wpm=wpm, q=float(q), tau0=tau0, ko0=st.kappa_o[0][notch], free=free,
+                 density_problem=problem)
+
+
+def layout(ch: Chain, case: ld.LoadCase) -> ld.Layout:
+    """The load case as points on the chain's pieces (tip loads at s = S). Raises ValueError for
+    gravity on a tube without density or an arc length outside the robot."""
+    S = ch.length
+    s, F, M = [], [], []
+    for i, p in enumerate(case.points):
+        si = S if p.s is None else float(p.s)
+        if not 0.0 <= si <= S * (1 + 1e-12):
+            raise ValueError(f"load {i + 1}: arc length s = {si:.6g} mm is outside the robot: 0 ≤ s ≤ {S:.6g} mm")
+        s.append(min(si, S))
+        F.append(p.force)
+        M.append(p.moment)
+    if case.gravity is not None and any(case.gravity):
+        if ch.wpm is None:
+            raise ValueError(ch.density_problem)
+        sg, Fg = ld.gravity_lumps(np.asarray(case.gravity, float), ch.starts, ch.lengths, ch.wpm)
+        s += list(sg)
+        F += list(Fg)
+        M += [(0.0, 0.0, 0.0)] * sg.size
+    s = np.array(s, float).reshape(-1)
+    order = np.argsort(s, kind="stable")
+    s = s[order]
+    F = np.array(F, float).reshape(-1, 3)[order]
+    M = np.array(M, float).reshape(-1, 3)[order]
+    piece, frac = ld.attach(s, ch.starts, ch.lengths)
+    return ld.Layout(piece=piece, frac=frac, s=s, F=F, M=M)
+
+
+# --------------------------------------------------------------------------- geometry (complex-safe)
+
+
+def _arc(a, l):
+    """Local end displacement (u along x, w along z) of an arc of turning a and length l (eq 11)."""
+    small = np.abs(a) < 1e-6
+    a_safe = np.where(small, 1.0, a)
+    u = np.where(small, l * (a / 2 - a**3 / 24), l * (1 - np.cos(a_safe)) / a_safe)
+    w = np.where(small, l * (1 - a**2 / 6), l * np.sin(a_safe) / a_safe)
+    return u, w
+
+
+def _distal_sums(s_sorted, s_at, x, z, F, M):
+    """Σ over loads with s > s_at of Fx, Fz and (z Fx − x Fz + My): (…, len(s_at)) each."""
+    Fx, Fz = F[..., 0], F[..., 2]
+    q = z * Fx - x * Fz + M[..., 1]
+    idx = np.searchsorted(s_sorted, s_at, side="right")
+
+    def rcum(v):
+        v = np.broadcast_to(v, x.shape)
+        c = np.cumsum(v[..., ::-1], axis=-1)[..., ::-1]
+        return np.concatenate([c, np.zeros(c.shape[:-1] + (1,), c.dtype)], axis=-1)[..., idx]
+
+    return rcum(Fx), rcum(Fz), rcum(q)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Deformed chain for a batch B: piece start x, z, θ (B, Np + 1, the last entry is the tip),
+    load positions (B, P), element midpoints (B, E) and headings, axial force N at piece middles."""
+
+    x: np.ndarray
+    z: np.ndarray
+    th: np.ndarray
+    xp: np.ndarray
+    zp: np.ndarray
+    thp: np.ndarray
+    xm: np.ndarray
+    zm: np.ndarray
+    N: np.ndarray
+    kappa: np.ndarray
+
+
+def _point_on(ch, x, z, th, turn, length, piece, frac):
+    """Positions and headings of points at ``frac`` along ``piece`` (arrays (P,)), batched."""
+    a = turn[..., piece] * frac
+    u, w = _arc(a, length[..., piece] * frac)
+    c, s = np.cos(th[..., piece]), np.sin(th[..., piece])
+    return x[..., piece] + c * u + s * w, z[..., piece] - s * u + c * w, th[..., piece] + a
+
+
+def geometry(ch: Chain, ko, dtau, lay: ld.Layout, F=None, M=None) -> Geometry:
+    """The deformed chain for κ_o (B, E) and Δτ (B,); ``F``/``M`` (B, P, 3) override the layout's."""
+    p = ch.pairs
+    F = lay.F if F is None else F
+    M = lay.M if M is None else M
+    B = ko.shape[0]
+    g_o = p.gamma_o[ch.notch]
+    kap = ko / (1.0 + g_o * ko)  # eq 9
+    h_e = ch.lengths[ch.elem]
+    l0 = h_e / (1.0 - g_o * kap)  # eq 10
+    dt = np.result_type(ko, dtau, F)
+    turn = np.zeros((B, ch.lengths.size), dt)
+    turn[:, ch.elem] = kap * l0
+    th = np.concatenate([np.zeros((B, 1), dt), np.cumsum(turn, axis=-1)], axis=-1)
+    # the axial force at every piece's middle needs only the headings (turning ignores stretch)
+    s_mid = ch.starts + 0.5 * ch.lengths
+    th_mid = th[:, :-1] + 0.5 * turn
+    # load positions on the unstretched geometry suffice for N (a tangent component only)
+    Fx_d, Fz_d, _ = _distal_sums(lay.s, s_mid, np.zeros((B, lay.s.size)), np.zeros((B, lay.s.size)), F, M)
+    N = Fx_d * np.sin(th_mid) + Fz_d * np.cos(th_mid)
+    deps = (N - dtau[:, None]) * ch.flex_o
+    length = np.broadcast_to(ch.lengths * (1.0 + deps), (B, ch.lengths.size)).astype(dt)
+    length[:, ch.elem] = l0 + h_e * deps[:, ch.elem]
+    u, w = _arc(turn, length)
+    c, s = np.cos(th[:, :-1]), np.sin(th[:, :-1])
+    x = np.concatenate([np.zeros((B, 1), dt), np.cumsum(c * u + s * w, axis=-1)], axis=-1)
+    z = np.concatenate([np.zeros((B, 1), dt), np.cumsum(-s * u + c * w, axis=-1)], axis=-1)
+    xp, zp, thp = _point_on(ch, x, z, th, turn, length, lay.piece, lay.frac)
+    xm, zm, _ = _point_on(ch, x, z, th, turn, length, ch.elem, np.full(ch.E, 0.5))
+    return Geometry(x=x, z=z, th=th, xp=xp, zp=zp, thp=thp, xm=xm, zm=zm, N=N, kappa=kap)
+
+
+def residual(ch: Chain, X, lay: ld.Layout, F=None, M=None):
+    """Scaled residuals (B, E_free + 1) for unknowns X (B, E_free + 1) = [κ_o of free elements, Δτ].
+
+    Rows: moment balance / (E_o I_o + E_i I_i) (1/mm), then the length constraint (mm).
+    """
+    p = ch.pairs
+    X = np.atleast_2d(X)
+    B = X.shape[0]
+    ko = np.zeros((B, ch.E), X.dtype)
+    ko[:, ch.free] = X[:, :-1]
+    dtau = X[:, -1]
+    geo = geometry(ch, ko, dtau, lay, F, M)
+    F = lay.F if F is None else F
+    M = lay.M if M is None else M
+    s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
+    Fx, Fz, Q = _distal_sums(lay.s, s_mid, geo.xp, geo.zp, F, M)
+    m_ext = Q - geo.zm * Fx + geo.xm * Fz
+    j = ch.notch
+    EIo, EIi, d, g_o = p.EI_o[j], p.EI_i[j], p.d[j], p.gamma_o[j]
+    bal = EIo * ko + EIi * ko / (1.0 - d * ko) - (ch.tau0 + dtau[:, None]) * d - geo.N[:, ch.elem] * g_o - m_ext
+    if p.EI_t is not None:
+        bal = bal + p.EI_t[j] * geo.kappa
+    bal = bal / (EIo + EIi)
+    h_e = ch.lengths[ch.elem]
+    deps = (geo.N - dtau[:, None]) * ch.flex_o
+    con = (np.sum(d * h_e * (ko - ch.ko0), axis=-1) + dtau * ch.C_i - np.sum(ch.lengths * deps, axis=-1))
+    return np.concatenate([bal[:, ch.free], con[:, None]], axis=-1)
+
+
+def jacobian(f, x: np.ndarray) -> np.ndarray:
+    """∂f/∂x (M, N) by the complex step, every column in one batched call of f ((B, N) → (B, M))."""
+    n = x.size
+    X = x[None, :] + 1j * _H * np.eye(n)
+    return np.imag(f(X)).T / _H
+
+
+# --------------------------------------------------------------------------- the solve
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """A loaded equilibrium of one segment (base frame, mm, N, rad).
+
+    ``kappa_o``/``kappa`` (E,) per element; ``tau`` N; ``tip`` (x, z, θ); ``points`` (Np + 1, 3)
+    x, z, θ at every piece start and the tip; ``strain`` (n,) peak edge strain per notch (eqs 16–17
+    at the element curvatures); ``reaction`` (6,) the force (N) and moment (N·mm, about the base
+    origin) the base exerts on the robot; ``fraction`` the share of the load it carries (1.0 unless
+    continuation stopped).
+    """
+
+    chain: Chain
+    x: np.ndarray
+    kappa_o: np.ndarray
+    kappa: np.ndarray
+    tau: float
+    tip: tuple[float, float, float]
+    points: np.ndarray
+    strain: np.ndarray
+    reaction: np.ndarray
+    fraction: float = 1.0
+
+
+def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
+    p = ch.pairs
+    ko = np.zeros(ch.E)
+    ko[ch.free] = x[:-1]
+    geo = geometry(ch, ko[None], x[-1:], lay)
+    pts = np.stack([geo.x[0], geo.z[0], geo.th[0]], axis=-1)
+    j = ch.notch
+    ki = ko / (1.0 - p.d[j] * ko)
+    e = np.stack([np.abs(ko) * p.e_back_o[j], np.abs(ko) * p.e_cut_o[j], np.abs(ki) * p.e_back_i[j],
+                  np.abs(ki) * p.e_cut_i[j]], axis=-1).max(axis=-1)
+    strain = np.zeros(p.n)
+    np.maximum.at(strain, j, e)
+    r = np.stack([geo.xp[0], np.zeros_like(geo.xp[0]), geo.zp[0]], axis=-1)
+    force = lay.F.sum(axis=0)
+    moment = (np.cross(r, lay.F) + lay.M).sum(axis=0)
+    return Loaded(chain=ch, x=x, kappa_o=ko, kappa=geo.kappa[0], tau=ch.tau0 + float(x[-1]),
+                  tip=tuple(float(v) for v in pts[-1]), points=pts, strain=strain,
+                  reaction=-np.concatenate([force, moment]), fraction=fraction)
+
+
+def unloaded_x(ch: Chain) -> np.ndarray:
+    """The unknowns of the unloaded state: today's κ_o (eq 7) and Δτ = 0."""
+    return np.concatenate([ch.ko0[ch.free], [0.0]])
+
+
+def _root(ch, lay, x0, tol):
+    from scipy.optimize import root
+
+    def fun(x):
+        return residual(ch, x[None], lay)[0]
+
+    def jac(x):
+        return jacobian(lambda X: residual(ch, X, lay), x)
+
+    with np.errstate(all="ignore"):
+        res = root(fun, x0, jac=jac, method="hybr", options={"xtol": 1e-14})
+        ok = bool(np.all(np.isfinite(res.x))) and float(np.max(np.abs(fun(res.x)))) <= tol
+    return res.x, ok
+
+
+def solve(ch: Chain, case: ld.LoadCase, tol: float = 1e-11, min_step: float = 1e-3) -> Loaded:
+    """The equilibrium under ``case`` (module docstring). Zero load returns the unloaded state.
+
+    Tries the full load from the unloaded state, then load continuation (steps halved on failure,
+    grown by 1.5 on success). Raises :class:`EquilibriumLost` carrying the last converged state
+    when a step below ``min_step`` of the load fails; ValueError for a bad load case.
+    ``tol`` bounds the scaled residual (1/mm for the balances, mm for the constraint).
+    """
+    lay = layout(ch, case)
+    x = unloaded_x(ch)
+    if case.is_zero:
+        return _state(ch, lay, x, 1.0)
+    xs, ok = _root(ch, lay, x, tol)
+    if ok:
+        return _state(ch, lay, xs, 1.0)
+    done, step, last = 0.0, 0.25, None
+    while done < 1.0:
+        target = min(1.0, done + step)
+        lay_t = dataclasses.replace(lay, F=lay.F * target, M=lay.M * target)
+        xs, ok = _root(ch, lay_t, x, tol)
+        if ok:
+            x, done, last = xs, target, _state(ch, lay_t, xs, target)
+            step *= 1.5
+        else:
+            step /= 2
+            if step < min_step:
+                raise EquilibriumLost(done, last)
+    return _state(ch, lay, x, 1.0)
