@@ -36,6 +36,9 @@ from cppr_fab.model import mechanics as mech
 from cppr_fab.model.sections import uncut_section
 
 _H = 1e-30  # complex step: exact first derivatives to round-off at any step this small
+#: elements per notch by default: the tip then lies within 0.005 % of the deflection of the Kirchhoff
+#: rod's at loads up to the strain capacity (docs/loads.md, convergence table)
+DEFAULT_K = 4
 
 
 class EquilibriumLost(ArithmeticError):
@@ -84,7 +87,7 @@ class Chain:
         return int(self.elem.size)
 
 
-def chain(design, q: float, k: int = 8, pairs: mech.NotchPairs | None = None,
+def chain(design, q: float, k: int = DEFAULT_K, pairs: mech.NotchPairs | None = None,
           actuator_stiffness: float | None = None) -> Chain:
     """Discretise a resolved notch-table ``design`` at actuation q (mm) into k elements per notch.
 
