@@ -60,7 +60,7 @@ def _check_zero_load(d, p, q_range):
             # 1e-12 relative: the same formulas evaluated in another order (cumsums against a loop)
             assert np.max(np.abs(got - ref)) <= 1e-12 * scale, (d.name, q, k)
             # and the unloaded state balances every element exactly (eq 7 at each midpoint)
-            r = stx.residual(ch, stx.unloaded_x(ch)[None], stx.layout(ch, ld.LoadCase()))
+            r = stx.residual(ch, stx.unloaded_x(ch)[None], stx.place(ch, stx.layout(ch, ld.LoadCase())))
             assert np.max(np.abs(r)) <= 1e-12, (d.name, q, k)
 
 

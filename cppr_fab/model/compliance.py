@@ -42,18 +42,18 @@ def _tip(ch, X, lay, F=None, M=None):
     B = X.shape[0]
     ko = np.zeros((B, ch.E), X.dtype)
     ko[:, ch.free] = X[:, :-1]
-    g = stx.geometry(ch, ko, X[:, -1], lay, F, M)
+    g = stx.geometry(ch, ko, X[:, -1], lay, F)
     return np.stack([g.x[:, -1], g.z[:, -1], g.th[:, -1]], axis=-1)
 
 
 def planar(state: stx.Loaded, case: ld.LoadCase = ld.LoadCase()) -> np.ndarray:
     """3 × 3 in-plane tip compliance d(x, z, θ)/d(Fx, Fz, My) at ``state`` (the solve of ``case``)."""
     ch = state.chain
-    lay = _with_tip(stx.layout(ch, case), ch.length, ch.lengths.size - 1)
+    lay = stx.place(ch, _with_tip(stx.layout(ch, case), ch.length, ch.lengths.size - 1))
     x = state.x
     Jx = stx.jacobian(lambda X: stx.residual(ch, X, lay), x)
-    F = np.broadcast_to(lay.F, (3,) + lay.F.shape).astype(complex)
-    M = np.broadcast_to(lay.M, (3,) + lay.M.shape).astype(complex)
+    F = np.broadcast_to(lay.lay.F, (3,) + lay.lay.F.shape).astype(complex)
+    M = np.broadcast_to(lay.lay.M, (3,) + lay.lay.M.shape).astype(complex)
     F[0, -1, 0] += 1j * _H
     F[1, -1, 2] += 1j * _H
     M[2, -1, 1] += 1j * _H
@@ -70,7 +70,7 @@ def _element_frames(state: stx.Loaded):
     ch = state.chain
     lay = ld.Layout(piece=ch.elem, frac=np.full(ch.E, 0.5), s=ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem],
                     F=np.zeros((ch.E, 3)), M=np.zeros((ch.E, 3)))
-    g = stx.geometry(ch, state.kappa_o[None], np.array([state.tau - ch.tau0]), lay)
+    g = stx.geometry(ch, state.kappa_o[None], np.array([state.tau - ch.tau0]), stx.place(ch, lay))
     th = g.thp[0]
     r = np.stack([g.xp[0], np.zeros(ch.E), g.zp[0]], axis=-1)
     ex = np.stack([np.cos(th), np.zeros(ch.E), -np.sin(th)], axis=-1)

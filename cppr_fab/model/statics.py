@@ -166,32 +166,38 @@ def layout(ch: Chain, case: ld.LoadCase) -> ld.Layout:
 
 
 def _arc(a, l):
-    """Local end displacement (u along x, w along z) of an arc of turning a and length l (eq 11)."""
-    small = np.abs(a) < 1e-6
-    a_safe = np.where(small, 1.0, a)
-    u = np.where(small, l * (a / 2 - a**3 / 24), l * (1 - np.cos(a_safe)) / a_safe)
-    w = np.where(small, l * (1 - a**2 / 6), l * np.sin(a_safe) / a_safe)
-    return u, w
+    """Local end displacement (u along x, w along z) of an arc of turning a and length l (eq 11):
+    u = l (1 − cos a)/a = l (a/2) sinc²(a/2π), w = l sin a / a = l sinc(a/π), exact at a = 0 and
+    complex-safe (numpy's sinc)."""
+    half = np.sinc(a / (2 * np.pi))
+    return l * (0.5 * a) * half * half, l * np.sinc(a / np.pi)
 
 
-def _distal_sums(s_sorted, s_at, x, z, F, M):
-    """Σ over loads with s > s_at of Fx, Fz and (z Fx − x Fz + My): (…, len(s_at)) each."""
-    Fx, Fz = F[..., 0], F[..., 2]
-    q = z * Fx - x * Fz + M[..., 1]
-    idx = np.searchsorted(s_sorted, s_at, side="right")
+def _rsum(v, idx):
+    """Σ_{p ≥ idx} v[..., p] for every index in ``idx`` (sums over the loads distal to a point)."""
+    c = np.cumsum(v[..., ::-1], axis=-1)[..., ::-1]
+    return np.concatenate([c, np.zeros(c.shape[:-1] + (1,), c.dtype)], axis=-1)[..., idx]
 
-    def rcum(v):
-        v = np.broadcast_to(v, x.shape)
-        c = np.cumsum(v[..., ::-1], axis=-1)[..., ::-1]
-        return np.concatenate([c, np.zeros(c.shape[:-1] + (1,), c.dtype)], axis=-1)[..., idx]
 
-    return rcum(Fx), rcum(Fz), rcum(q)
+@dataclass(frozen=True)
+class Placed:
+    """A layout prepared for the residual: ``idx`` (Np,) the first load distal to every piece's
+    middle (loads sorted by s), ``SF`` (2, Np) the distal Σ Fx and Σ Fz there (dead loads: fixed)."""
+
+    lay: ld.Layout
+    idx: np.ndarray
+    SF: np.ndarray
+
+
+def place(ch: Chain, lay: ld.Layout) -> Placed:
+    idx = np.searchsorted(lay.s, ch.starts + 0.5 * ch.lengths, side="right")
+    return Placed(lay=lay, idx=idx, SF=np.stack([_rsum(lay.F[:, 0], idx), _rsum(lay.F[:, 2], idx)]))
 
 
 @dataclass(frozen=True)
 class Geometry:
     """Deformed chain for a batch B: piece start x, z, θ (B, Np + 1, the last entry is the tip),
-    load positions (B, P), element midpoints (B, E) and headings, axial force N at piece middles."""
+    load positions and headings (B, P), element midpoints (B, E), axial force N at piece middles."""
 
     x: np.ndarray
     z: np.ndarray
@@ -205,63 +211,66 @@ class Geometry:
     kappa: np.ndarray
 
 
-def _point_on(ch, x, z, th, turn, length, piece, frac):
-    """Positions and headings of points at ``frac`` along ``piece`` (arrays (P,)), batched."""
-    a = turn[..., piece] * frac
-    u, w = _arc(a, length[..., piece] * frac)
-    c, s = np.cos(th[..., piece]), np.sin(th[..., piece])
-    return x[..., piece] + c * u + s * w, z[..., piece] - s * u + c * w, th[..., piece] + a
-
-
-def geometry(ch: Chain, ko, dtau, lay: ld.Layout, F=None, M=None) -> Geometry:
-    """The deformed chain for κ_o (B, E) and Δτ (B,); ``F``/``M`` (B, P, 3) override the layout's."""
-    p = ch.pairs
-    F = lay.F if F is None else F
-    M = lay.M if M is None else M
+def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
+    """The deformed chain for κ_o (B, E) and Δτ (B,); ``F`` (B, P, 3) overrides the layout's forces."""
+    p, lay = ch.pairs, pl.lay
     B = ko.shape[0]
     g_o = p.gamma_o[ch.notch]
     kap = ko / (1.0 + g_o * ko)  # eq 9
     h_e = ch.lengths[ch.elem]
     l0 = h_e / (1.0 - g_o * kap)  # eq 10
-    dt = np.result_type(ko, dtau, F)
+    dt = np.result_type(ko, dtau, lay.F if F is None else F)
     turn = np.zeros((B, ch.lengths.size), dt)
     turn[:, ch.elem] = kap * l0
-    th = np.concatenate([np.zeros((B, 1), dt), np.cumsum(turn, axis=-1)], axis=-1)
+    th = np.zeros((B, ch.lengths.size + 1), dt)
+    np.cumsum(turn, axis=-1, out=th[:, 1:])
     # the axial force at every piece's middle needs only the headings (turning ignores stretch)
-    s_mid = ch.starts + 0.5 * ch.lengths
     th_mid = th[:, :-1] + 0.5 * turn
-    # load positions on the unstretched geometry suffice for N (a tangent component only)
-    Fx_d, Fz_d, _ = _distal_sums(lay.s, s_mid, np.zeros((B, lay.s.size)), np.zeros((B, lay.s.size)), F, M)
-    N = Fx_d * np.sin(th_mid) + Fz_d * np.cos(th_mid)
+    if F is None:
+        SFx, SFz = pl.SF
+    else:
+        SFx, SFz = _rsum(F[..., 0], pl.idx), _rsum(F[..., 2], pl.idx)
+    N = SFx * np.sin(th_mid) + SFz * np.cos(th_mid)
     deps = (N - dtau[:, None]) * ch.flex_o
-    length = np.broadcast_to(ch.lengths * (1.0 + deps), (B, ch.lengths.size)).astype(dt)
+    length = ch.lengths * (1.0 + deps)
     length[:, ch.elem] = l0 + h_e * deps[:, ch.elem]
-    u, w = _arc(turn, length)
+    # pieces, then loads and element midpoints (points at ``frac`` along their pieces), in one pass
+    piece = np.concatenate([lay.piece, ch.elem])
+    frac = np.concatenate([lay.frac, np.full(ch.E, 0.5)])
+    a = turn[:, piece] * frac
+    Np = ch.lengths.size
+    u, w = _arc(np.concatenate([turn, a], axis=-1), np.concatenate([length, length[:, piece] * frac], axis=-1))
     c, s = np.cos(th[:, :-1]), np.sin(th[:, :-1])
-    x = np.concatenate([np.zeros((B, 1), dt), np.cumsum(c * u + s * w, axis=-1)], axis=-1)
-    z = np.concatenate([np.zeros((B, 1), dt), np.cumsum(-s * u + c * w, axis=-1)], axis=-1)
-    xp, zp, thp = _point_on(ch, x, z, th, turn, length, lay.piece, lay.frac)
-    xm, zm, _ = _point_on(ch, x, z, th, turn, length, ch.elem, np.full(ch.E, 0.5))
-    return Geometry(x=x, z=z, th=th, xp=xp, zp=zp, thp=thp, xm=xm, zm=zm, N=N, kappa=kap)
+    x = np.zeros_like(th)
+    z = np.zeros_like(th)
+    np.cumsum(c * u[:, :Np] + s * w[:, :Np], axis=-1, out=x[:, 1:])
+    np.cumsum(-s * u[:, :Np] + c * w[:, :Np], axis=-1, out=z[:, 1:])
+    u, w = u[:, Np:], w[:, Np:]
+    c, s = c[:, piece], s[:, piece]
+    xq, zq = x[:, piece] + c * u + s * w, z[:, piece] - s * u + c * w
+    P = lay.piece.size
+    return Geometry(x=x, z=z, th=th, xp=xq[:, :P], zp=zq[:, :P], thp=th[:, piece[:P]] + a[:, :P], xm=xq[:, P:],
+                    zm=zq[:, P:], N=N, kappa=kap)
 
 
-def residual(ch: Chain, X, lay: ld.Layout, F=None, M=None):
+def residual(ch: Chain, X, pl: Placed, F=None, M=None):
     """Scaled residuals (B, E_free + 1) for unknowns X (B, E_free + 1) = [κ_o of free elements, Δτ].
 
-    Rows: moment balance / (E_o I_o + E_i I_i) (1/mm), then the length constraint (mm).
+    Rows: moment balance / (E_o I_o + E_i I_i) (1/mm), then the length constraint (mm). ``F``/``M``
+    (B, P, 3) override the layout's loads (derivatives with respect to a load).
     """
-    p = ch.pairs
+    p, lay = ch.pairs, pl.lay
     X = np.atleast_2d(X)
     B = X.shape[0]
     ko = np.zeros((B, ch.E), X.dtype)
     ko[:, ch.free] = X[:, :-1]
     dtau = X[:, -1]
-    geo = geometry(ch, ko, dtau, lay, F, M)
-    F = lay.F if F is None else F
-    M = lay.M if M is None else M
-    s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
-    Fx, Fz, Q = _distal_sums(lay.s, s_mid, geo.xp, geo.zp, F, M)
-    m_ext = Q - geo.zm * Fx + geo.xm * Fz
+    geo = geometry(ch, ko, dtau, pl, F)
+    Fl = lay.F if F is None else F
+    Ml = lay.M if M is None else M
+    Fx, Fz = (pl.SF[:, ch.elem] if F is None else (_rsum(Fl[..., 0], pl.idx[ch.elem]), _rsum(Fl[..., 2], pl.idx[ch.elem])))
+    Q = _rsum(geo.zp * Fl[..., 0] - geo.xp * Fl[..., 2] + Ml[..., 1], pl.idx[ch.elem])
+    m_ext = Q - geo.zm * Fx + geo.xm * Fz  # Σ distal (r_p − r_mid) × F + M, y component
     j = ch.notch
     EIo, EIi, d, g_o = p.EI_o[j], p.EI_i[j], p.d[j], p.gamma_o[j]
     bal = EIo * ko + EIi * ko / (1.0 - d * ko) - (ch.tau0 + dtau[:, None]) * d - geo.N[:, ch.elem] * g_o - m_ext
@@ -311,7 +320,7 @@ def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
     p = ch.pairs
     ko = np.zeros(ch.E)
     ko[ch.free] = x[:-1]
-    geo = geometry(ch, ko[None], x[-1:], lay)
+    geo = geometry(ch, ko[None], x[-1:], place(ch, lay))
     pts = np.stack([geo.x[0], geo.z[0], geo.th[0]], axis=-1)
     j = ch.notch
     ki = ko / (1.0 - p.d[j] * ko)
@@ -334,6 +343,8 @@ def unloaded_x(ch: Chain) -> np.ndarray:
 
 def _root(ch, lay, x0, tol):
     from scipy.optimize import root
+
+    lay = place(ch, lay)
 
     def fun(x):
         return residual(ch, x[None], lay)[0]
