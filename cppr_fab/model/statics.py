@@ -313,6 +313,7 @@ class Loaded:
     points: np.ndarray
     strain: np.ndarray
     reaction: np.ndarray
+    N: np.ndarray  # (E,) axial resultant of the distal loads at each element's midpoint, N (tension > 0)
     fraction: float = 1.0
 
 
@@ -333,7 +334,7 @@ def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
     moment = (np.cross(r, lay.F) + lay.M).sum(axis=0)
     return Loaded(chain=ch, x=x, kappa_o=ko, kappa=geo.kappa[0], tau=ch.tau0 + float(x[-1]),
                   tip=tuple(float(v) for v in pts[-1]), points=pts, strain=strain,
-                  reaction=-np.concatenate([force, moment]), fraction=fraction)
+                  reaction=-np.concatenate([force, moment]), N=geo.N[0, ch.elem], fraction=fraction)
 
 
 def unloaded_x(ch: Chain) -> np.ndarray:
@@ -358,18 +359,24 @@ def _root(ch, lay, x0, tol):
     return res.x, ok
 
 
-def solve(ch: Chain, case: ld.LoadCase, tol: float = 1e-11, min_step: float = 1e-3) -> Loaded:
+def solve(ch: Chain, case: ld.LoadCase, tol: float = 1e-11, min_step: float = 1e-3,
+          start: Loaded | None = None) -> Loaded:
     """The equilibrium under ``case`` (module docstring). Zero load returns the unloaded state.
 
     Tries the full load from the unloaded state, then load continuation (steps halved on failure,
     grown by 1.5 on success). Raises :class:`EquilibriumLost` carrying the last converged state
-    when a step below ``min_step`` of the load fails; ValueError for a bad load case.
+    when a step below ``min_step`` of the load fails; ValueError for a bad load case. ``start``: a
+    converged state of the same chain under a nearby load, tried first as the starting point.
     ``tol`` bounds the scaled residual (1/mm for the balances, mm for the constraint).
     """
     lay = layout(ch, case)
     x = unloaded_x(ch)
     if case.is_zero:
         return _state(ch, lay, x, 1.0)
+    if start is not None and start.chain is ch:  # a nearby converged state (a load path)
+        xs, ok = _root(ch, lay, start.x, tol)
+        if ok:
+            return _state(ch, lay, xs, 1.0)
     xs, ok = _root(ch, lay, x, tol)
     if ok:
         return _state(ch, lay, xs, 1.0)

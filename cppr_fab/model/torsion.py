@@ -91,3 +91,28 @@ def out_of_plane_EI(design) -> np.ndarray:
     for tube, gs in ((design.outer, [r.g_outer for r in rows]), (design.inner, [r.g_inner for r in rows])):
         out = out + tube.E * notch_section(tube.section, design.cut, np.array(gs, float)).I_sym
     return np.asarray(out, float)
+
+
+def y_extent(section: TubeSection, cut: str, g) -> np.ndarray:
+    """Largest |y| of the kept section (the out-of-plane strain fibre), mm (vectorised over g)."""
+    g = np.asarray(g, float)
+    e = section.half_extent
+    if cut == "radial":
+        th = np.pi - g / section.od
+        return np.where(th >= np.pi / 2, e, e * np.sin(np.minimum(th, np.pi / 2)))
+    xc = g - e
+    if section.shape == "circle":
+        return np.where(xc <= 0, e, np.sqrt(np.maximum(e * e - xc * xc, 0.0)))
+    if section.shape == "square":
+        return np.full(g.shape, e)
+    R = 2 * e / math.sqrt(3)
+    return np.where(xc <= 0, R, R - xc / math.sqrt(3))
+
+
+def out_of_plane_strain_per_moment(design) -> np.ndarray:
+    """(n,) peak bending strain per N·mm of out-of-plane moment in each notch pair: the tubes share
+    the curvature κ_x = m / (E_o I_sym,o + E_i I_sym,i), strain κ_x · max(y_o, y_i), 1/(N·mm)."""
+    rows = design.notches.rows
+    y = np.maximum(y_extent(design.outer.section, design.cut, [r.g_outer for r in rows]),
+                   y_extent(design.inner.section, design.cut, [r.g_inner for r in rows]))
+    return y / out_of_plane_EI(design)
