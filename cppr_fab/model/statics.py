@@ -299,7 +299,7 @@ class Loaded:
 
     ``kappa_o``/``kappa`` (E,) per element; ``tau`` N; ``tip`` (x, z, θ); ``points`` (Np + 1, 3)
     x, z, θ at every piece start and the tip; ``strain`` (n,) peak edge strain per notch (eqs 16–17
-    at the element curvatures); ``reaction`` (6,) the force (N) and moment (N·mm, about the base
+    at the element curvatures and at the notch ends); ``reaction`` (6,) the force (N) and moment (N·mm, about the base
     origin) the base exerts on the robot; ``fraction`` the share of the load it carries (1.0 unless
     continuation stopped).
     """
@@ -323,12 +323,17 @@ def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
     ko[ch.free] = x[:-1]
     geo = geometry(ch, ko[None], x[-1:], place(ch, lay))
     pts = np.stack([geo.x[0], geo.z[0], geo.th[0]], axis=-1)
-    j = ch.notch
-    ki = ko / (1.0 - p.d[j] * ko)
-    e = np.stack([np.abs(ko) * p.e_back_o[j], np.abs(ko) * p.e_cut_o[j], np.abs(ki) * p.e_back_i[j],
-                  np.abs(ki) * p.e_cut_i[j]], axis=-1).max(axis=-1)
-    strain = np.zeros(p.n)
-    np.maximum.at(strain, j, e)
+    # edge strains (eqs 16–17) at every element's midpoint and at both ends of every notch, where the
+    # curvature is extrapolated linearly from the two nearest midpoints (a tip force's moment peaks at
+    # the notch's proximal end: the midpoints alone would err by O(1/k))
+    kk = ko.reshape(p.n, ch.k)
+    if ch.k > 1:
+        kk = np.hstack([1.5 * kk[:, :1] - 0.5 * kk[:, 1:2], kk, 1.5 * kk[:, -1:] - 0.5 * kk[:, -2:-1]])
+    kk = np.where(ch.free.reshape(p.n, ch.k)[:, :1], kk, 0.0)
+    d = p.d[:, None]
+    ki = kk / (1.0 - d * kk)
+    strain = np.max([np.abs(kk) * p.e_back_o[:, None], np.abs(kk) * p.e_cut_o[:, None],
+                     np.abs(ki) * p.e_back_i[:, None], np.abs(ki) * p.e_cut_i[:, None]], axis=(0, 2))
     r = np.stack([geo.xp[0], np.zeros_like(geo.xp[0]), geo.zp[0]], axis=-1)
     force = lay.F.sum(axis=0)
     moment = (np.cross(r, lay.F) + lay.M).sum(axis=0)
