@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from cppr_fab import __version__
+from cppr_fab.app import loads_cli
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
 from cppr_fab.app.exits import snapshot as _snapshot
@@ -73,6 +74,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
+    loads_cli.add_load_options(s)
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
                        description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], the "
@@ -99,6 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--problems", action="store_true", help="print only the warnings and failures (and the summary)")
     add_fea_parser(sub)
+    loads_cli.add_stiffness_parser(sub)
     return ap
 
 
@@ -107,7 +110,7 @@ def _fix_negative_q(argv: list[str]) -> list[str]:
     as an option)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] in ("--q", "--tip", "--direction") and i + 1 < len(argv):
+        if argv[i] in ("--q", "--tip", "--direction", "--gravity") and i + 1 < len(argv):
             out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
         else:
@@ -203,6 +206,13 @@ def _design_robot(args, robot) -> int:
 
 
 def cmd_simulate(args) -> int:
+    if args.load or args.gravity is not None:
+        if args.joints is not None:
+            return _fail("--load/--gravity: loads on a multi-segment robot (--joints) are not modelled yet; "
+                         "give one segment with --q")
+        from cppr_fab.model.design import resolve
+
+        return loads_cli.simulate(args, resolve(_load(args.design)).design)
     if args.joints is not None:
         return _simulate_joints(args)
     import numpy as np
@@ -403,7 +413,13 @@ def cmd_compare(args) -> int:
 
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
-            "ik": cmd_ik, "compare": cmd_compare}
+            "ik": cmd_ik, "compare": cmd_compare, "stiffness": lambda a: loads_cli.stiffness(a, _resolved_design(a))}
+
+
+def _resolved_design(args):
+    from cppr_fab.model.design import resolve
+
+    return resolve(_load(args.design)).design
 
 
 @contextlib.contextmanager
