@@ -1,0 +1,72 @@
+"""Speed of the loaded statics (docs/loads.md) on a 15-notch template.
+
+Run: ``python bench/bench_loads.py [--repeat 7]``
+
+* a loaded solve (:func:`statics.solve`, default 4 elements per notch) of
+  ``templates/design6_square_s_shape.json`` (15 notches) at half its pull under a tip force of about
+  half its strain capacity (budget 20 ms, issue 20);
+* the 6 × 6 tip compliance at that state (:func:`compliance.compliance`, budget 50 ms);
+* the same for Table I (10 notches).
+Best and median wall-clock of ``--repeat`` runs with the process's CPU time beside them; the load
+average is printed (2 cores shared with other work make wall-clock noisy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from cppr_fab.app.design_file import load_design  # noqa: E402
+from cppr_fab.model import compliance as cp  # noqa: E402
+from cppr_fab.model import loads as ld  # noqa: E402
+from cppr_fab.model import statics as stx  # noqa: E402
+from cppr_fab.model.design import resolve  # noqa: E402
+from cppr_fab.checks import load_capacity as lc  # noqa: E402
+
+SOLVE_BUDGET_S, COMPLIANCE_BUDGET_S = 0.020, 0.050
+
+
+def _time(fn, repeat):
+    wall, cpu = [], []
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return min(wall), statistics.median(wall), statistics.median(cpu)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=7)
+    a = ap.parse_args(argv)
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    for name in ("design6_square_s_shape", "table1_nitinol"):
+        r = resolve(load_design(REPO / "templates" / f"{name}.json"))
+        d = r.design
+        ch = stx.chain(d, 0.5 * r.q)
+        cap = lc.capacity(d, ch, (1, 0, 0, 0, 0, 0))
+        f = 0.5 * (cap.warn or 1.0)
+        case = ld.LoadCase(points=(ld.PointLoad(force=(f, 0.0, 0.0)),))
+        st = stx.solve(ch, case)
+        rows = [("loaded solve", lambda: stx.solve(ch, case), SOLVE_BUDGET_S),
+                ("compliance 6x6", lambda: cp.compliance(st, d, case), COMPLIANCE_BUDGET_S)]
+        print(f"{name}: {d.notches.n} notches × {ch.k} elements, q = {0.5 * r.q:.4g} mm, tip Fx = {f:.4g} N")
+        for label, fn, budget in rows:
+            best, med, cpu = _time(fn, a.repeat)
+            print(f"  {label:15s} best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  cpu {cpu * 1e3:7.2f} ms  "
+                  f"budget {budget * 1e3:.0f} ms ({best / budget:.2f}×)")
+        best, med, cpu = _time(lambda: lc.capacity(d, ch, (1, 0, 0, 0, 0, 0)), max(1, a.repeat // 3))
+        print(f"  {'capacity +x':15s} best {best * 1e3:7.1f} ms  median {med * 1e3:7.1f} ms  (no budget)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
