@@ -86,3 +86,23 @@ def test_stiffness_bad_q(capsys):
     assert main(["stiffness", T1, "--q", "1,2"]) == 2
     assert "--q" in capsys.readouterr().err
     assert main(["stiffness", T1, "--q", "nan"]) == 2
+
+
+def test_stiffness_of_a_robot_needs_joints(capsys, tmp_path):
+    robot = str(ROOT / "templates" / "sec5_two_segment_nitinol.json")
+    assert main(["stiffness", robot]) == 2
+    assert "--joints" in capsys.readouterr().err
+    j = tmp_path / "j.json"
+    j.write_text(json.dumps([{"z0_mm": 0, "segments": [{"q_mm": 0.5, "theta_deg": 0}, {"q_mm": 1, "theta_deg": 30}]}]))
+    assert main(["stiffness", robot, "--joints", str(j), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    C = np.array(out["results"][0]["compliance"])
+    assert C.shape == (6, 6) and np.allclose(C, C.T, rtol=0, atol=1e-6 * np.abs(C).max())
+
+
+def test_loads_on_a_robot_are_refused(capsys, tmp_path):
+    robot = str(ROOT / "templates" / "sec5_two_segment_nitinol.json")
+    j = tmp_path / "j.json"
+    j.write_text(json.dumps([{"z0_mm": 0, "segments": [{"q_mm": 0, "theta_deg": 0}, {"q_mm": 0, "theta_deg": 0}]}]))
+    assert main(["simulate", robot, "--joints", str(j), "--load", "tip:0.1,0,0"]) == 2
+    assert "--load" in capsys.readouterr().err

@@ -138,3 +138,26 @@ def test_two_segment_symmetric_when_bent(sec5):
     # Maxwell–Betti to 1e-6 relative (the midpoint rule's asymmetry on bent elements, ~1e-8 here)
     assert np.max(np.abs(C - C.T)) <= 1e-6 * np.max(np.abs(C))
     assert np.all(np.linalg.eigvalsh(0.5 * (C + C.T)) > 0)
+
+
+def test_transmission_torsion_against_an_independent_estimate(sec5):
+    """Issue 20 estimated the Sec. V template's transmission independently (its bridges as
+    fixed-guided beams): about 7.6 N·mm/rad (outer tube) + 1.6 (inner) over the pattern, against
+    474 + 180 uncut. The model adds the bridges' shear and Saint-Venant twist: within 10 % of it,
+    and the uncut tubes' G J / L to the three digits quoted."""
+    s2 = sec5.segments[1]
+    pat, d = s2.pattern, s2.design
+    L = pat.s_end - pat.s_start
+    got = []
+    for t, g, est, uncut in ((d.outer, pat.g_outer, 7.6, 474), (d.inner, pat.g_inner, 1.6, 180)):
+        G = torsion.shear_modulus(t.E)
+        comp = pat.n / rs.cell_torsional_stiffness(t, pat.cut, g, pat.h) + (pat.n - 1) * pat.gap / (
+            G * torsion.closed_J(t.section))
+        assert 1 / comp == pytest.approx(est, rel=0.1)
+        assert G * torsion.closed_J(t.section) / L == pytest.approx(uncut, abs=1.0)
+        got.append(1 / comp)
+    # the series pattern stiffness of both tubes is what pattern_GJ averages per length
+    assert rs.pattern_GJ(d, pat) * (pat.h + pat.gap) == pytest.approx(
+        sum(1 / (1 / rs.cell_torsional_stiffness(t, pat.cut, g, pat.h) + pat.gap / (
+            torsion.shear_modulus(t.E) * torsion.closed_J(t.section))) for t, g in
+            ((d.outer, pat.g_outer), (d.inner, pat.g_inner))), rel=1e-12)

@@ -413,13 +413,7 @@ def cmd_compare(args) -> int:
 
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
-            "ik": cmd_ik, "compare": cmd_compare, "stiffness": lambda a: loads_cli.stiffness(a, _resolved_design(a))}
-
-
-def _resolved_design(args):
-    from cppr_fab.model.design import resolve
-
-    return resolve(_load(args.design)).design
+            "ik": cmd_ik, "compare": cmd_compare, "stiffness": lambda a: loads_cli.stiffness_command(a, _load_robot)}
 
 
 @contextlib.contextmanager

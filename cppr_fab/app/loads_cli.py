@@ -48,7 +48,9 @@ def add_stiffness_parser(sub) -> None:
                        "directions, and the load capacity along ±x, ±y, ±z of the tip frame (first of: strain "
                        "at ε_FS (warn) / ε_max, Euler buckling, notch closure, loss of equilibrium).")
     s.add_argument("design", type=__import__("pathlib").Path, help="design file (one segment)")
-    s.add_argument("--q", default="0", help="actuation in mm (default 0)")
+    s.add_argument("--q", default="0", help="one segment: actuation in mm (default 0)")
+    s.add_argument("--joints", type=__import__("pathlib").Path, help="robots: JOINTS.json as for simulate --joints; "
+                   "the compliance and principal stiffnesses at every joint set (no capacity)")
     s.add_argument("--gravity", metavar="GX,GY,GZ", help="gravity applied with every capacity load, m/s²")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     _common(s)
@@ -242,6 +244,56 @@ def _print_simulate(rows) -> None:
 
 
 # --------------------------------------------------------------------------- stiffness
+
+
+def stiffness_command(args, load_robot) -> int:
+    """``stiffness``: one segment at --q (:func:`stiffness`), or a robot at every set of --joints."""
+    from cppr_fab.model.design import resolve
+
+    robot = load_robot(args.design)
+    if args.joints is not None:
+        return robot_stiffness(args, robot)
+    if robot.m > 1:
+        return _bad(f"--joints: the file has {robot.m} segments; give their joint sets with --joints FILE")
+    return stiffness(args, resolve(robot.segments[0].design).design)
+
+
+def robot_stiffness(args, robot) -> int:
+    """The robot's tip compliance (:func:`robot_statics.robot_compliance`) at every joint set."""
+    from cppr_fab.app.json_reader import read_json
+    from cppr_fab.app.robot_cli import parse_joints
+    from cppr_fab.model import robot_statics as rs
+    from cppr_fab.model import statics as stx
+    from cppr_fab.model.robot import resolve_robot
+
+    try:
+        k = _int_option(args.elements, "--elements", 1, 64, stx.DEFAULT_K)
+        if args.gravity is not None or args.actuator_stiffness is not None:
+            raise BadOption("--gravity/--actuator-stiffness: not modelled for robots (--joints) yet")
+    except BadOption as e:
+        return _bad(str(e))
+    rr = resolve_robot(robot)
+    z0, q, th = parse_joints(read_json(args.joints), rr.m)
+    results = []
+    for i in range(z0.size):
+        try:
+            C = rs.robot_compliance(rr, float(z0[i]), q[i], th[i], k=k)
+        except ValueError as e:
+            return _bad(f"--joints: joint set {i}: {e}")
+        w, v = np.linalg.eigh(0.5 * (C[:3, :3] + C[:3, :3].T))
+        order = np.argsort(1.0 / w)
+        results.append({"z0_mm": float(z0[i]), "q_mm": q[i].tolist(), "theta_rad": th[i].tolist(),
+                        "compliance": C.tolist(), "principal_stiffness_N_mm": (1.0 / w[order]).tolist(),
+                        "principal_directions": v[:, order].T.tolist()})
+    out = {"name": robot.name, "frame": FRAME, "elements_per_notch": k,
+           "compliance_order": ["x", "y", "z", "rx", "ry", "rz"], "results": results}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return EXIT_OK
+    for i, r in enumerate(results):
+        print(f"joint set {i}: principal stiffness " + ", ".join(f"{v:.4g}" for v in r["principal_stiffness_N_mm"])
+              + " N/mm; torsional compliance about z " + f"{r['compliance'][5][5]:.4g} rad/(N·mm)")
+    return EXIT_OK
 
 
 def stiffness(args, design) -> int:

@@ -13,9 +13,9 @@ whole robot is a chain of serial springs:
   the pair plus the transmission's EI in that direction (``Coupling.EI`` at ψ + π/2);
 * **torsion**: the tubes are not bonded except at their own tips and turn freely in each other's
   bore, so a torque about the local axis anywhere proximal to pair m is carried by pair m's tubes
-  alone — through its own notches (G J of the notch pair, :mod:`torsion`) and its transmission cells
-  (two opposite cuts leave two open bridges, J = 2 · r_m (π − 2β) t³ / 3 per tube, in series with the
-  uncut gaps over the pattern), wherever those lie inside the proximal pairs' notches and rigid parts.
+  alone — through its own notches (G J of the notch pair, :mod:`torsion`) and every cell of its
+  transmission (:func:`cell_torsional_stiffness`: the two bridges' Saint-Venant twist plus their
+  fixed-guided bending and shear, in series with the uncut gaps over the pattern).
   Rigid, uncut stretches are torsionally rigid, as they are in bending (the paper's rigid parts).
 Units: mm, N, N·mm, rad.
 """
@@ -37,28 +37,50 @@ from cppr_fab.model.robot import ResolvedRobot, pairs_at
 
 
 def cell_J(tube, cut: str, g: float) -> float:
-    """Torsion constant of one transmission cell of a tube (two equal opposite cuts of size g), mm⁴:
-    two open bridges, J = 2 b t³ / 3 with b = r_m (π − 2β) each (circles; β from
+    """Saint-Venant torsion constant of one transmission cell of a tube (two equal opposite cuts of
+    size g), mm⁴: two open bridges, J = 2 b t³ / 3 with b = r_m (π − 2β) each (circles; β from
     :func:`transmission.cut_half_angle`); square and hexagonal tubes: the midline a single cut keeps,
     less what the opposite cut removes."""
     t = tube.wall
     if g == 0:
         return torsion.closed_J(tube.section)
+    return _bridge_width(tube, cut, g) * 2.0 * t**3 / 3.0
+
+
+def _bridge_width(tube, cut: str, g: float) -> float:
+    """Midline width of one of a cell's two bridges, mm."""
+    t = tube.wall
     if tube.section.shape == "circle":
-        rm = tube.od / 2 - t / 2
         beta = float(tx.cut_half_angle(tube, cut, g))
-        return 2.0 * rm * max(math.pi - 2.0 * beta, 0.0) * t**3 / 3.0
+        return (tube.od / 2 - t / 2) * max(math.pi - 2.0 * beta, 0.0)
     full = float(torsion.kept_midline(tube.section, "flat", 0.0))
     kept = float(torsion.kept_midline(tube.section, "flat", g))
-    return max(full - 2.0 * (full - kept), 0.0) * t**3 / 3.0
+    return max(full - 2.0 * (full - kept), 0.0) / 2.0
+
+
+def cell_torsional_stiffness(tube, cut: str, g: float, h: float) -> float:
+    """Torque per twist of one cell of length h (two opposite cuts), N·mm/rad. The rings on either
+    side hold the bridges' ends, so besides their Saint-Venant twist (G J / h, free warping, a lower
+    bound) the two bridges carry the torque as a couple of tangential forces: each is a fixed-guided
+    beam of length h, depth b (tangential) and thickness t, its bending h³/(E t b³) in series with its
+    shear h/(G t b), at the midline radius r_m: k = G J / h + 2 r_m² / (h³/(E t b³) + h/(G t b))
+    (issue 20's estimate, bridges as fixed-guided beams, with their shear added)."""
+    if g == 0:
+        return torsion.shear_modulus(tube.E) * torsion.closed_J(tube.section) / h
+    E, G, t = tube.E, torsion.shear_modulus(tube.E), tube.wall
+    b = _bridge_width(tube, cut, g)
+    rm = (tube.od - tube.wall) / 2 if tube.section.shape == "circle" else tube.section.half_extent - t / 2
+    beam = 0.0 if b <= 0 else 2.0 * rm * rm / (h**3 / (E * t * b**3) + h / (G * t * b))
+    return G * cell_J(tube, cut, g) / h + beam
 
 
 def pattern_GJ(design, pattern: tx.Pattern) -> float:
-    """G J per unit length averaged in series over one transmission period of both tubes, N·mm²."""
+    """Equivalent G J (torque × length / twist) of both tubes' transmission, averaged in series over
+    one period (a cell of :func:`cell_torsional_stiffness` and an uncut gap), N·mm²."""
     out = 0.0
     for tube, g in ((design.outer, pattern.g_outer), (design.inner, pattern.g_inner)):
         G = torsion.shear_modulus(tube.E)
-        comp = (pattern.h / (G * cell_J(tube, pattern.cut, g))
+        comp = (1.0 / cell_torsional_stiffness(tube, pattern.cut, g, pattern.h)
                 + pattern.gap / (G * torsion.closed_J(tube.section))) / (pattern.h + pattern.gap)
         out += 1.0 / comp
     return out
