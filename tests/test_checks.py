@@ -30,7 +30,7 @@ from check_cases import TABLE1, pick, run, statuses, variant
 def test_rules_have_stable_unique_codes_and_names():
     assert len({name for name, _ in RULES.values()}) == len(RULES)
     for code, (name, rule) in RULES.items():
-        assert re.fullmatch(r"C[1-7]\d\d", code)  # 7xx: across the segments of a robot
+        assert re.fullmatch(r"C[1-8]\d\d", code)  # 7xx: across the segments of a robot; 8xx: loads
         assert re.fullmatch(r"[a-z_]+(\.[a-z_]+)*", name)
         assert rule
 

@@ -22,7 +22,7 @@ the sweep of equilibria over it that every group (and the report) reads.
 
 from __future__ import annotations
 
-from cppr_fab.checks import buckling, clearance, closure, fabrication, strain, validity
+from cppr_fab.checks import buckling, clearance, closure, fabrication, loads, strain, validity
 from cppr_fab.checks.actuation import Sweep, actuation_range, q_range_to_json, sweep
 from cppr_fab.checks.buckling import compressive_limit
 from cppr_fab.checks.clearance import free_rotation, min_gap
@@ -57,7 +57,7 @@ __all__ = [
 ]
 
 #: the rule groups in code order; each returns its own results in code order (notch order within a code)
-GROUPS = (clearance.run, buckling.run, strain.run, closure.run, validity.run, fabrication.run)
+GROUPS = (clearance.run, buckling.run, strain.run, closure.run, validity.run, fabrication.run, loads.run)
 
 
 def run_checks(resolved: Resolved, settings: CheckSettings = DEFAULT_SETTINGS,

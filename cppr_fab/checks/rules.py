@@ -86,11 +86,22 @@ RULES: dict[str, tuple[str, str]] = {
              "(warn) and ≤ ε_max (fail)"),
     "C706": ("robot.transmission_buckling", "transmission notch compression ≤ π²E·I_min/h² (fail)"),
     "C707": ("robot.transmission_stress", "transmission axial stress τ/A below the compressive limit (fail)"),
+    "C801": ("loads.strain", "each design-file load case over the actuation range: peak strain (bending in and out of "
+             "plane plus axial) ≤ ε_FS (warn) and ≤ ε_max (fail) (docs/loads.md)"),
+    "C802": ("loads.buckling", "each load case: every compressed notch below π²E·I_min/h² with the loaded forces "
+             "(fail)"),
+    "C803": ("loads.closure", "each load case: no notch opening closes (fail); warn above 90 %"),
+    "C804": ("loads.equilibrium", "each load case: the loaded solve finds a static state at every q checked (fail)"),
+    "C805": ("requirements.stiffness", "smallest principal tip stiffness at q = 0 and at the design point ≥ "
+             "requirements.min_tip_stiffness_N_mm (fail)"),
+    "C806": ("requirements.capacity", "smallest load capacity along ±x, ±y, ±z of the tip frame at q = 0 ≥ "
+             "requirements.min_capacity_N (fail)"),
 }
 
 #: codes whose ``limit`` is an upper bound of ``value`` (the rest are lower bounds, or windows: C103, C506)
 UPPER_LIMIT_CODES = frozenset({"C705", "C706", "C707", "C102", "C104", "C201", "C202", "C203", "C204", "C301", "C401", "C402", "C403",
-                               "C504", "C505", "C507", "C508", "C605", "C607", "C609", "C610"})
+                               "C504", "C505", "C507", "C508", "C605", "C607", "C609", "C610",
+                               "C801", "C802", "C803", "C804"})
 _NO_UTILISATION = frozenset({"C103", "C506"})
 
 
