@@ -64,6 +64,9 @@ def _base_for(path: str) -> tuple[dict, str]:
         return ARC, path
     if path.startswith("material"):
         return {**copy.deepcopy(TABLE1), "material": {"name": "x", "E_GPa": 67, "strain_max": 0.06}}, path
+    if path.startswith("loads"):  # an array of load-case objects
+        return {**copy.deepcopy(TABLE1), "loads": [{"name": "a", "tip_force_N": [0, 0, 0], "tip_moment_Nmm": [0, 0, 0],
+                                                   "gravity_m_s2": [0, 0, 0]}]}, path
     if path == "safety_factor":
         return {k: v for k, v in TABLE1.items() if k != "strain_design"}, path
     return TABLE1, path
