@@ -6,7 +6,10 @@ Run: ``python bench/bench_loads.py [--repeat 7]``
   ``templates/design6_square_s_shape.json`` (15 notches) at half its pull under a tip force of about
   half its strain capacity (budget 20 ms, issue 20);
 * the 6 × 6 tip compliance at that state (:func:`compliance.compliance`, budget 50 ms);
-* the same for Table I (10 notches).
+* the same for Table I (10 notches);
+* the Sec. V two-segment robot's 6 × 6 tip compliance (:func:`robot_statics.robot_compliance`,
+  budget 100 ms: the issue's two-segment budget; the robot has no loaded nonlinear solve yet);
+* ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×).
 Best and median wall-clock of ``--repeat`` runs with the process's CPU time beside them; the load
 average is printed (2 cores shared with other work make wall-clock noisy).
 """
@@ -65,6 +68,28 @@ def main(argv=None) -> int:
                   f"budget {budget * 1e3:.0f} ms ({best / budget:.2f}×)")
         best, med, cpu = _time(lambda: lc.capacity(d, ch, (1, 0, 0, 0, 0, 0)), max(1, a.repeat // 3))
         print(f"  {'capacity +x':15s} best {best * 1e3:7.1f} ms  median {med * 1e3:7.1f} ms  (no budget)")
+    from cppr_fab.app.robot_file import load_robot
+    from cppr_fab.model import robot_statics as rs
+    from cppr_fab.model.robot import resolve_robot
+
+    rr = resolve_robot(load_robot(REPO / "templates" / "sec5_two_segment_nitinol.json"))
+    best, med, cpu = _time(lambda: rs.robot_compliance(rr, 0.0, [1.0, 1.0], [0.0, 1.0]), a.repeat)
+    print(f"sec5 robot compliance 6x6   best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  cpu {cpu * 1e3:7.2f} ms  "
+          f"budget 100 ms ({best / 0.1:.2f}×)")
+    import json
+
+    from cppr_fab.app.design_file import parse_design
+    from cppr_fab.checks import run_checks
+
+    data = json.loads((REPO / "templates" / "table1_nitinol.json").read_text())
+    plain = resolve(parse_design(data))
+    data["loads"] = [{"name": "probe", "tip_force_N": [0.1, 0, 0]}, {"name": "side", "tip_force_N": [0, 0.2, 0]},
+                     {"name": "tool", "tip_force_N": [0, 0, -0.3], "payload_g": 5, "gravity_m_s2": [0, 0, -9.81]}]
+    loaded = resolve(parse_design(data))
+    t0 = _time(lambda: run_checks(plain), 3)
+    t1 = _time(lambda: run_checks(loaded), 3)
+    print(f"table1 run_checks: {t0[0] * 1e3:.0f} ms plain, {t1[0] * 1e3:.0f} ms with three load cases "
+          f"({t1[0] / t0[0]:.2f}×, target 1.5×; cpu {t0[2] * 1e3:.0f} → {t1[2] * 1e3:.0f} ms)")
     return 0
 
 

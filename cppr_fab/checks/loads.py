@@ -28,6 +28,11 @@ from cppr_fab.model import response as rsp
 from cppr_fab.model import statics as stx
 from cppr_fab.model.design import Resolved
 
+#: elements per notch in the load-case checks: the peak strain then lies within 0.16 % and the tip
+#: within 0.02 % of the deflection of the converged values (docs/loads.md, convergence table), at a
+#: third of the default's cost
+CHECK_K = 2
+
 
 def _qs(sw: Sweep) -> list[float]:
     qs = [sw.q_lo, sw.q_hi]
@@ -81,7 +86,7 @@ def run(resolved: Resolved, sw: Sweep, st: CheckSettings) -> list[Check]:
     req = d.extras.get("requirements", {})
     if not cases and not req:
         return []
-    chains = [(q, stx.chain(d, q)) for q in _qs(sw)]
+    chains = [(q, stx.chain(d, q, k=CHECK_K)) for q in _qs(sw)]
     out = [c for case in cases for c in _case_checks(d, case, chains, st)]
     if "min_tip_stiffness_N_mm" in req:
         need = float(req["min_tip_stiffness_N_mm"])
