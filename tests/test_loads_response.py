@@ -149,3 +149,62 @@ def test_equilibrium_loss_is_a_result_not_a_traceback(table1, monkeypatch):
     cap = lc.capacity(d, ch, (1, 0, 0, 0, 0, 0))
     assert cap.governing == "equilibrium"
     assert cap.fail == pytest.approx(0.37, rel=1e-5) and cap.fail <= 0.37
+
+
+# --------------------------------------------------------------------------- invariants
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as hst  # noqa: E402
+
+_T1 = None
+
+
+def _t1():
+    global _T1
+    if _T1 is None:
+        _T1 = resolve(load_design(ROOT / "templates" / "table1_nitinol.json")).design
+    return _T1
+
+
+@settings(max_examples=25, deadline=None)
+@given(q=hst.floats(-3.0, 2.9), w=hst.lists(hst.floats(-1.0, 1.0), min_size=6, max_size=6))
+def test_small_loads_follow_the_compliance(q, w):
+    """Any small tip wrench (forces ≤ 1e-4 N, moments ≤ 1e-3 N·mm) moves the tip by C·w to second
+    order: the mismatch is below 1e-3 of |C w| plus the solve's round-off (1e-12 mm)."""
+    from cppr_fab.model import compliance as cp
+
+    d = _t1()
+    ch = stx.chain(d, q)
+    w = np.array(w) * np.array([1e-4] * 3 + [1e-3] * 3)
+    r = rsp.respond(d, ch, ld.LoadCase(points=(ld.PointLoad(force=tuple(w[:3]), moment=tuple(w[3:])),)))
+    C = cp.compliance(r.unloaded, d).C
+    lin = C @ w
+    got = np.concatenate([r.deflection, r.rotation])
+    assert np.linalg.norm(got[:3] - lin[:3]) <= 1e-3 * np.linalg.norm(lin[:3]) + 1e-12
+    assert np.linalg.norm(got[3:] - lin[3:]) <= 1e-3 * np.linalg.norm(lin[3:]) + 1e-12
+
+
+@settings(max_examples=15, deadline=None)
+@given(q=hst.floats(0.0, 2.9), f=hst.floats(-0.5, 0.5), s_share=hst.floats(0.0, 1.0))
+def test_a_load_moves_with_its_point_and_the_reaction_balances_it(q, f, s_share):
+    """Equilibrium of the whole robot: the base reaction is minus the load and minus its moment about
+    the base origin at the loaded (deformed) point it acts on."""
+    d = _t1()
+    ch = stx.chain(d, q)
+    s = s_share * ch.length
+    st = stx.solve(ch, ld.LoadCase(points=(ld.PointLoad(force=(f, 0.0, 0.0), s=s),)))
+    # the loaded point's deformed position from the chain's piece starts (an independent walk along
+    # the pieces: straight pieces straight, elements circular arcs of their own turning)
+    lay = stx.layout(ch, ld.LoadCase(points=(ld.PointLoad(force=(f, 0.0, 0.0), s=s),)))
+    i, fr = int(lay.piece[0]), float(lay.frac[0])
+    x0, z0, th0 = st.points[i]
+    x1, z1, th1 = st.points[i + 1]
+    a = (th1 - th0) * fr
+    if abs(th1 - th0) < 1e-12:
+        x, z = x0 + fr * (x1 - x0), z0 + fr * (z1 - z0)
+    else:  # a circular arc through both ends: rotate the chord about the centre
+        R = np.hypot(x1 - x0, z1 - z0) / (2 * np.sin((th1 - th0) / 2))
+        cx, cz = x0 + R * np.cos(th0), z0 - R * np.sin(th0)
+        x, z = cx - R * np.cos(th0 + a), cz + R * np.sin(th0 + a)
+    assert st.reaction[0] == -f
+    assert st.reaction[4] == pytest.approx(-(z * f), rel=1e-9, abs=1e-12)
