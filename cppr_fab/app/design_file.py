@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from cppr_fab.app.json_reader import field_path as _path, plain, read_json
+from cppr_fab.app.load_cases import load_cases, load_cases_dict
 from cppr_fab.model import materials
 from cppr_fab.model.backbone import backbone_extent
 from cppr_fab.model.outline import circle_segments
@@ -338,9 +339,6 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
         extras["description"] = data["description"]
     if "desired_curve" in data:
         extras["desired_curve"] = _curve(data["desired_curve"])
-    extras.update(_load_cases(data, (mo, mi), problems))
-    if problems:
-        raise DesignError(_unique(problems))
     return Design(
         name=data["name"],
         outer=outer,
@@ -356,43 +354,8 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
         notches=notches,
         target=target,
         fillet_radius=laser["fillet_radius_mm"],
-        extras=extras,
+        extras={**extras, **load_cases(data, (mo, mi))},
     )
-
-
-def _load_cases(data: dict, materials, problems: list[Problem]) -> dict:
-    """``loads`` and ``requirements`` (docs/loads.md) as extras: load cases and the raw blocks."""
-    from cppr_fab.model import loads as ld
-
-    out: dict = {}
-    cases, names = [], set()
-    for i, spec in enumerate(data.get("loads", ())):
-        field = f"loads[{i}]"
-        if spec["name"] in names:
-            problems.append(Problem(f"{field}.name", "load case names must be unique", spec["name"]))
-        names.add(spec["name"])
-        g = spec.get("gravity_m_s2")
-        if "payload_g" in spec and g is None:
-            problems.append(Problem(f"{field}.payload_g", "a payload needs gravity_m_s2 (its weight's direction)",
-                                    spec["payload_g"]))
-            continue
-        if g is not None and any(g):
-            for m, tube in zip(materials, ("outer", "inner")):
-                if m is not None and m.density is None:
-                    problems.append(Problem(f"{field}.gravity_m_s2", f"gravity needs the {tube} tube's density: "
-                                            f"material {m.name!r} has no density_g_cm3 (> 0, g/cm³)", list(g)))
-        force = [float(v) for v in spec.get("tip_force_N", (0.0, 0.0, 0.0))]
-        if "payload_g" in spec:
-            force = [f + spec["payload_g"] * 1e-3 * gv for f, gv in zip(force, g)]  # kg × m/s² = N
-        tip = ld.PointLoad(force=tuple(force), moment=tuple(float(v) for v in spec.get("tip_moment_Nmm", (0, 0, 0))))
-        cases.append(ld.LoadCase(points=(tip,), gravity=None if g is None else tuple(float(v) for v in g),
-                                 name=spec["name"]))
-    if "loads" in data:
-        out["loads"] = tuple(cases)
-        out["loads_spec"] = [dict(spec) for spec in data["loads"]]
-    if "requirements" in data:
-        out["requirements"] = dict(data["requirements"])
-    return out
 
 
 def _window_problems(data: dict, fab: dict) -> list[Problem]:
@@ -529,11 +492,7 @@ def design_dict(design: Design) -> dict:
     act = {k: v for k, v in (("q_min", d.actuation.q_min), ("q_max", d.actuation.q_max)) if v is not None}
     if act:
         out["actuation"] = act
-    if "loads_spec" in d.extras:
-        out["loads"] = d.extras["loads_spec"]
-    if "requirements" in d.extras:
-        out["requirements"] = d.extras["requirements"]
-    return out
+    return {**out, **load_cases_dict(d)}
 
 
 def dumps(design: Design) -> str:

@@ -165,12 +165,20 @@ def layout(ch: Chain, case: ld.LoadCase) -> ld.Layout:
 # --------------------------------------------------------------------------- geometry (complex-safe)
 
 
+def _sinc(t):
+    """sin t / t, analytic (complex-step safe) and without a division for |t| < 1e-3 (series to t⁴,
+    truncation below 1e-22)."""
+    small = np.abs(t) < 1e-3
+    ts = np.where(small, 1.0, t)
+    t2 = t * t
+    return np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(ts) / ts)
+
+
 def _arc(a, l):
     """Local end displacement (u along x, w along z) of an arc of turning a and length l (eq 11):
-    u = l (1 − cos a)/a = l (a/2) sinc²(a/2π), w = l sin a / a = l sinc(a/π), exact at a = 0 and
-    complex-safe (numpy's sinc)."""
-    half = np.sinc(a / (2 * np.pi))
-    return l * (0.5 * a) * half * half, l * np.sinc(a / np.pi)
+    u = l (1 − cos a)/a = l (a/2) sinc²(a/2), w = l sin a / a = l sinc(a)."""
+    half = _sinc(0.5 * a)
+    return l * (0.5 * a) * half * half, l * _sinc(a)
 
 
 def _rsum(v, idx):
@@ -348,20 +356,24 @@ def unloaded_x(ch: Chain) -> np.ndarray:
 
 
 def _root(ch, lay, x0, tol):
+    """Solve from ``x0`` for the change y = x − x0: MINPACK's hybr bounds its first step by 100 ×
+    |D x0| (D its scaling), so from a nearly straight unloaded state (x0 ≈ 0, tiny q) it would crawl;
+    with y₀ = 0 the bound is 100 in D's units."""
     from scipy.optimize import root
 
     lay = place(ch, lay)
 
-    def fun(x):
-        return residual(ch, x[None], lay)[0]
+    def fun(y):
+        return residual(ch, (x0 + y)[None], lay)[0]
 
-    def jac(x):
-        return jacobian(lambda X: residual(ch, X, lay), x)
+    def jac(y):
+        return jacobian(lambda X: residual(ch, X, lay), x0 + y)
 
     with np.errstate(all="ignore"):
-        res = root(fun, x0, jac=jac, method="hybr", options={"xtol": 1e-14})
-        ok = bool(np.all(np.isfinite(res.x))) and float(np.max(np.abs(fun(res.x)))) <= tol
-    return res.x, ok
+        res = root(fun, np.zeros_like(x0), jac=jac, method="hybr", options={"xtol": 1e-14})
+        x = x0 + res.x
+        ok = bool(np.all(np.isfinite(x))) and float(np.max(np.abs(fun(res.x)))) <= tol
+    return x, ok
 
 
 def solve(ch: Chain, case: ld.LoadCase, tol: float = 1e-11, min_step: float = 1e-3,
