@@ -283,12 +283,11 @@ def test_out_of_plane_straight_closed_form(table1):
     L = d.outer_length
     expect = np.sum(((L - s) ** 3 - (L - s - h) ** 3) / (3 * EIp))
     C = cp.compliance(stx.solve(stx.chain(d, 0.0, k=1), ld.LoadCase()), d).C
-    # one element per notch is exact here: the element's rotation about its midpoint gives the
-    # integral of (L − s)² over the notch up to h³/12 per notch, which the closed form keeps;
-    # so compare at k = 64 where that term is below 1e-4 relative
+    # constant-curvature elements rotate about their midpoints (the midpoint rule of ∫ (L − s)² ds),
+    # which drops Σ h³/12 per notch: at k = 64 that is below 1e-4 of the integral
     C64 = cp.compliance(stx.solve(stx.chain(d, 0.0, k=64), ld.LoadCase()), d).C
     assert abs(C64[1, 1] / expect - 1) < 1e-4
-    assert C[1, 1] < expect  # the midpoint rule drops Σ h³/12 / EI': it is below the integral
+    assert C[1, 1] < C64[1, 1] < expect  # the midpoint rule errs low, less with more elements
 
 
 # --------------------------------------------------------------------------- gravity
@@ -356,3 +355,12 @@ def test_point_load_at_the_tip_equals_tip_load(table1):
     # a load at the base moves nothing
     c = stx.solve(ch, ld.LoadCase(points=(ld.PointLoad(force=(0.05, 0, 0), s=1.0),)))
     assert np.allclose(c.tip, stx.solve(ch, ld.LoadCase()).tip, rtol=0, atol=1e-12)
+
+
+def test_non_finite_loads_are_refused(table1):
+    ch = stx.chain(table1, 0.0, k=1)
+    for bad in (ld.LoadCase(points=(ld.PointLoad(force=(math.nan, 0, 0)),)),
+                ld.LoadCase(points=(ld.PointLoad(force=(0, 0, 0), moment=(0, math.inf, 0)),)),
+                ld.LoadCase(gravity=(0.0, math.nan, 0.0))):
+        with pytest.raises(ValueError, match="finite"):
+            stx.solve(ch, bad)

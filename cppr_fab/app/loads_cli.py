@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -47,9 +49,9 @@ def add_stiffness_parser(sub) -> None:
                        "rotations rad/(N·mm)), the principal translational stiffnesses (N/mm) and their "
                        "directions, and the load capacity along ±x, ±y, ±z of the tip frame (first of: strain "
                        "at ε_FS (warn) / ε_max, Euler buckling, notch closure, loss of equilibrium).")
-    s.add_argument("design", type=__import__("pathlib").Path, help="design file (one segment)")
+    s.add_argument("design", type=Path, help="design file (one segment)")
     s.add_argument("--q", default="0", help="one segment: actuation in mm (default 0)")
-    s.add_argument("--joints", type=__import__("pathlib").Path, help="robots: JOINTS.json as for simulate --joints; "
+    s.add_argument("--joints", type=Path, help="robots: JOINTS.json as for simulate --joints; "
                    "the compliance and principal stiffnesses at every joint set (no capacity)")
     s.add_argument("--gravity", metavar="GX,GY,GZ", help="gravity applied with every capacity load, m/s²")
     s.add_argument("--json", action="store_true", help="machine-readable output")
@@ -159,10 +161,13 @@ def _chain(design, q, k, ka):
 
 
 def _bad(message: str) -> int:
-    import sys
-
     print(f"cppr-fab: {message}", file=sys.stderr)
     return EXIT_BAD_INPUT
+
+
+def _fail_check(message: str) -> int:
+    print(f"cppr-fab: FAIL {message}", file=sys.stderr)
+    return EXIT_CHECK_FAILED
 
 
 # --------------------------------------------------------------------------- simulate under load
@@ -209,8 +214,6 @@ def simulate(args, design) -> int:
     else:
         _print_simulate(rows)
     if failed:
-        import sys
-
         for f in failed:
             print(f"cppr-fab: FAIL {f}", file=sys.stderr)
         return EXIT_CHECK_FAILED
@@ -319,8 +322,7 @@ def stiffness(args, design) -> int:
     try:
         st = stx.solve(ch, base)
     except stx.EquilibriumLost:
-        print("cppr-fab: FAIL no static equilibrium under gravity alone", file=__import__("sys").stderr)
-        return EXIT_CHECK_FAILED
+        return _fail_check("no static equilibrium under gravity alone")
     K = cp.compliance(st, design, base)
     th = st.tip[2]
     axes = {"x": np.array([np.cos(th), 0.0, -np.sin(th)]), "y": np.array([0.0, 1.0, 0.0]),

@@ -65,8 +65,9 @@ def planar(state: stx.Loaded, case: ld.LoadCase = ld.LoadCase()) -> np.ndarray:
     return Tx @ dX + Tw
 
 
-def _element_frames(state: stx.Loaded):
-    """Element midpoints r (E, 3) and local axes e_x, t (E, 3) in the base frame, at ``state``."""
+def element_frames(state: stx.Loaded):
+    """Element midpoints r (E, 3), local x axes e_x and tangents t (E, 3) in the base frame at a
+    planar ``state``, and the piece-start headings."""
     ch = state.chain
     lay = ld.Layout(piece=ch.elem, frac=np.full(ch.E, 0.5), s=ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem],
                     F=np.zeros((ch.E, 3)), M=np.zeros((ch.E, 3)))
@@ -82,7 +83,7 @@ def out_of_plane(state: stx.Loaded, design) -> np.ndarray:
     """6 × 6 out-of-plane part (virtual work, module docstring): only its (y, θx, θz) block is non-zero."""
     ch = state.chain
     p = ch.pairs
-    r, ex, t, _ = _element_frames(state)
+    r, ex, t, _ = element_frames(state)
     tip = np.array([state.tip[0], 0.0, state.tip[1]])
     EIx = torsion.out_of_plane_EI(design)[ch.notch]
     GJ = torsion.pair_GJ(design)[ch.notch]

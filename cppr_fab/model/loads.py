@@ -14,7 +14,6 @@ beyond the outer tube's base (inside the actuator) carries no gravity load on th
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,51 +43,6 @@ class LoadCase:
     def is_zero(self) -> bool:
         g0 = self.gravity is None or not any(self.gravity)
         return g0 and all(not any(p.force) and not any(p.moment) for p in self.points)
-
-    def scaled(self, factor: float) -> "LoadCase":
-        """Every force, moment and the gravity multiplied by ``factor`` (load continuation)."""
-        f = float(factor)
-        pts = tuple(PointLoad(force=tuple(f * v for v in p.force), moment=tuple(f * v for v in p.moment), s=p.s)
-                    for p in self.points)
-        g = None if self.gravity is None else tuple(f * v for v in self.gravity)
-        return LoadCase(points=pts, gravity=g, name=self.name)
-
-
-def _vector(value, n: int, what: str) -> tuple[float, ...]:
-    """``value`` as n finite floats; ValueError naming ``what`` otherwise."""
-    try:
-        seq = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: expected {n} numbers, got {value!r}") from None
-    if len(seq) != n:
-        raise ValueError(f"{what}: expected {n} numbers, got {len(seq)}")
-    if not all(math.isfinite(v) for v in seq):
-        raise ValueError(f"{what}: expected finite numbers, got {value!r}")
-    return tuple(seq)
-
-
-def point_load(force, moment=(0.0, 0.0, 0.0), s: float | None = None, length: float | None = None,
-               what: str = "load") -> PointLoad:
-    """A validated :class:`PointLoad`. ``length`` (mm) bounds ``s`` to [0, length] when given."""
-    f = _vector(force, 3, f"{what} force (N)")
-    m = _vector(moment, 3, f"{what} moment (N·mm)")
-    if s is not None:
-        try:
-            s = float(s)
-        except (TypeError, ValueError):
-            raise ValueError(f"{what} arc length: expected a number in mm, got {s!r}") from None
-        hi = math.inf if length is None else length
-        if not (math.isfinite(s) and 0.0 <= s <= hi):
-            raise ValueError(f"{what} arc length s = {s!r} mm is outside the robot: 0 ≤ s ≤ {hi:.6g} mm")
-    return PointLoad(force=f, moment=m, s=s)
-
-
-def gravity_vector(g, what: str = "gravity") -> tuple[float, float, float]:
-    """A validated gravity vector (m/s²); |g| ≤ 1000 m/s² (100 g) is the documented bound."""
-    v = _vector(g, 3, f"{what} (m/s²)")
-    if math.hypot(*v) > 1000.0:
-        raise ValueError(f"{what}: |g| = {math.hypot(*v):.6g} m/s² is beyond the bound 1000 m/s²")
-    return v
 
 
 # --------------------------------------------------------------------------- layout on the segment

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cppr_fab.model import compliance as cp
 from cppr_fab.model import loads as ld
 from cppr_fab.model import statics as stx
 from cppr_fab.model import torsion
@@ -41,24 +42,13 @@ class Response:
     reaction: np.ndarray
 
 
-def _frames(ch: stx.Chain, st: stx.Loaded):
-    """Element midpoints r (E, 3), local x axes and tangents (E, 3) of a planar state."""
-    pts = ld.Layout(piece=ch.elem, frac=np.full(ch.E, 0.5), s=ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem],
-                    F=np.zeros((ch.E, 3)), M=np.zeros((ch.E, 3)))
-    g = stx.geometry(ch, st.kappa_o[None], np.array([st.tau - ch.tau0]), stx.place(ch, pts))
-    th = g.thp[0]
-    zero = np.zeros(ch.E)
-    r = np.stack([g.xp[0], zero, g.zp[0]], axis=-1)
-    return r, np.stack([np.cos(th), zero, -np.sin(th)], axis=-1), np.stack([np.sin(th), zero, np.cos(th)], axis=-1)
-
-
 def respond(design, ch: stx.Chain, case: ld.LoadCase, start: stx.Loaded | None = None) -> Response:
     """Solve ``case`` on chain ``ch`` of ``design`` (module docstring; ``start`` as in
     :func:`statics.solve`). Raises :class:`statics.EquilibriumLost` or ValueError as :func:`statics.solve`."""
     st = stx.solve(ch, case, start=start)
     un = stx.solve(ch, ld.LoadCase())
     lay = stx.layout(ch, case)
-    r, ex, t = _frames(ch, st)
+    r, ex, t, _ = cp.element_frames(st)
     s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
     P = lay.s.size
     pts = stx.geometry(ch, st.kappa_o[None], np.array([st.tau - ch.tau0]), stx.place(ch, lay))

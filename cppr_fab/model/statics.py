@@ -154,6 +154,8 @@ def layout(ch: Chain, case: ld.LoadCase) -> ld.Layout:
         F += list(Fg)
         M += [(0.0, 0.0, 0.0)] * sg.size
     s = np.array(s, float).reshape(-1)
+    if not (np.all(np.isfinite(np.array(F, float))) and np.all(np.isfinite(np.array(M, float)))):
+        raise ValueError("loads must be finite (forces in N, moments in N·mm, gravity in m/s²)")
     order = np.argsort(s, kind="stable")
     s = s[order]
     F = np.array(F, float).reshape(-1, 3)[order]
