@@ -106,3 +106,14 @@ def test_loads_on_a_robot_are_refused(capsys, tmp_path):
     j.write_text(json.dumps([{"z0_mm": 0, "segments": [{"q_mm": 0, "theta_deg": 0}, {"q_mm": 0, "theta_deg": 0}]}]))
     assert main(["simulate", robot, "--joints", str(j), "--load", "tip:0.1,0,0"]) == 2
     assert "--load" in capsys.readouterr().err
+
+
+def test_stiffness_help_and_no_numpy_at_start_up():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "cppr_fab", "stiffness", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "usage: cppr-fab stiffness" in r.stdout
+    code = "import sys, cppr_fab.app.cli; print('numpy' in sys.modules)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.stdout.strip() == "False"

@@ -1,6 +1,7 @@
 """``simulate --load/--gravity`` and ``stiffness``: the segment under load on the command line.
 
-Bounds of every option (docs/loads.md): forces |F_i| ≤ 1e4 N, moments |M_i| ≤ 1e6 N·mm, arc length
+Only the standard library at import (cli.py's rule: ``--help`` stays instant). Bounds of every
+option (docs/loads.md): forces |F_i| ≤ 1e4 N, moments |M_i| ≤ 1e6 N·mm, arc length
 0 ≤ s ≤ S (the outer tube's length, from the robot base), gravity |g| ≤ 1000 m/s², elements per notch
 1 … 64, actuator stiffness 1e-6 … 1e12 N/mm. Bad input exits 2 naming the option and the range, and
 nothing is written (these commands write no files). Positions are in the robot's base frame:
@@ -13,8 +14,6 @@ import json
 import math
 import sys
 from pathlib import Path
-
-import numpy as np
 
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK
 
@@ -221,6 +220,8 @@ def simulate(args, design) -> int:
 
 
 def _row(q, r, ratio, design) -> dict:
+    import numpy as np
+
     return {"q_mm": q, "equilibrium": True, "tip_mm": r.tip.tolist(), "tip_direction": r.direction.tolist(),
             "deflection_mm": r.deflection.tolist(), "deflection_norm_mm": float(np.linalg.norm(r.deflection)),
             "tip_rotation_rad": r.rotation.tolist(), "tau_N": r.tau, "tau_unloaded_N": r.unloaded.tau,
@@ -275,6 +276,8 @@ def robot_stiffness(args, robot) -> int:
             raise BadOption("--gravity/--actuator-stiffness: not modelled for robots (--joints) yet")
     except BadOption as e:
         return _bad(str(e))
+    import numpy as np
+
     rr = resolve_robot(robot)
     z0, q, th = parse_joints(read_json(args.joints), rr.m)
     results = []
@@ -323,6 +326,8 @@ def stiffness(args, design) -> int:
         st = stx.solve(ch, base)
     except stx.EquilibriumLost:
         return _fail_check("no static equilibrium under gravity alone")
+    import numpy as np
+
     K = cp.compliance(st, design, base)
     th = st.tip[2]
     axes = {"x": np.array([np.cos(th), 0.0, -np.sin(th)]), "y": np.array([0.0, 1.0, 0.0]),
