@@ -50,6 +50,7 @@ def test_load_past_the_capacity_is_exit_1(capsys):
     (["--gravity", "0,0,1e4"], "1000"),
     (["--load", "tip:1,0,0", "--elements", "0"], "1-64"),
     (["--load", "tip:1,0,0", "--actuator-stiffness", "-3"], "--actuator-stiffness"),
+    (["--load", "tip:1,0,0", "--shape"], "--shape"),
 ])
 def test_bad_load_options_exit_2_naming_the_option(capsys, tmp_path, monkeypatch, argv, words):
     before = set(tmp_path.iterdir())
@@ -57,7 +58,7 @@ def test_bad_load_options_exit_2_naming_the_option(capsys, tmp_path, monkeypatch
     assert main(["simulate", T1, "--q", "1"] + argv) == 2
     err = capsys.readouterr().err
     assert words in err
-    assert ("--load" in err) or ("--gravity" in err) or ("--elements" in err) or ("--actuator" in err)
+    assert any(o in err for o in ("--load", "--gravity", "--elements", "--actuator", "--shape"))
     assert set(tmp_path.iterdir()) == before  # nothing written
 
 

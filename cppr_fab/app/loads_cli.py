@@ -180,6 +180,8 @@ def simulate(args, design) -> int:
     from cppr_fab.model import statics as stx
 
     try:
+        if getattr(args, "shape", False):
+            raise BadOption("--shape: the tracking points are not given under load yet (drop --shape or --load)")
         qs, k, ka, g = _setup(args, design)
         S = design.outer_length
         points = tuple(parse_load(s, S) for s in (args.load or ()))
