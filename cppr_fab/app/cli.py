@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from cppr_fab import __version__
+from cppr_fab.app import loads_cli
 from cppr_fab.app.cli_common import Progress as _Progress
 from cppr_fab.app.cli_common import fail as _fail
 from cppr_fab.app.cli_common import load as _load
@@ -71,6 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
+    loads_cli.add_load_options(s)
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
                        description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], the "
@@ -97,6 +99,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--problems", action="store_true", help="print only the warnings and failures (and the summary)")
     add_fea_parser(sub)
+    loads_cli.add_stiffness_parser(sub)
     return ap
 
 
@@ -105,7 +108,7 @@ def _fix_negative_q(argv: list[str]) -> list[str]:
     as an option)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] in ("--q", "--tip", "--direction") and i + 1 < len(argv):
+        if argv[i] in ("--q", "--tip", "--direction", "--gravity") and i + 1 < len(argv):
             out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
         else:
@@ -175,6 +178,13 @@ def _design_robot(args, robot) -> int:
 
 
 def cmd_simulate(args) -> int:
+    if args.load or args.gravity is not None:
+        if args.joints is not None:
+            return _fail("--load/--gravity: loads on a multi-segment robot (--joints) are not modelled yet; "
+                         "give one segment with --q")
+        from cppr_fab.model.design import resolve
+
+        return loads_cli.simulate(args, resolve(_load(args.design)).design)
     if args.joints is not None:
         return _simulate_joints(args)
     import numpy as np
@@ -379,7 +389,7 @@ def cmd_compare(args) -> int:
 
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
-            "ik": cmd_ik, "compare": cmd_compare}
+            "ik": cmd_ik, "compare": cmd_compare, "stiffness": lambda a: loads_cli.stiffness_command(a, _load_robot)}
 
 
 @contextlib.contextmanager

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from cppr_fab.app.json_reader import field_path as _path, plain, read_json
+from cppr_fab.app.load_cases import load_cases, load_cases_dict
 from cppr_fab.model import materials
 from cppr_fab.model.backbone import backbone_extent
 from cppr_fab.model.outline import circle_segments
@@ -353,7 +354,7 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
         notches=notches,
         target=target,
         fillet_radius=laser["fillet_radius_mm"],
-        extras=extras,
+        extras={**extras, **load_cases(data, (mo, mi))},
     )
 
 
@@ -491,7 +492,7 @@ def design_dict(design: Design) -> dict:
     act = {k: v for k, v in (("q_min", d.actuation.q_min), ("q_max", d.actuation.q_max)) if v is not None}
     if act:
         out["actuation"] = act
-    return out
+    return {**out, **load_cases_dict(d)}
 
 
 def dumps(design: Design) -> str:
