@@ -137,7 +137,7 @@ def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list:
     return out
 
 
-def _cyl(radius: float, u_origin: float = 0.0):
+def _cyl(radius: float, u_origin: float):
     from OCP.Geom import Geom_CylindricalSurface
     from OCP.gp import gp_Ax3, gp_Dir, gp_Pnt
 
@@ -145,41 +145,64 @@ def _cyl(radius: float, u_origin: float = 0.0):
     return Geom_CylindricalSurface(ax, radius)
 
 
-def _outline_edges(surf, u0: float, u1: float, v0: float, v1: float, r: float, ru: float) -> list:
-    """A laser cut's outline on the cylinder ``surf`` as 8 edges with their curves on it, counter-
-    clockwise in its (angle u, z) parameters: [u0, u1] × [v0, v1] with corners rounded by the
-    ellipse of semi-axes ru (angle) and r (z) — a circle of radius r on the unwrapped surface.
-    Zero-length edges (no fillet, or a fillet of half a side) are None."""
+def _outline_edges(surf, u_origin: float, u0: float, u1: float, v0: float, v1: float, r: float, ru: float) -> list:
+    """A laser cut's outline on the cylinder ``surf`` (radius R, its parametric origin turned to the
+    world angle ``u_origin``) as 8 edges, counter-clockwise in (world angle u, z): [u0, u1] ×
+    [v0, v1] with corners rounded by the ellipse of semi-axes ru (angle) and r (z) — a circle of
+    radius r on the unwrapped surface. The straight edges are exact circles (z = const) and lines
+    (u = const), each with its curve on ``surf``; a fillet is the curve on ``surf`` of that ellipse
+    with a B-spline 3D curve. Zero-length edges (no fillet, or a fillet of half a side) are None.
+    u0, u1 must lie in (u_origin, u_origin + 2π)."""
+    from OCP.BRep import BRep_Builder
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge
     from OCP.BRepLib import BRepLib
+    from OCP.Geom import Geom_Circle, Geom_Line
     from OCP.Geom2d import Geom2d_Ellipse, Geom2d_Line, Geom2d_TrimmedCurve
-    from OCP.gp import gp_Ax22d, gp_Dir2d, gp_Elips2d, gp_Pnt2d
+    from OCP.gp import gp_Ax2, gp_Ax22d, gp_Dir, gp_Dir2d, gp_Elips2d, gp_Pnt, gp_Pnt2d
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS
 
-    def on_surface(curve, a, b):
-        edge = BRepBuilderAPI_MakeEdge(curve, surf, a, b).Edge()
-        BRepLib.BuildCurves3d_s(edge, _CURVE_TOL)
-        return edge
+    R = surf.Radius()
+    builder = BRep_Builder()
 
-    def seg(p, q):
-        length = math.hypot(q[0] - p[0], q[1] - p[1])
-        if length <= 1e-12:
+    def with_pcurve(curve3d, t0, t1, pcurve, reverse):
+        edge = BRepBuilderAPI_MakeEdge(curve3d, t0, t1).Edge()
+        builder.UpdateEdge(edge, pcurve, surf, TopLoc_Location(), _TOL)
+        return TopoDS.Edge(edge.Reversed()) if reverse else edge
+
+    def arc(v, ua, ub):  # the circle z = v from angle ua to ub, its parameter the angle from u_origin
+        if abs(ub - ua) <= 1e-12:
             return None
-        return on_surface(Geom2d_Line(gp_Pnt2d(*p), gp_Dir2d(q[0] - p[0], q[1] - p[1])), 0.0, length)
+        x = gp_Dir(math.cos(u_origin), math.sin(u_origin), 0)
+        circle = Geom_Circle(gp_Ax2(gp_Pnt(0, 0, v), gp_Dir(0, 0, 1), x), R)
+        pc = Geom2d_Line(gp_Pnt2d(0.0, v), gp_Dir2d(1, 0))
+        ta, tb = ua - u_origin, ub - u_origin
+        return with_pcurve(circle, min(ta, tb), max(ta, tb), pc, ta > tb)
+
+    def line(u, va, vb):  # the line at angle u from z = va to vb; parameter = z
+        if abs(vb - va) <= 1e-12:
+            return None
+        ln = Geom_Line(gp_Pnt(R * math.cos(u), R * math.sin(u), 0.0), gp_Dir(0, 0, 1))
+        pc = Geom2d_Line(gp_Pnt2d(u - u_origin, 0.0), gp_Dir2d(0, 1))
+        return with_pcurve(ln, min(va, vb), max(va, vb), pc, va > vb)
 
     def corner(cu, cv, t0):
         if r <= 0:
             return None
+        cu -= u_origin
         if ru >= r:  # gp_Elips2d wants the major axis first
             el, off = gp_Elips2d(gp_Ax22d(gp_Pnt2d(cu, cv), gp_Dir2d(1, 0), gp_Dir2d(0, 1)), ru, r), 0.0
         else:
             el, off = gp_Elips2d(gp_Ax22d(gp_Pnt2d(cu, cv), gp_Dir2d(0, 1), gp_Dir2d(-1, 0)), r, ru), -math.pi / 2
         a = t0 + off
-        return on_surface(Geom2d_TrimmedCurve(Geom2d_Ellipse(el), a, a + math.pi / 2), a, a + math.pi / 2)
+        edge = BRepBuilderAPI_MakeEdge(Geom2d_TrimmedCurve(Geom2d_Ellipse(el), a, a + math.pi / 2), surf,
+                                       a, a + math.pi / 2).Edge()
+        BRepLib.BuildCurves3d_s(edge, _CURVE_TOL)
+        return edge
 
-    return [seg((u0 + ru, v0), (u1 - ru, v0)), corner(u1 - ru, v0 + r, -math.pi / 2),
-            seg((u1, v0 + r), (u1, v1 - r)), corner(u1 - ru, v1 - r, 0.0),
-            seg((u1 - ru, v1), (u0 + ru, v1)), corner(u0 + ru, v1 - r, math.pi / 2),
-            seg((u0, v1 - r), (u0, v0 + r)), corner(u0 + ru, v0 + r, math.pi)]
+    return [arc(v0, u0 + ru, u1 - ru), corner(u1 - ru, v0 + r, -math.pi / 2), line(u1, v0 + r, v1 - r),
+            corner(u1 - ru, v1 - r, 0.0), arc(v1, u1 - ru, u0 + ru), corner(u0 + ru, v1 - r, math.pi / 2),
+            line(u0, v1 - r, v0 + r), corner(u0 + ru, v0 + r, math.pi)]
 
 
 def _wall(a, b, fillet: bool):
@@ -252,21 +275,23 @@ def _laser_tube(design: Design, which: str):
     sew = BRepBuilderAPI_Sewing(_TOL * 100)
     for band, za, zb in zip(groups, edges_z, edges_z[1:]):
         u_seam = _free_angle([(c[0], c[1]) for c in band], seam)
+        outlines = {}
         for radius in (ro, ri):
             surf = _cyl(radius, u_seam)
             face = BRepBuilderAPI_MakeFace(surf, 0.0, 2 * math.pi, za, zb, _TOL)
+            outlines[radius] = []
             for u0, u1, v0, v1, r, ru in band:
-                # the cut's angles measured from this band's seam, inside (0, 2π)
-                d = (u0 - u_seam) % (2 * math.pi) - u0
+                d = (u0 - u_seam) % (2 * math.pi) + u_seam - u0  # the cut's angles inside this band's (seam, seam + 2π)
+                edges = _outline_edges(surf, u_seam, u0 + d, u1 + d, v0, v1, r, ru)
+                outlines[radius].append(edges)
                 wire = BRepBuilderAPI_MakeWire()
-                for e in _outline_edges(surf, u0 + d, u1 + d, v0, v1, r, ru):
+                for e in edges:
                     if e is not None:
                         wire.Add(e)
                 face.Add(TopoDS.Wire(wire.Wire().Reversed()))
             sew.Add(face.Face())
-        for u0, u1, v0, v1, r, ru in band:
-            outer = _outline_edges(_cyl(ro), u0, u1, v0, v1, r, ru)
-            inner = _outline_edges(_cyl(ri), u0, u1, v0, v1, r, ru)
+        # each cut's walls share the holes' own edges: the sewing has only the bands and ends to join
+        for outer, inner in zip(outlines[ro], outlines[ri]):
             for k, (a, b) in enumerate(zip(outer, inner)):
                 if a is not None:
                     sew.Add(_wall(a, b, fillet=bool(k % 2)))
