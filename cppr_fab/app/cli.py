@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from cppr_fab import __version__
+from cppr_fab.app.calibrate_cli import add_calibrate_parser, cmd_calibrate
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
 from cppr_fab.app.exits import snapshot as _snapshot
@@ -77,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
+    s.add_argument("--direction", choices=("out", "back"), default="out", help="with a calibration block's friction: "
+                   "moving outward (|q| growing, Pass 1, default) or coming back (Pass 2)")
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
                        description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], the "
@@ -103,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--problems", action="store_true", help="print only the warnings and failures (and the summary)")
     add_fea_parser(sub)
+    add_calibrate_parser(sub)
     return ap
 
 
@@ -211,7 +215,7 @@ def cmd_simulate(args) -> int:
         return _simulate_joints(args)
     import numpy as np
 
-    from cppr_fab.model import mechanics as mech
+    from cppr_fab.model import as_built, mechanics as mech
     from cppr_fab.model.design import resolve
 
     try:
@@ -226,9 +230,9 @@ def cmd_simulate(args) -> int:
                      f"(the bound of actuation.q_min/q_max), got {args.q!r}")
     resolved = resolve(_load(args.design))
     d = resolved.design
-    p = mech.notch_pairs(d)
+    p, solve = as_built.model(d, args.direction)  # the design's calibration block, if any
     try:
-        state = mech.solve_q(p, np.array(qs))
+        state = solve(np.array(qs))
     except ValueError as e:
         return _fail(f"--q: {e}")
     from cppr_fab.checks.at_actuations import flags, judge_actuations, notes
@@ -244,7 +248,7 @@ def cmd_simulate(args) -> int:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
         from cppr_fab.model.tracking import tracking_points
 
-        tr = tracking_points(d, qs)
+        tr = tracking_points(d, qs, args.direction)
         if not args.json:
             sys.stdout.write(tracking_csv(tr))
             return EXIT_OK
@@ -417,7 +421,7 @@ def cmd_compare(args) -> int:
 
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
-            "ik": cmd_ik, "compare": cmd_compare}
+            "ik": cmd_ik, "compare": cmd_compare, "calibrate": cmd_calibrate}
 
 
 @contextlib.contextmanager

@@ -333,7 +333,8 @@ def _physics(data: dict, problems: list[Problem]) -> Design:
     extras = {"clearance_mm": clearance,
               # which size settings the file gave: the others are defaults, fitted to the rigid parts later
               "given": {"ridges": tuple(sorted(data.get("ridges", {}))),
-                        "laser": tuple(sorted(fab.get("laser", {})))}}
+                        "laser": tuple(sorted(fab.get("laser", {})))},
+              **({"calibration": dict(data["calibration"])} if "calibration" in data else {})}  # model/as_built.py
     if "description" in data:
         extras["description"] = data["description"]
     if "desired_curve" in data:
@@ -491,6 +492,7 @@ def design_dict(design: Design) -> dict:
     act = {k: v for k, v in (("q_min", d.actuation.q_min), ("q_max", d.actuation.q_max)) if v is not None}
     if act:
         out["actuation"] = act
+    out.update({"calibration": dict(d.extras["calibration"])} if "calibration" in d.extras else {})
     return out
 
 

@@ -52,7 +52,7 @@ from cppr_fab.model.sections import cut_limits, notch_section
 from cppr_fab.model.values import Design
 
 __all__ = ["AsBuilt", "FIELDS", "OUT", "BACK", "pairs", "solve", "tracking", "limits", "radial_clearance",
-           "from_block", "to_block"]
+           "from_block", "to_block", "check", "terms"]
 
 OUT, BACK = +1, -1  # direction of travel: |q| growing (Pass 1), |q| shrinking (Pass 2)
 
@@ -247,3 +247,28 @@ def tracking(design: Design, q, ab: AsBuilt = AsBuilt(), direction=OUT, base: me
         if not np.all(np.isfinite(a)):
             raise ValueError(f"tracking: non-finite {name} at q = {q.tolist()}")
     return Tracking(q=q, x=sh.x, z=sh.z, angle=sh.theta, length=robot_length(design))
+
+
+def terms(design: Design) -> AsBuilt:
+    """The AsBuilt terms of a design's ``calibration`` block, each checked against :func:`limits`
+    (DesignError naming ``calibration.<key>`` and the allowed range otherwise)."""
+    from cppr_fab.model.errors import DesignError, Problem
+
+    if not design.extras.get("calibration"):
+        return AsBuilt()
+    t = from_block(design.extras.get("calibration"))
+    key = {f: k for k, f, _ in FIELDS}
+    bad = check(design, t)
+    if bad:
+        raise DesignError([Problem(f"calibration.{key[f]}", f"must be within [{lo:.6g}, {hi:.6g}] for this design "
+                                   "(docs/as-built.md)", v) for f, v, (lo, hi) in bad])
+    return t
+
+
+def model(design: Design, direction="out"):
+    """(pairs, solve) of a design as its ``calibration`` block builds it: ``solve(q)`` is the state at
+    q (mm, (m,)) moving ``direction`` ("out" / "back" or OUT / BACK); without a block, the paper's model."""
+    t = terms(design)
+    s = {"out": OUT, "back": BACK}.get(direction, direction)
+    p = pairs(design, t)
+    return p, lambda q: solve(p, q, t, s)

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cppr_fab.model import as_built
 from cppr_fab.model import mechanics as mech
 from cppr_fab.model.backbone import backbone_extent, backbone_source, deepest_cut, min_backbone
 from cppr_fab.model.errors import InfeasibleDesign, Problem
@@ -353,7 +354,9 @@ def resolve(design: Design) -> Resolved:
     """
     if design.notches is None:
         r = design_from_target(design)
+        as_built.terms(r.design)  # a calibration block's bounds depend on the notch table
         return dataclasses.replace(r, design=fit_default_sizes(r.design))
+    as_built.terms(design)
     design = fit_default_sizes(design)
     p = mech.notch_pairs(design)
     tau = mech.tension_at_strain(p, design.strain_design, +1)

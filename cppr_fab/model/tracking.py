@@ -56,14 +56,17 @@ def robot_length(design: Design) -> float:
     return design.notches.segment_length() + design.tip_length
 
 
-def tracking_points(design: Design, q) -> Tracking:
-    """Notch-base and tip positions and headings at each actuation q (mm), eq 13.
+def tracking_points(design: Design, q, direction="out") -> Tracking:
+    """Notch-base and tip positions and headings at each actuation q (mm), eq 13, of the robot its
+    ``calibration`` block describes (:func:`cppr_fab.model.as_built.model`; moving ``direction``).
 
     Raises ValueError (from :func:`mechanics.solve_q`) for a q beyond the push or pull limit.
     """
+    from cppr_fab.model import as_built
+
     q = np.atleast_1d(np.asarray(q, dtype=np.float64))
-    p = mech.notch_pairs(design)
-    sh = mech.shape(p, mech.solve_q(p, q), design.tip_length)
+    p, solve = as_built.model(design, direction)
+    sh = mech.shape(p, solve(q), design.tip_length)
     for name, a in (("x", sh.x), ("z", sh.z), ("angle", sh.theta)):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"tracking: non-finite {name} at q = {q.tolist()}")

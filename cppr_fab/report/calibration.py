@@ -1,0 +1,55 @@
+"""The figure of ``cppr-fab calibrate``: measured notch bases against the model before and after
+the calibration, as PNG bytes.
+
+Two panels in the planar model frame (x horizontal, z up, mm), the model before (the design file's
+model) and after (the fitted terms): per configuration the model's notch bases and tip joined by a
+line (solid: moving outward, Pass 1; dashed: coming back, Pass 2) and the measured notch bases
+(crosses) in the same colour (by q). Deterministic like the report figures
+(:mod:`cppr_fab.report.figures`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cppr_fab.report import figures as plots
+
+__all__ = ["figure_calibration"]
+
+SIZE = (12.0, 6.5)  # inches, at plots.DPI
+
+
+def figure_calibration(name: str, q, direction, measured, before, after, rms_before, rms_after) -> bytes:
+    """PNG of the two panels.
+
+    q, direction (m,): mm and ±1; measured (m, n, 2) notch bases, mm; before, after (m, n + 1, 2)
+    modelled notch bases and tip, mm; rms_before, rms_after (m,) the paper's RMS shape error as a
+    share of L.
+    """
+    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    q = np.asarray(q, float)
+    order = np.argsort(np.unique(q, return_inverse=True)[1], kind="stable")
+    levels = np.unique(q)
+    cols = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.9, max(len(levels), 1)))
+    with matplotlib.rc_context(plots._RC):
+        fig = Figure(figsize=SIZE, dpi=plots.DPI)
+        FigureCanvasAgg(fig)
+        for panel, (title, model, rms) in enumerate((("before: the design file's model", before, rms_before),
+                                                     ("after: calibrated", after, rms_after))):
+            ax = fig.add_subplot(1, 2, panel + 1)
+            for k in order:
+                c = cols[int(np.searchsorted(levels, q[k]))]
+                style = "-" if direction[k] > 0 else "--"
+                ax.plot(model[k, :, 0], model[k, :, 1], style, color=c, lw=1.0, marker="o", ms=2.5, mfc="none")
+                ax.plot(measured[k, :, 0], measured[k, :, 1], "x", ms=4, color=c)
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel("x (mm)")
+            ax.set_ylabel("z (mm)")
+            ax.set_title(f"{title}\nmean RMS shape error {100 * float(np.mean(rms)):.3g} % of L "
+                         f"(max {100 * float(np.max(rms)):.3g} %)", fontsize=9)
+        fig.suptitle(f"{name}: measured notch bases (crosses) against the model (solid: outward, Pass 1; "
+                     "dashed: back, Pass 2; colour: q)", fontsize=9)
+        return plots._png(fig)
