@@ -490,8 +490,7 @@ def design_dict(design: Design) -> dict:
     out["ridges"] = {"enabled": r.enabled, "width": r.width, "height": r.height, "length": r.length}
     out["resolution"] = {"chord_mm": d.chord_mm}
     act = {k: v for k, v in (("q_min", d.actuation.q_min), ("q_max", d.actuation.q_max)) if v is not None}
-    if act:
-        out["actuation"] = act
+    out.update({"actuation": act} if act else {})
     out.update({"calibration": dict(d.extras["calibration"])} if "calibration" in d.extras else {})
     return out
 
