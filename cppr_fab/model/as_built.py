@@ -189,13 +189,14 @@ def _state(p: mech.NotchPairs, tau1: np.ndarray, ko: np.ndarray) -> mech.State:
                       l=p.h / (1.0 - p.gamma_o * k))
 
 
-def solve(p: mech.NotchPairs, q, ab: AsBuilt = AsBuilt(), direction=OUT) -> mech.State:
+def solve(p: mech.NotchPairs, q, ab: AsBuilt = AsBuilt(), direction=OUT, tau0=None) -> mech.State:
     """The equilibrium at each q (mm, (m,)) moving in ``direction`` (OUT/BACK, scalar or (m,)).
 
     ``p`` are the as-built pairs (:func:`pairs`). Without friction and release this is
     :func:`mechanics.solve_q` itself; otherwise a 1-D root find on the actuator tension τ_1 (N),
-    bracketed from the frictionless root. ``State.tau`` is τ_1. Raises ValueError for q the model
-    cannot reach.
+    bracketed from the frictionless root. ``State.tau`` is τ_1. ``tau0`` (m,): Newton's start instead
+    of the frictionless root (a nearby solution, e.g. the last one of a fit). Raises ValueError for q
+    the model cannot reach.
     """
     q = np.atleast_1d(np.asarray(q, float))
     if not ab.sequential:
@@ -215,7 +216,10 @@ def solve(p: mech.NotchPairs, q, ab: AsBuilt = AsBuilt(), direction=OUT) -> mech
     live = q != 0
     if live.any():
         ql, ml = q[live], mu_s[live]
-        t = mech.solve_q(p, ql).tau if p.n > 1 else ql / np.sum(w)  # Newton from the frictionless root
+        if tau0 is not None and np.all(np.sign(tau0[live]) == np.sign(ql)):
+            t = np.array(tau0[live], float)
+        else:
+            t = mech.solve_q(p, ql).tau if p.n > 1 else ql / np.sum(w)  # Newton from the frictionless root
         tol = 1e-12 * np.maximum(np.abs(ql), 1e-3)
         for _ in range(40):
             ko, dko = _kappa_sequential(cols, t, ml, ab.first_notch_release)

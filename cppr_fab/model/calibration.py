@@ -78,11 +78,19 @@ class Fit:
     message: str
 
 
-def model_bases(design: Design, terms: ab.AsBuilt, q, direction, base: mech.NotchPairs | None = None) -> np.ndarray:
-    """Modelled notch-base positions (m, n, 2), mm, of the robot as built at each (q, direction)."""
-    tr = ab.tracking(design, q, terms, direction, base)
-    n = tr.n
-    return np.stack([tr.x[:, :n], tr.z[:, :n]], axis=-1)
+def model_bases(design: Design, terms: ab.AsBuilt, q, direction, base: mech.NotchPairs | None = None,
+                warm: dict | None = None) -> np.ndarray:
+    """Modelled notch-base positions (m, n, 2), mm, of the robot as built at each (q, direction).
+
+    ``warm``: a dict kept across calls; each solve starts from the tensions of the last (a fit
+    moves the terms by little, so Newton then needs a step or two).
+    """
+    p = ab.pairs(design, terms, base)
+    st = ab.solve(p, q, terms, direction, None if warm is None else warm.get("tau"))
+    if warm is not None:
+        warm["tau"] = st.tau
+    sh = mech.shape(p, st, design.tip_length)
+    return np.stack([sh.x[:, :-1], sh.z[:, :-1]], axis=-1)
 
 
 def bounds(design: Design, names) -> tuple[np.ndarray, np.ndarray]:
@@ -124,8 +132,10 @@ def _solve(design, data, names, start, base, meas):
     r0 = design.inner.E / design.outer.E
     scale = np.array([SCALE[n] * (r0 if n == "modulus_ratio" else 1.0) for n in names])
 
+    warm: dict = {}
+
     def residuals(x):
-        return model_bases(design, _apply(start, names, x), data.q, data.direction, base).reshape(-1) - meas
+        return model_bases(design, _apply(start, names, x), data.q, data.direction, base, warm).reshape(-1) - meas
 
     return least_squares(residuals, x0, bounds=(lo, hi), x_scale=scale, method="trf", ftol=1e-12, xtol=1e-12,
                          gtol=1e-12)
@@ -137,7 +147,7 @@ def fit(design: Design, data: Data, names, start: ab.AsBuilt = ab.AsBuilt(),
 
     Raises ValueError when the data hold no more residuals than parameters.
     """
-    from scipy.stats import t as student_t
+    from scipy.special import stdtrit  # Student's t quantile (scipy.stats costs ~1 s to import)
 
     names = tuple(names)
     unknown = [n for n in names if n not in PARAMETERS]
@@ -191,7 +201,7 @@ def fit(design: Design, data: Data, names, start: ab.AsBuilt = ab.AsBuilt(),
     L = robot_length(design)
     before = rms_shape_error(data.bases, model_bases(design, given, data.q, data.direction, base), L)
     after = rms_shape_error(data.bases, (r + meas).reshape(data.bases.shape), L)
-    return Fit(names=names, values=x, stderr=se, ci95=student_t.ppf(0.975, dof) * se, corr=corr,
+    return Fit(names=names, values=x, stderr=se, ci95=stdtrit(dof, 0.975) * se, corr=corr,
                warnings=tuple(warnings), as_built=terms, rms_before=before, rms_after=after,
                residual_rms_mm=float(np.sqrt(np.mean(r * r))), dof=dof, message=str(res.message))
 
