@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cppr_fab.model import mechanics as mech
+from cppr_fab.model import as_built, mechanics as mech
 from cppr_fab.checks import Sweep, sweep
 from cppr_fab.checks.fabrication import laser_cut_pairs, laser_cut_strain, laser_cuts_radial_walls
 from cppr_fab.model.design import Resolved
@@ -104,11 +104,11 @@ def _centrelines(state: mech.State, sh: mech.Shape, rows=slice(None)) -> tuple[n
 
 
 def actuated_shapes(resolved: Resolved, qs) -> ShapeCurves:
-    """The robot's centreline at each actuation value ``qs`` (mm): solve_q, then eq 13 poses."""
+    """The robot's centreline at each actuation value ``qs`` (mm): solve_q (as built), then eq 13 poses."""
     d = resolved.design
-    p = mech.notch_pairs(d)
+    p, solve = as_built.model(d)  # the design's calibration block, if any (Pass 1)
     q = np.atleast_1d(np.asarray(qs, dtype=float))
-    state = mech.solve_q(p, q)
+    state = solve(q)
     sh = mech.shape(p, state, d.tip_length)
     return ShapeCurves(q=q, lines=_centrelines(state, sh),
                        bases=np.stack([sh.x[:, :-1], sh.z[:, :-1]], axis=-1),
