@@ -70,6 +70,14 @@ def test_calibrate_writes_a_calibrated_design_and_the_report(table1, tmp_path, c
     # hold-out: every other q, both passes of the unseen q scored
     h = res["holdout"]
     assert len(h["test"]) == 8 and h["mean_after_share_of_length"] < h["mean_before_share_of_length"]
+    # the band: zero at no friction, grows with |q| on each side (both passes simulated anew here)
+    band = {b["q_mm"]: b["tip_out_back_mm"] for b in res["hysteresis_band"]}
+    fitted = ab.AsBuilt(clearance=vals["clearance"]["value"], friction=vals["friction"]["value"],
+                        depth_offset_outer=vals["depth_offset"]["value"], depth_offset_inner=vals["depth_offset"]["value"])
+    o, b = (ab.tracking(table1, [2.8], fitted, s) for s in (ab.OUT, ab.BACK))
+    assert band[2.8] == pytest.approx(float(np.hypot(o.x[0, -1] - b.x[0, -1], o.z[0, -1] - b.z[0, -1])), rel=1e-9)
+    pos = [band[k] for k in sorted(band) if k > 0]
+    assert np.all(np.diff(pos) > 0)
     # the in-sample RMS recomputed from the written terms, independently of the command
     L = robot_length(table1)
     conf = res["in_sample"]["configurations"]

@@ -175,6 +175,9 @@ def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tu
     after = ab.tracking(d, q, f.as_built, direction)
     pts = lambda tr: np.stack([tr.x, tr.z], axis=-1)  # noqa: E731 - (m, n + 1, 2) bases and tip
     corr = [[_plain(v) for v in row] for row in f.corr]
+    # the hysteresis band of the calibrated robot: how far its tip lies apart moving out and back
+    out_tip, back_tip = (ab.tracking(d, qs, f.as_built, s_) for s_ in (ab.OUT, ab.BACK))
+    band = np.hypot(out_tip.x[:, -1] - back_tip.x[:, -1], out_tip.z[:, -1] - back_tip.z[:, -1])
     return {"name": d.name, "source": source, "length_mm": L, "notches": n, "fit": list(names),
             "definition": "RMS = sqrt(sum_j |P_j - P^_j|^2 / n) / L over the n notch bases (paper Sec. IV-C)",
             "parameters": params, "correlation": {"names": list(names), "matrix": corr},
@@ -183,6 +186,7 @@ def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tu
             "in_sample": {"mean_before_share_of_length": float(np.mean(f.rms_before)),
                           "mean_after_share_of_length": float(np.mean(f.rms_after)), "configurations": confs},
             "holdout": holdout, "calibration": block,
+            "hysteresis_band": [{"q_mm": float(v), "tip_out_back_mm": float(b)} for v, b in zip(qs, band)],
             "_calibrated": calibrated, "_figure": (q, direction, bases, pts(before), pts(after), f.rms_before,
                                                      f.rms_after)}
 
@@ -225,6 +229,9 @@ def markdown(result: dict) -> str:
                 "| q mm | pass | before % of L | after % of L |", "|---|---|---|---|"]
         out += [f"| {c['q_mm']:.4g} | {c['pass']} | {100 * c['rms_before_share_of_length']:.3g} | "
                 f"{100 * c['rms_after_share_of_length']:.3g} |" for c in h["test"]]
+    out += ["", "## Hysteresis band of the calibrated robot", "", "Tip distance between the shapes moving out "
+            "(Pass 1) and coming back (Pass 2) at each measured q:", "", "| q mm | tip out–back mm |", "|---|---|"]
+    out += [f"| {b['q_mm']:.4g} | {b['tip_out_back_mm']:.4g} |" for b in r["hysteresis_band"]]
     out += ["", "![measured against the model before and after](fig_calibration.png)", ""]
     return "\n".join(out)
 
