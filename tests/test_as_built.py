@@ -248,3 +248,35 @@ def test_block_round_trip():
                        modulus_ratio=0.9, first_notch_release=0.2)
     assert ab.from_block(ab.to_block(terms)) == terms
     assert ab.from_block(None) == ab.AsBuilt() and ab.to_block(ab.AsBuilt())["clearance_mm"] == 0.0
+
+
+# --------------------------------------------------------------------------- invariants
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(mu=st.floats(0.0, 0.5), delta=st.floats(0.0, 0.09), dg=st.floats(-0.2, 0.2), rho=st.one_of(st.just(0.0), st.floats(0.01, 1.0)),
+       share=st.floats(-0.95, 0.95).filter(lambda v: abs(v) > 1e-3), back=st.booleans())
+def test_every_solution_holds_eq8_eq7_and_the_capstan_law(mu, delta, dg, rho, share, back):
+    """Whatever the terms, the state satisfies q = Σ d h κ_o (eq 8), each notch's eq 7 at its own
+    tension, and |τ_{j+1}| / |τ_j| = exp(∓μ |κ_o,j h_j|) — recomputed here from κ_o alone."""
+    d = load_design(TABLE1)
+    terms = ab.AsBuilt(clearance=delta, friction=mu, depth_offset_outer=dg, depth_offset_inner=dg,
+                       first_notch_release=rho)
+    p = ab.pairs(d, terms)
+    q = share * (3.0 if share > 0 else 3.2)  # Table I's range
+    s = ab.BACK if back else ab.OUT
+    stt = ab.solve(p, [q], terms, s)
+    ko = stt.kappa_o[0]
+    assert float(ko @ (p.d * p.h)) == pytest.approx(q, rel=1e-10, abs=1e-13)
+    tau = [stt.tau[0]]
+    for j in range(p.n - 1):
+        tau.append(tau[-1] * math.exp(-s * mu * abs(ko[j]) * p.h[j]))
+    own = np.array([mech.tension_from_kappa_o(ab._column(p, j), ko[j:j + 1])[0] for j in range(p.n)])
+    free = slice(0, None) if q > 0 or rho > 0 else slice(1, None)
+    if q < 0 and rho > 0:  # notch 1 released: it carries ρ × the free curvature of its tension
+        own[0] = mech.tension_from_kappa_o(ab._column(p, 0), ko[0:1] / rho)[0]
+    assert np.allclose(own[free], np.array(tau)[free], rtol=1e-9, atol=1e-12)
