@@ -36,7 +36,8 @@ Terms (docs/as-built.md):
 
 Friction or a released first notch is solved as the paper's 1-D root find on tension (Sec. II-E),
 here on τ_1 with the notches evaluated base to tip; q(τ_1) is monotone while μ Σ|Δθ| < 1 (outward:
-d ln|τ_j| / d ln|τ_1| ≈ 1 − μ Σ_{k<j} |Δθ_k|), far beyond the 2.8 rad of a 160° arc at μ = 0.5.
+d ln|τ_j| / d ln|τ_1| ≈ 1 − μ Σ_{k<j} |Δθ_k|): a 160° arc turns 2.8 rad, so up to μ ≈ 0.35
+(Newton then falls back to a bracketing solver, which needs only a sign change).
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ from cppr_fab.model.sections import cut_limits, notch_section
 from cppr_fab.model.values import Design
 
 __all__ = ["AsBuilt", "FIELDS", "OUT", "BACK", "pairs", "solve", "tracking", "limits", "radial_clearance",
-           "from_block", "to_block", "check", "terms"]
+           "from_block", "to_block", "check", "terms", "model"]
 
 OUT, BACK = +1, -1  # direction of travel: |q| growing (Pass 1), |q| shrinking (Pass 2)
 
