@@ -19,7 +19,8 @@ import sys
 import pytest
 
 from cppr_fab.app.cli import main
-from cppr_fab.app.design_file import MAX_TRIANGLES, estimated_triangles, parse_design, schema
+from cppr_fab.app.design_file import parse_design, schema
+from cppr_fab.app.mesh_budget import MAX_TRIANGLES, estimated_triangles
 from cppr_fab.fabrication import meshes
 from cppr_fab.model.design import resolve
 from helpers import ROOT, TEMPLATES, template

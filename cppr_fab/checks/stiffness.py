@@ -1,0 +1,95 @@
+"""The build's stiffness summary of a tube pair (report.json ``stiffness``, report.md, fig_stiffness).
+
+* At q = 0 and at the design point: the 6 × 6 tip compliance and the principal translational
+  stiffnesses with their directions (:func:`cppr_fab.model.compliance.compliance`, base frame).
+* Tip deflection against load along the tip frame's x, y and z at q = 0 (the figure): loaded solves
+  (:func:`cppr_fab.model.response.respond`) at even steps from zero up to 1.25 × the load that
+  the linear response says brings the peak strain to ε_FS, each started from the last one; the
+  load at which the solved peak strain crosses ε_FS is interpolated between the two steps around it
+  (a step is 1/8 of the range). ``cppr-fab stiffness`` gives the capacity itself, to every limit.
+
+Units: mm, N, N/mm; strain dimensionless.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cppr_fab.model import compliance as cp
+from cppr_fab.model import loads as ld
+from cppr_fab.model import response as rsp
+from cppr_fab.model import statics as stx
+from cppr_fab.model.design import Resolved
+
+__all__ = ["AXES", "deflection_curves", "stiffness_summary"]
+
+#: load steps of each deflection curve
+STEPS = 8
+AXES = ("x", "y", "z")
+
+
+def _tip_axes(theta: float) -> dict[str, np.ndarray]:
+    """The tip frame's axes in the base frame for a tip heading ``theta`` (rad, in the x–z plane)."""
+    return {"x": np.array([np.cos(theta), 0.0, -np.sin(theta)]), "y": np.array([0.0, 1.0, 0.0]),
+            "z": np.array([np.sin(theta), 0.0, np.cos(theta)])}
+
+
+def stiffness_at(resolved: Resolved, q: float) -> dict:
+    """Compliance and principal stiffnesses of the unloaded pair at actuation ``q`` (mm)."""
+    d = resolved.design
+    st = stx.solve(stx.chain(d, q), ld.LoadCase())
+    K = cp.compliance(st, d)
+    return {"q_mm": float(q), "compliance": K.C.tolist(),
+            "principal_stiffness_N_mm": [float(v) for v in K.k_principal],
+            "principal_directions": K.directions.T.tolist()}
+
+
+def deflection_curves(resolved: Resolved, q: float = 0.0) -> dict:
+    """Tip deflection (mm, along the load) and peak strain against a tip force along each tip-frame
+    axis at ``q``; ``strain_design_N``: where the peak strain reaches ε_FS (None past the range, or
+    when the equilibrium is lost before it)."""
+    d = resolved.design
+    ch = stx.chain(d, q)
+    st0 = stx.solve(ch, ld.LoadCase())
+    C = cp.compliance(st0, d).C
+    eps = d.strain_design
+    out = {}
+    for name, u in _tip_axes(float(st0.tip[2])).items():
+        probe = 1e-3 / max(float(np.abs(C[:3, :3] @ u).max()), 1e-12)  # a load moving the tip ~1 µm
+        case = ld.LoadCase(points=(ld.PointLoad(s=None, force=tuple(probe * u)),))
+        base = float(rsp.respond(d, ch, ld.LoadCase()).strain.max())
+        rise = float(rsp.respond(d, ch, case).strain.max()) - base
+        top = 1.25 * (eps - base) / rise * probe if rise > 0 else 100.0 * probe
+        loads, defl, strain = [0.0], [0.0], [base]
+        start = None
+        for f in np.linspace(0.0, top, STEPS + 1)[1:]:
+            try:
+                r = rsp.respond(d, ch, ld.LoadCase(points=(ld.PointLoad(s=None, force=tuple(f * u)),)), start=start)
+            except stx.EquilibriumLost:
+                break
+            start = r.state
+            loads.append(float(f))
+            defl.append(float(r.deflection @ u))
+            strain.append(float(r.strain.max()))
+        cross = None
+        for k in range(1, len(loads)):
+            if strain[k - 1] < eps <= strain[k]:
+                cross = loads[k - 1] + (eps - strain[k - 1]) / (strain[k] - strain[k - 1]) * (loads[k] - loads[k - 1])
+                break
+        out[name] = {"direction": u.tolist(), "load_N": loads, "deflection_mm": defl, "peak_strain": strain,
+                     "strain_design_N": cross}
+    return {"q_mm": float(q), "strain_design": eps, "axes": out}
+
+
+def stiffness_summary(resolved: Resolved, curves: bool) -> dict:
+    """report.json's ``stiffness``: at q = 0 and the design point, and (``curves``) the deflection
+    curves at q = 0 that fig_stiffness draws."""
+    qs = list(dict.fromkeys([0.0, float(resolved.q)]))
+    out = {"frame": "base: origin at the outer tube's proximal end, z the unactuated axis, x the bending direction",
+           "units": {"compliance": "rows x y z (mm) and rx ry rz (rad); columns Fx Fy Fz (N) and Mx My Mz (N·mm)",
+                     "stiffness": "N/mm"},
+           "elements_per_notch": stx.DEFAULT_K, "at": [stiffness_at(resolved, q) for q in qs],
+           "capacity": "cppr-fab stiffness DESIGN --q Q gives the load capacity along ±x, ±y, ±z of the tip frame"}
+    if curves:
+        out["deflection"] = deflection_curves(resolved, 0.0)
+    return out
