@@ -201,6 +201,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     # the pair's own workspace (a robot segment's is of that pair alone; the robot's is in its report)
     report["workspace"] = workspace(robot_from_resolved(resolved), samples=4096).to_dict(
         of="this tube pair: q over the checks' range, theta over 360 deg, no base translation")
+    from cppr_fab.checks.stiffness import stiffness_summary
+
+    # the pair's own tip stiffness (a robot segment's of that pair alone); the deflection curves only
+    # for the figure that draws them (about 30 loaded solves)
+    report["stiffness"] = stiffness_summary(resolved, curves=figures)
     tracking = tracking_points(d, tracking_qs(resolved, report["q_range"]))
     report["tracking"] = tracking_json(tracking)
 

@@ -4,9 +4,9 @@
   stiffnesses with their directions (:func:`cppr_fab.model.compliance.compliance`, base frame).
 * Tip deflection against load along the tip frame's x, y and z at q = 0 (the figure): loaded solves
   (:func:`cppr_fab.model.response.respond`) at even steps from zero up to 1.25 × the load that
-  the linear response says brings the peak strain to ε_FS, each started from the last one; the
-  load at which the solved peak strain crosses ε_FS is interpolated between the two steps around it
-  (a step is 1/8 of the range). ``cppr-fab stiffness`` gives the capacity itself, to every limit.
+  the linear response says brings the peak strain to ε_FS, each started from the last one, and the
+  load at which the peak strain reaches ε_FS (the capacity's warning limit along that axis).
+  ``cppr-fab stiffness`` gives the capacity to every limit (ε_max, buckling, closure, equilibrium).
 
 Units: mm, N, N/mm; strain dimensionless.
 """
@@ -24,7 +24,7 @@ from cppr_fab.model.design import Resolved
 __all__ = ["AXES", "deflection_curves", "stiffness_summary"]
 
 #: load steps of each deflection curve
-STEPS = 8
+STEPS = 6
 AXES = ("x", "y", "z")
 
 
@@ -45,36 +45,45 @@ def stiffness_at(resolved: Resolved, q: float) -> dict:
 
 
 def deflection_curves(resolved: Resolved, q: float = 0.0) -> dict:
-    """Tip deflection (mm, along the load) and peak strain against a tip force along each tip-frame
-    axis at ``q``; ``strain_design_N``: where the peak strain reaches ε_FS (None past the range, or
-    when the equilibrium is lost before it)."""
+    """Tip deflection (mm, along the load) and peak strain — the capacity's own measure, bending plus
+    axial (:func:`cppr_fab.checks.load_capacity.ratios`) — against a tip force along each tip-frame
+    axis at ``q``; ``strain_design_N``: the load at which it reaches ε_FS, root-found between the two
+    steps around the crossing (None past the range, or when the equilibrium is lost before it)."""
+    from scipy.optimize import brentq
+
+    from cppr_fab.checks.load_capacity import ratios
+
     d = resolved.design
     ch = stx.chain(d, q)
     st0 = stx.solve(ch, ld.LoadCase())
     C = cp.compliance(st0, d).C
     eps = d.strain_design
+
+    def solve(f, u, start=None):
+        r = rsp.respond(d, ch, ld.LoadCase(points=(ld.PointLoad(force=tuple(f * u)),)), start=start)
+        return r, ratios(d, ch, r)["strain_design"] * eps
+
     out = {}
     for name, u in _tip_axes(float(st0.tip[2])).items():
         probe = 1e-3 / max(float(np.abs(C[:3, :3] @ u).max()), 1e-12)  # a load moving the tip ~1 µm
-        case = ld.LoadCase(points=(ld.PointLoad(s=None, force=tuple(probe * u)),))
-        base = float(rsp.respond(d, ch, ld.LoadCase()).strain.max())
-        rise = float(rsp.respond(d, ch, case).strain.max()) - base
+        base = solve(0.0, u)[1]
+        rise = solve(probe, u)[1] - base
         top = 1.25 * (eps - base) / rise * probe if rise > 0 else 100.0 * probe
-        loads, defl, strain = [0.0], [0.0], [base]
-        start = None
+        loads, defl, strain, states = [0.0], [0.0], [base], [None]
         for f in np.linspace(0.0, top, STEPS + 1)[1:]:
             try:
-                r = rsp.respond(d, ch, ld.LoadCase(points=(ld.PointLoad(s=None, force=tuple(f * u)),)), start=start)
+                r, peak = solve(float(f), u, states[-1])
             except stx.EquilibriumLost:
                 break
-            start = r.state
             loads.append(float(f))
             defl.append(float(r.deflection @ u))
-            strain.append(float(r.strain.max()))
+            strain.append(peak)
+            states.append(r.state)
         cross = None
         for k in range(1, len(loads)):
             if strain[k - 1] < eps <= strain[k]:
-                cross = loads[k - 1] + (eps - strain[k - 1]) / (strain[k] - strain[k - 1]) * (loads[k] - loads[k - 1])
+                cross = brentq(lambda f: solve(f, u, states[k - 1])[1] - eps, loads[k - 1], loads[k], xtol=1e-9,
+                               rtol=1e-5)
                 break
         out[name] = {"direction": u.tolist(), "load_N": loads, "deflection_mm": defl, "peak_strain": strain,
                      "strain_design_N": cross}

@@ -211,11 +211,16 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
     L += _laser_section(report.get("laser"))
     L += fea_section(report.get("fea"), [c for c in checks if c.code == "C508"])
 
+    from cppr_fab.report.stiffness import FIGURE as STIFFNESS, stiffness_markdown
+
+    if report.get("stiffness"):
+        L += stiffness_markdown(report["stiffness"], STIFFNESS if STIFFNESS in figures else None)
+
     # ---------------------------------------------------------------- figures
     L += ["## Figures", ""]
     if not figures:
         L += ["Figures were skipped for this build (`cppr-fab build --no-figures`).", ""]
-    for fname in figures:
+    for fname in (f for f in figures if f != STIFFNESS):  # the stiffness figure sits in its section
         title, caption = FIGURES.get(fname, (fname, ""))
         L += [f"### {title}", "", f"![{title}]({fname})", "", caption, ""]
 
@@ -306,6 +311,10 @@ def write_report(folder: Path, resolved: Resolved, report: dict, checks: Sequenc
 
         figs = plots.all_figures(resolved, sw)
         write(FIGURE, figure_parts(resolved.design, meshes))
+        if "deflection" in report.get("stiffness", {}):
+            from cppr_fab.report.stiffness import FIGURE as STIFF, stiffness_png
+
+            figs[STIFF] = stiffness_png(report["stiffness"])
     for fname, data in figs.items():
         write(fname, data)
     parts = "fig_parts.png" if figures else None

@@ -37,3 +37,29 @@ def stiffness_png(summary: dict) -> bytes:
                  + ", ".join(f"{v:.3g}" for v in k0["principal_stiffness_N_mm"]) + " N/mm)", fontsize=10)
     fig.tight_layout()
     return _png(fig)
+
+
+def stiffness_markdown(summary: dict, figure: str | None) -> list[str]:
+    """report.md's stiffness section: the principal tip stiffnesses at q = 0 and at the design
+    point, the load along each tip-frame axis that brings the peak strain to ε_FS, and the figure."""
+    L = ["## Stiffness", "", f"Tip stiffness of the unloaded pair ({summary['elements_per_notch']} elements per notch; "
+         f"{summary['frame']}). Principal stiffnesses are those of the translational compliance block, softest "
+         "first, with their directions.", ""]
+    L += ["| q (mm) | principal stiffness (N/mm) | directions |", "|---|---|---|"]
+    for a in summary["at"]:
+        ks = ", ".join(f"{v:.4g}" for v in a["principal_stiffness_N_mm"])
+        dirs = "; ".join("[" + ", ".join(f"{c:.3f}" for c in v) + "]" for v in a["principal_directions"])
+        L.append(f"| {a['q_mm']:.4g} | {ks} | {dirs} |")
+    L.append("")
+    defl = summary.get("deflection")
+    if defl:
+        L += [f"A tip force along each axis of the tip frame at q = {defl['q_mm']:g} mm brings the peak strain to "
+              f"ε_FS = {100 * defl['strain_design']:g} % at:", ""]
+        for axis, c in defl["axes"].items():
+            f = c["strain_design_N"]
+            L.append(f"- {axis}: " + (f"{f:.4g} N" if f is not None else "not within the curve's range"))
+        L.append("")
+    L += [f"{summary['capacity']}, to every limit (ε_max, buckling, closure, equilibrium).", ""]
+    if figure:
+        L += [f"![tip deflection against load]({figure})", ""]
+    return L

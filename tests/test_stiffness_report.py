@@ -1,0 +1,76 @@
+"""The build's stiffness summary (report.json ``stiffness``, report.md, fig_stiffness.png) against the
+loads model's own independent pieces: the load capacity's bisection and the linear compliance."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cppr_fab.app.design_file import parse_design
+from cppr_fab.checks import load_capacity as lc
+from cppr_fab.checks.stiffness import deflection_curves, stiffness_summary
+from cppr_fab.model import compliance as cp
+from cppr_fab.model import loads as ld
+from cppr_fab.model import statics as stx
+from cppr_fab.model.design import resolve
+from helpers import template
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return resolve(parse_design(template("table1_nitinol")))
+
+
+def test_the_strain_limit_loads_are_the_capacity_search_s(table1):
+    """The load at which each curve reaches ε_FS equals the capacity search's warning load along the
+    same tip-frame axis (a bisection over the loaded solve in checks.load_capacity), to 1e-4."""
+    d = table1.design
+    curves = deflection_curves(table1, 0.0)
+    ch = stx.chain(d, 0.0)
+    for name, c in curves["axes"].items():
+        cap = lc.capacity(d, ch, np.concatenate([np.asarray(c["direction"]), np.zeros(3)]))
+        assert c["strain_design_N"] == pytest.approx(cap.warn, rel=1e-4), name
+        # the curve brackets it: ε_FS lies between its first and last sampled strain
+        assert c["peak_strain"][0] < d.strain_design <= max(c["peak_strain"])
+
+
+def test_the_curves_start_with_the_linear_compliance(table1):
+    """Each curve's first secant slope is the compliance along its axis, within the nonlinearity of
+    one step (a sixth of the load to ε_FS: a few percent at most)."""
+    d = table1.design
+    C = cp.compliance(stx.solve(stx.chain(d, 0.0), ld.LoadCase()), d).C[:3, :3]
+    for name, c in deflection_curves(table1, 0.0)["axes"].items():
+        u = np.asarray(c["direction"])
+        slope = c["deflection_mm"][1] / c["load_N"][1]
+        assert slope == pytest.approx(float(u @ C @ u), rel=0.05), name
+
+
+def test_summary_at_zero_and_the_design_point(table1):
+    s = stiffness_summary(table1, curves=False)
+    assert [a["q_mm"] for a in s["at"]] == [0.0, pytest.approx(table1.q)]
+    for a in s["at"]:
+        k = np.asarray(a["principal_stiffness_N_mm"])
+        assert np.all(k > 0) and np.all(np.diff(k) >= 0), "softest first"
+        D = np.asarray(a["principal_directions"])
+        assert np.allclose(D @ D.T, np.eye(3), atol=1e-9), "orthonormal directions"
+        C = np.asarray(a["compliance"])[:3, :3]
+        for kv, v in zip(k, D):  # each direction is the compliance's own: C v = v / k
+            assert np.allclose(0.5 * (C + C.T) @ v, v / kv, rtol=1e-6, atol=1e-12)
+    assert "deflection" not in s
+
+
+def test_build_reports_stiffness_and_draws_its_figure(tmp_path):
+    from cppr_fab.app.build import build
+
+    r = build(parse_design(template("design2_circle_tip_first")), tmp_path, figures=True)
+    rep = json.loads((r.folder / "report.json").read_text())
+    assert len(rep["stiffness"]["at"]) == 2 and "deflection" in rep["stiffness"]
+    assert "fig_stiffness.png" in r.files and (r.folder / "fig_stiffness.png").stat().st_size > 0
+    md = (r.folder / "report.md").read_text()
+    assert "## Stiffness" in md and "](fig_stiffness.png)" in md
+    r2 = build(parse_design(template("design2_circle_tip_first")), tmp_path / "b", figures=False)
+    rep2 = json.loads((r2.folder / "report.json").read_text())
+    assert rep2["stiffness"]["at"] == rep["stiffness"]["at"], "the numbers do not depend on --no-figures"
+    assert "deflection" not in rep2["stiffness"] and "fig_stiffness.png" not in r2.files
