@@ -74,3 +74,25 @@ def test_build_reports_stiffness_and_draws_its_figure(tmp_path):
     rep2 = json.loads((r2.folder / "report.json").read_text())
     assert rep2["stiffness"]["at"] == rep["stiffness"]["at"], "the numbers do not depend on --no-figures"
     assert "deflection" not in rep2["stiffness"] and "fig_stiffness.png" not in r2.files
+
+
+def test_robot_report_stiffness_over_the_workspace_matches_the_stiffness_command(tmp_path, capsys):
+    """The robot build's stiffness samples are the ``stiffness --joints`` answers at the same joint
+    sets (the two user paths to one number), and the softest is the least of them."""
+    from cppr_fab.app.cli import main
+    from helpers import ROOT
+
+    design = str(ROOT / "templates" / "sec5_two_segment_nitinol.json")
+    assert main(["build", design, "-o", str(tmp_path), "-q", "--no-figures"]) == 0
+    rep = json.loads((tmp_path / "sec5_two_segment_nitinol" / "report.json").read_text())["stiffness"]
+    samples = rep["samples"][:3]
+    joints = [{"z0_mm": s["z0_mm"], "segments": [{"q_mm": q, "theta_deg": float(np.degrees(t))}
+                                                for q, t in zip(s["q_mm"], s["theta_rad"])]} for s in samples]
+    (tmp_path / "j.json").write_text(json.dumps(joints))
+    capsys.readouterr()
+    assert main(["stiffness", design, "--joints", str(tmp_path / "j.json"), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)["results"]
+    for s, g in zip(samples, got):
+        assert g["principal_stiffness_N_mm"] == pytest.approx(s["principal_stiffness_N_mm"], rel=1e-9)
+    soft = [s["principal_stiffness_N_mm"][0] for s in rep["samples"]]
+    assert rep["softest_N_mm"]["min"] == min(soft) and rep["softest_at"]["principal_stiffness_N_mm"][0] == min(soft)

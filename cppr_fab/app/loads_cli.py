@@ -266,8 +266,7 @@ def stiffness_command(args, load_robot) -> int:
 
 def robot_stiffness(args, robot) -> int:
     """The robot's tip compliance (:func:`robot_statics.robot_compliance`) at every joint set."""
-    from cppr_fab.app.json_reader import read_json
-    from cppr_fab.app.robot_cli import parse_joints
+    from cppr_fab.app.joints_file import check_bounds, read_joints
     from cppr_fab.model import robot_statics as rs
     from cppr_fab.model import statics as stx
     from cppr_fab.model.robot import resolve_robot
@@ -281,7 +280,9 @@ def robot_stiffness(args, robot) -> int:
     import numpy as np
 
     rr = resolve_robot(robot)
-    z0, q, th = parse_joints(read_json(args.joints), rr.m)
+    sets = read_joints(args.joints, rr.m)  # JSON, CSV or .npy, each joint within its bound, named
+    check_bounds(rr, sets)
+    z0, q, th = sets.arrays()
     results = []
     for i in range(z0.size):
         try:

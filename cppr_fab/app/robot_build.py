@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 from typing import Callable
 
@@ -101,6 +102,16 @@ def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
               f"{hi[1]:.4g}, z {lo[2]:.4g}…{hi[2]:.4g} mm. Reachable volume ≈ {w['volume_mm3']['voxel']:.4g} mm³ "
               f"(voxels of {w['volume_mm3']['voxel_mm']:.3g} mm; convex hull {w['volume_mm3']['convex_hull']:.4g} mm³). "
               f"Tip directions within {w['tip_direction_cone_half_angle_deg']:.4g}° of the base axis.", ""]
+    k = rep.get("stiffness")
+    if k:
+        soft, at = k["softest_N_mm"], k["softest_at"]
+        lines += ["## Tip stiffness over the workspace", "",
+                  f"Softest principal tip stiffness at {len(k['samples'])} of the workspace's joint sets ({k['model']}): "
+                  f"{soft['min']:.4g} … {soft['max']:.4g} N/mm (median {soft['median']:.4g}); the softest at z0 = "
+                  f"{at['z0_mm']:.4g} mm, q = " + ", ".join(f"{v:.4g}" for v in at["q_mm"]) + " mm, θ = "
+                  + ", ".join(f"{math.degrees(v):.4g}" for v in at["theta_rad"]) + "°, along ["
+                  + ", ".join(f"{v:.3f}" for v in at["softest_direction"]) + "]. Every sample is in report.json "
+                  "(`stiffness`); `cppr-fab stiffness DESIGN --joints FILE` gives the full 6 × 6 compliance.", ""]
     if figures:
         lines += ["![workspace](fig_robot_workspace.png)", "", "![poses](fig_robot_poses.png)", ""]
     else:
@@ -156,6 +167,9 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         rep = robot_report(rr, w.to_dict(of="the robot: every q_k over its checks' range, every theta_k over 360 deg, z0 over "
                                                "actuation.z0_range when given"), cross,
                            [sr["checks"] for sr in seg_reports])
+        from cppr_fab.checks.stiffness import robot_stiffness_summary
+
+        rep["stiffness"] = robot_stiffness_summary(rr, w.joints)
         if figures:
             from cppr_fab.report.robot_figures import poses_png, workspace_png
 

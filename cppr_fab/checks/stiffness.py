@@ -102,3 +102,32 @@ def stiffness_summary(resolved: Resolved, curves: bool) -> dict:
     if curves:
         out["deflection"] = deflection_curves(resolved, 0.0)
     return out
+
+
+#: workspace samples at which a robot's tip stiffness is evaluated in its build (evenly through the
+#: workspace's own quasi-random sequence: 32 linear solves, ~0.5 s)
+ROBOT_SAMPLES = 32
+
+
+def robot_stiffness_summary(rr, joints) -> dict:
+    """report.json ``stiffness`` of a robot: the principal translational tip stiffnesses (N/mm,
+    softest first, :func:`cppr_fab.model.robot_statics.robot_compliance`, linear about each unloaded
+    pose) at :data:`ROBOT_SAMPLES` of the workspace's joint sets, and the softest among them."""
+    from cppr_fab.model import robot_statics as rs
+
+    m = joints.z0.shape[0]
+    idx = np.unique(np.linspace(0, m - 1, min(ROBOT_SAMPLES, m)).round().astype(int))
+    rows = []
+    for i in idx:
+        C = rs.robot_compliance(rr, float(joints.z0[i]), joints.q[i], joints.theta[i])
+        w, v = np.linalg.eigh(0.5 * (C[:3, :3] + C[:3, :3].T))
+        order = np.argsort(1.0 / w)
+        rows.append({"z0_mm": float(joints.z0[i]), "q_mm": joints.q[i].tolist(), "theta_rad": joints.theta[i].tolist(),
+                     "principal_stiffness_N_mm": [float(1.0 / w[j]) for j in order],
+                     "softest_direction": v[:, order[0]].tolist()})
+    soft = np.array([r["principal_stiffness_N_mm"][0] for r in rows])
+    return {"of": f"{len(rows)} of the workspace's joint sets, evenly through its sample sequence",
+            "frame": "base: origin at the outer tube's proximal end of segment 1 at z0 = 0",
+            "model": "linear about each unloaded pose (model.robot_statics)",
+            "softest_N_mm": {"min": float(soft.min()), "median": float(np.median(soft)), "max": float(soft.max())},
+            "softest_at": rows[int(np.argmin(soft))], "samples": rows}
