@@ -1,4 +1,24 @@
-from cppr_fab.app.cli import run
+"""``python -m cppr_fab``: the command line, with SIGINT and SIGTERM handled from its first line.
+
+The handlers go in before the command line's module is imported, so a signal while Python imports
+it ends the process as one during a command does (one line, exit 130 or 143, no traceback).
+"""
+
+from cppr_fab.app import signals
+
+
+def main() -> None:
+    """The ``cppr-fab`` executable (:func:`cppr_fab.app.cli.run`)."""
+    try:
+        signals.install()
+        from cppr_fab.app.cli import run
+    except signals.INTERRUPTS as e:
+        import sys
+
+        print("cppr-fab: interrupted; nothing written", file=sys.stderr)
+        sys.exit(signals.exit_status(e))
+    run()
+
 
 if __name__ == "__main__":
-    run()
+    main()

@@ -62,10 +62,12 @@ def no_children_left() -> bool:
 
 
 def output_entries(out: Path, name: str) -> list[str]:
-    """What a finished build leaves in ``out`` for ``name``: the link, its version folder and the lock."""
-    import os
-
-    return sorted([name, f".{name}@lock", os.readlink(out / name)])
+    """What a finished build leaves in ``out`` for ``name``: the folder and the hidden ``.cppr-fab``,
+    which holds nothing of that name but its lock and record (no staging folder, no earlier version)."""
+    mine = sorted(p.name for p in (out / ".cppr-fab").iterdir() if p.name.startswith(f"{name}@"))
+    assert mine == [f"{name}@lock", f"{name}@record"], mine
+    assert (out / name).is_dir() and not (out / name).is_symlink()
+    return sorted([name, ".cppr-fab"])
 
 
 def _have_fea() -> bool:

@@ -442,6 +442,10 @@ def main(argv: list[str] | None = None, *, then_exit: bool = False) -> int:
     collector is left off."""
     argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
     args = _parser().parse_args(argv)
+    if isinstance(getattr(args, "out", None), Path):
+        from cppr_fab.app.output import output_folder
+
+        args.out = output_folder(args.out)  # -o missing/../o is o: make only the folder asked for
     solves_fea = args.command == "fea" or bool(getattr(args, "fea", False))
     with cyclic_gc_paused(not solves_fea, then_exit):
         return outcome(args, _command)
@@ -462,13 +466,26 @@ def _command(args) -> int:
 
 
 def run() -> None:  # pragma: no cover - exercised through subprocesses
-    """The ``cppr-fab`` executable: :func:`main`'s exit status."""
-    # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
-    # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
-    # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
-    # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    code = main(then_exit=True)
+    """The ``cppr-fab`` executable: :func:`main`'s exit status.
+
+    SIGINT and SIGTERM are handled from the first line to the exit (:mod:`cppr_fab.app.signals`;
+    ``python -m cppr_fab`` installs them before this module is even imported): one before the
+    command starts (while the interpreter imports, while arguments are parsed) ends it with the
+    one line "interrupted; nothing written" and 130 or 143, no traceback."""
+    from cppr_fab.app import signals
+
+    try:
+        signals.install()
+        # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
+        # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
+        # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
+        # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        code = main(then_exit=True)
+    except signals.INTERRUPTS as e:  # before the command began: the command's own are in outcome()
+        print("cppr-fab: interrupted; nothing written", file=sys.stderr)
+        code = signals.exit_status(e)
+    signals.settled()  # a signal during the interpreter's shutdown changes nothing and prints nothing
     try:
         sys.stdout.flush()
     except OSError:  # already reported by main(): let the interpreter's own last flush find

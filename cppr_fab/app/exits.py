@@ -6,28 +6,27 @@ unchanged); 3 everything was written but standard output could not be (a full di
 that closed the pipe, as ``| head`` does, is not an error); 130 interrupted (Ctrl-C) and 143
 terminated (SIGTERM), after one line saying whether DIR/<name> changed. None prints a traceback.
 
-SIGTERM gets a plain handler that raises :class:`Terminated`, so it unwinds the command exactly as
-Ctrl-C's KeyboardInterrupt does (staging folders removed, locks released).
+How the signals reach the command: :mod:`cppr_fab.app.signals`. Whether DIR/<name> changed is
+read from the file system when the line is printed, not from what the command believes it did,
+so the line is true wherever the signal landed.
 """
 
 from __future__ import annotations
 
 import os
-import signal
 import sys
-from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING
+
+from cppr_fab.app.signals import INTERRUPTS, Terminated, exit_status, handled, settled
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from pathlib import Path
+
+__all__ = ["Terminated", "outcome", "snapshot"]
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_STDOUT_LOST = 0, 1, 2, 3
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143  # 128 + SIGINT, 128 + SIGTERM, as shells report them
-
-
-class Terminated(BaseException):
-    """SIGTERM, raised where the process is, so the same unwinding as Ctrl-C cleans up."""
-
-
-def _terminate(signum, frame):
-    raise Terminated
 
 
 class _GuardedStdout:
@@ -60,15 +59,20 @@ class _GuardedStdout:
 
 
 def snapshot(path: Path):
-    """What is at ``path`` now (inode and time; a replaced link or file differs), or None."""
+    """Which file or folder is at ``path`` now (device and inode), or None.
+
+    Every output is replaced, never changed in place (a new folder swapped in, a file renamed
+    over the old one), and the new one is made while the old one still exists, so a changed
+    output has another inode."""
     try:
         st = os.lstat(path)
     except OSError:
         return None
-    return st.st_ino, st.st_mtime_ns
+    return st.st_dev, st.st_ino
 
 
-def _interrupted_line(args) -> str:
+def interrupted_line(args) -> str:
+    """What an interrupt leaves, in words: nothing written, DIR/<name> unchanged, or written."""
     target = getattr(args, "target", None)
     if target is None:
         return "interrupted; nothing written"
@@ -85,17 +89,14 @@ def outcome(args, command: Callable[[object], int]) -> int:
     """
     stdout, sys.stdout = sys.stdout, _GuardedStdout(sys.stdout)
     try:
-        old_term = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread: leave SIGTERM alone
-        old_term = None
-    try:
-        code = command(args)
-    except (KeyboardInterrupt, Terminated) as e:
-        print(f"cppr-fab: {_interrupted_line(args)}", file=sys.stderr)
-        code = EXIT_TERMINATED if isinstance(e, Terminated) else EXIT_INTERRUPTED
+        with handled():
+            try:
+                code = command(args)
+                settled()  # a signal from here on is dropped: the result stands as reported
+            except INTERRUPTS as e:
+                print(f"cppr-fab: {interrupted_line(args)}", file=sys.stderr)
+                code = exit_status(e)
     finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
         sys.stdout.flush()
         guarded, sys.stdout = sys.stdout, stdout
     lost = guarded.lost

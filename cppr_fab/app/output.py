@@ -1,51 +1,68 @@
-"""Atomic outputs: a reader, a crash (even ``kill -9``) or a concurrent build never sees a half-written result.
+"""Atomic outputs: a reader, a crash (even ``kill -9``), an interrupt or a concurrent build never
+sees a half-written result, and a refused build writes nothing.
 
 A single file (:func:`write_file_atomic`) is written to a temporary sibling and renamed into place.
 
-A build folder (:class:`StagingFolder`) is a symbolic link ``DIR/<name>`` to a hidden version
-folder ``DIR/.<name>@<token>`` (``@`` cannot occur in a design name, so one design's entries never
-match another's). A build
+A build folder (:class:`StagingFolder`) ``DIR/<name>`` is a real folder (copy it, zip it, share it).
+cppr-fab's own files live in one hidden folder ``DIR/.cppr-fab/``: per name a lock
+``<name>@lock``, a record ``<name>@record`` of the folder committed (see
+:mod:`cppr_fab.app.output_owner`) and, while a build runs, its staging folder
+``<name>@stage-<token>`` (``@`` cannot occur in a design name). A build
 
-1. takes ``DIR/.<name>@lock`` (``flock``; the OS releases it when the process dies, however), so
-   concurrent builds of one name write one after the other and both succeed;
-2. removes what killed builds left behind: every ``DIR/.<name>@*`` except the lock and the
-   version ``DIR/<name>`` points at;
-3. writes every file into a new version folder;
-4. makes a new link ``DIR/.<name>@link-<token>`` to it and renames that over ``DIR/<name>``:
-   one ``rename(2)``, atomic, so at every instant ``DIR/<name>`` is the earlier complete folder or
-   the new complete one;
-5. removes the earlier version.
+1. looks, writing nothing, at what is there: ``DIR/<name>`` must be an output cppr-fab wrote
+   (or nothing), ``DIR/.cppr-fab`` and the lock must not be links or of the wrong type; else it
+   is refused (FileExistsError naming the path);
+2. makes ``DIR`` and ``DIR/.cppr-fab`` if need be and takes the lock (``flock``, opened with
+   ``O_NOFOLLOW``; the OS releases it when the process dies), so concurrent builds of one name
+   write one after the other and all succeed;
+3. repairs what a killed build left (below) and looks again, now under the lock;
+4. writes every file into a new staging folder;
+5. commits, with SIGINT and SIGTERM held (:func:`cppr_fab.app.signals.held`): records the new
+   folder, then swaps it with ``DIR/<name>`` in one atomic exchange (Linux ``renameat2``
+   ``RENAME_EXCHANGE``, macOS ``renameatx_np`` ``RENAME_SWAP``; a first build moves it to the free
+   name), then removes the earlier version and records the new folder alone.
 
-``DIR/<name>`` as a regular file, as a symbolic link that is not ours, or as a directory cppr-fab
-did not write is refused (FileExistsError naming it) before anything is written. A real directory
-that an older cppr-fab wrote (its report.json names the design and lists every entry in it) is
-replaced by the link in one atomic exchange (Linux ``renameat2(RENAME_EXCHANGE)``); where the
-platform has no atomic exchange it is refused too, with what to do.
+At every instant ``DIR/<name>`` is the earlier complete folder or the new complete one. Where the
+platform or file system cannot exchange, the commit is two renames (``DIR/<name>`` to
+``DIR/.cppr-fab/<name>@old``, the staging folder to ``DIR/<name>``): between them ``DIR/<name>``
+is missing, and a build killed there is repaired by the next build of that name before anything
+else (``@old`` is moved back). Whether a build committed is read from the file system (is
+``DIR/<name>`` the staging folder's inode?), never from a flag, so an exception anywhere, even
+between the renames, leaves one complete version.
 
-An OSError while building (a full disk, a folder one may not write) names the place under
-``DIR/<name>`` the user asked for, e.g. ``DIR/<name>/seg1/outer.stl``, never the hidden version
-folder, with the OS's reason; the new folder is removed and the earlier output stays.
+A build that does not commit (an error, an interrupt) removes its staging folder, and the lock
+and hidden folder if it made them: ``DIR`` is left as it was. An OSError while building names the
+place under ``DIR/<name>`` the user asked for, e.g. ``DIR/<name>/seg1/outer.stl``, never the
+staging folder, with the OS's reason.
 
 The guarantee covers crashes of the process; files are not fsynced, so a power cut may still lose
-the newest build (the file system then keeps the earlier link or the new one, not a mix).
+the newest build (the file system then keeps one of the two folders, not a mix).
 
 :func:`checkpoint` is called at each step with the step's name; it does nothing. Tests replace it
-(in a subprocess) to kill the build at that exact point.
+to kill or interrupt the build at that exact point.
 """
 
 from __future__ import annotations
 
 import errno
-import json
 import os
-import re
+import secrets
 import shutil
+import stat
 import tempfile
-from pathlib import Path, PurePosixPath
+from pathlib import Path
+
+from cppr_fab.app import output_owner as owner
+from cppr_fab.app import renames
+from cppr_fab.app.signals import held
+
+HIDDEN = ".cppr-fab"
+#: errors that mean "the output folder cannot be written": named as DIR/<name>, not the lock
+_CANNOT_WRITE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT}
 
 
 def checkpoint(stage: str) -> None:
-    """A named point in the commit sequence; inert (the crash tests replace it)."""
+    """A named point in the commit sequence; inert (the crash and interrupt tests replace it)."""
 
 
 def _umask() -> int:
@@ -54,8 +71,29 @@ def _umask() -> int:
     return mask
 
 
+def output_folder(path: Path) -> Path:
+    """``path`` as the folder to make: a ``..`` after a component that does not exist cancels it
+    (``missing/../o`` is ``o``), so making the folder makes only the folder asked for.
+
+    Components that exist stay as written for the OS to resolve (``link/..`` is the parent of the
+    link's target, as the kernel reads it, not the folder holding the link); only those that do not
+    exist, which cannot be links, are normalised by their text."""
+    base = Path(path.anchor)
+    kept: list[str] = []
+    pending: list[str] = []  # components that do not exist yet
+    for part in path.parts[1 if path.anchor else 0:]:
+        if pending:
+            pending.pop() if part == ".." else pending.append(part)
+        elif part == ".." or os.path.lexists(base.joinpath(*kept, part)):
+            kept.append(part)
+        else:
+            pending.append(part)
+    return base.joinpath(*kept, *pending)
+
+
 def write_file_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
+    path = output_folder(path.parent) / path.name
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
@@ -71,69 +109,226 @@ def write_file_atomic(path: Path, data: bytes) -> None:
         raise
 
 
-def _refuse(dest: Path, why: str) -> FileExistsError:
-    return FileExistsError(errno.EEXIST, f"{why}; cppr-fab replaces only the output link it made "
-                           "(move it away or choose another -o)", str(dest))
+def _same(a: os.stat_result, b: os.stat_result) -> bool:
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+def _lstat_at(name: str, dir_fd: int) -> os.stat_result | None:
+    try:
+        return os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
+    except FileNotFoundError:
+        return None
 
 
 class StagingFolder:
-    """A new version folder beside ``dest`` that ``dest`` is switched to on :meth:`commit`.
+    """A new staging folder that becomes ``dest`` on :meth:`commit` (module docstring).
 
-    Use as a context manager: leaving the block by an exception removes the new folder and
+    Use as a context manager: leaving the block without a commit removes the new folder and
     leaves ``dest`` as it was. The lock on ``dest``'s name is held until the block ends.
     """
 
     def __init__(self, dest: Path):
-        self.dest = dest
-        self.prefix = f".{dest.name}@"
-        dest.parent.mkdir(parents=True, exist_ok=True)
+        self.out = output_folder(dest.parent)
+        self.dest, self.name = self.out / dest.name, dest.name
+        self.hidden = self.out / HIDDEN
+        self._lock_name, self._record_name = f"{self.name}@lock", f"{self.name}@record"
+        self._dfd = self._hfd = self._lock = None
+        self._made_hidden = self._made_lock = False
+        self._record_before: bytes | None = None
+        self._new = None  # (device, inode) of the staging folder once recorded
+        self._stage = None
+        self._final: bool | None = None  # whether it committed, as found when the lock was released
+        self._look()  # step 1: refuse before anything is written
         try:
-            self._lock = _lock(dest.parent / f"{self.prefix}lock")
-        except OSError as e:  # an -o folder we may not write: name DIR/<name>, not the lock file
-            raise self._public(e) from None
-        try:
-            self._current = self._inspect()
-            self._clean()
-            self.path = Path(tempfile.mkdtemp(prefix=self.prefix, dir=dest.parent))
-            os.chmod(self.path, 0o777 & ~_umask())  # mkdtemp makes 0700
+            self.out.mkdir(parents=True, exist_ok=True)
+            self._dfd = os.open(self.out, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+            self._take_lock()
+            self._repair()
+            self._current = owner.inspect(self.dest, self._known())
+            self._clean_hidden(keep_old=False)
+            self._stage = self._make_stage()
             checkpoint("staging created")
         except BaseException as e:
-            os.close(self._lock)
+            self._release()
             if isinstance(e, OSError):
                 raise self._public(e) from None
             raise
 
-    # ------------------------------------------------------------------ what is there now
+    @property
+    def path(self) -> Path:
+        """Where the files are written: the staging folder, and ``dest`` once committed."""
+        committed = self._committed() if self._final is None else self._final
+        return self.dest if committed else self.hidden / self._stage
 
-    def _ours(self, target: str) -> bool:
-        return re.fullmatch(re.escape(self.prefix) + r"[A-Za-z0-9_]+", target) is not None
+    # ------------------------------------------------------------------ the hidden folder and lock
 
-    def _inspect(self) -> str | None:
-        """The version folder ``dest`` links to (None: nothing, or an older cppr-fab's folder)."""
-        d = self.dest
-        if d.is_symlink():
-            target = os.readlink(d)
-            if not self._ours(target):
-                raise _refuse(d, f"is a symbolic link to {target} that cppr-fab did not make")
-            return target
-        if not d.exists():
+    def _open_hidden(self, dfd: int) -> int | None:
+        """A descriptor of ``DIR/.cppr-fab`` (None: not there); refused if it is a link or no folder."""
+        try:
+            return os.open(HIDDEN, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=dfd)
+        except FileNotFoundError:
             return None
-        if not d.is_dir():
-            raise _refuse(d, "is a file, not an output folder")
-        stray = _legacy_strays(d)
-        if stray is not None:
-            raise _refuse(d, f"is a directory cppr-fab did not write ({stray})")
-        self.legacy = True
-        return None
+        except OSError as e:
+            if e.errno in (errno.ELOOP, errno.ENOTDIR):
+                kind = "a symbolic link" if e.errno == errno.ELOOP or os.path.islink(self.hidden) else "not a folder"
+                raise owner.refusal(self.hidden, f"is {kind}; cppr-fab keeps its locks and staging folders in a "
+                                    "real folder there and follows no link (remove it)") from None
+            raise
 
-    legacy = False
+    def _check_entry(self, hfd: int, name: str) -> None:
+        """Refuse a lock or record that is a link or not a regular file, naming it."""
+        st = _lstat_at(name, hfd)
+        if st is None or stat.S_ISREG(st.st_mode):
+            return
+        kind = ("a symbolic link" if stat.S_ISLNK(st.st_mode) else
+                "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file")
+        what = "lock file" if name == self._lock_name else "record"
+        raise owner.refusal(self.hidden / name, f"is {kind}, not cppr-fab's {what}; cppr-fab follows no link "
+                            "there (remove it)")
 
-    def _clean(self) -> None:
-        """Remove what killed builds of this name left: staging folders, links, earlier versions."""
-        keep = {f"{self.prefix}lock", self._current}
-        for entry in self.dest.parent.iterdir():
-            if entry.name.startswith(self.prefix) and entry.name not in keep:
-                _remove(entry)
+    def _look(self) -> None:
+        """Step 1, read-only: refuse what cppr-fab must not replace or use."""
+        try:
+            dfd = os.open(self.out, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        except OSError:
+            return  # no DIR yet (or none we may read): nothing to refuse, and making it will say why
+        try:
+            hfd = self._open_hidden(dfd)
+            known = ()
+            if hfd is not None:
+                try:
+                    self._check_entry(hfd, self._lock_name)
+                    self._check_entry(hfd, self._record_name)
+                    known = owner.parse_record(self._read_record(hfd))
+                finally:
+                    os.close(hfd)
+            before = _lstat_at(self.name, dfd)
+            try:
+                owner.inspect(self.dest, known)
+            except FileExistsError:
+                after = _lstat_at(self.name, dfd)
+                if before is not None and after is not None and _same(before, after):
+                    raise
+                # DIR/<name> changed while it was read (another build committed): judged under the lock
+        finally:
+            os.close(dfd)
+
+    def _take_lock(self) -> None:
+        """Step 2: make the hidden folder and the lock as needed, and hold the lock.
+
+        A lock file that was removed or replaced while this build waited for it (a build that did
+        not commit removes the lock it made) is not the lock any more: open the path again."""
+        import fcntl
+
+        while True:
+            try:
+                os.mkdir(HIDDEN, 0o777, dir_fd=self._dfd)
+                self._made_hidden = True
+            except FileExistsError:
+                pass
+            except OSError as e:
+                raise self._cannot(e) from None
+            self._hfd = self._open_hidden(self._dfd)
+            if self._hfd is None:
+                continue  # removed again by a build that made it and did not commit
+            flags = os.O_RDWR | os.O_NONBLOCK
+            try:
+                self._lock = owner.open_nofollow(self._lock_name, self._hfd, flags | os.O_CREAT | os.O_EXCL)
+                self._made_lock = True
+            except FileExistsError:
+                self._made_lock = False
+                try:
+                    self._lock = owner.open_nofollow(self._lock_name, self._hfd, flags)
+                except FileNotFoundError:
+                    self._close_hidden()
+                    continue
+                except OSError as e:
+                    if e.errno in (errno.ELOOP, errno.EISDIR):
+                        self._check_entry(self._hfd, self._lock_name)
+                    raise self._cannot(e) from None
+            except OSError as e:
+                raise self._cannot(e) from None
+            if not stat.S_ISREG(os.fstat(self._lock).st_mode):
+                self._check_entry(self._hfd, self._lock_name)
+            fcntl.flock(self._lock, fcntl.LOCK_EX)
+            lock_now, hidden_now = _lstat_at(self._lock_name, self._hfd), _lstat_at(HIDDEN, self._dfd)
+            if (lock_now is not None and hidden_now is not None and _same(lock_now, os.fstat(self._lock))
+                    and _same(hidden_now, os.fstat(self._hfd))):
+                return
+            self._close_hidden()
+
+    def _cannot(self, e: OSError) -> OSError:
+        """A refused lock or hidden folder: the output cannot be written there, so name it."""
+        if e.errno in _CANNOT_WRITE:
+            return OSError(e.errno, e.strerror, str(self.dest))
+        return e
+
+    def _close_hidden(self) -> None:
+        for attr in ("_lock", "_hfd"):
+            fd = getattr(self, attr)
+            if fd is not None:
+                os.close(fd)
+                setattr(self, attr, None)
+
+    # ------------------------------------------------------------------ the record
+
+    def _read_record(self, hfd: int) -> bytes | None:
+        try:
+            return owner.read_bounded(owner.open_nofollow(self._record_name, hfd))
+        except FileNotFoundError:
+            return None
+        except OSError as e:
+            if e.errno == errno.ELOOP:
+                self._check_entry(hfd, self._record_name)
+            raise
+
+    def _known(self) -> tuple[owner.Folder, ...]:
+        self._check_entry(self._hfd, self._record_name)
+        self._record_before = self._read_record(self._hfd)
+        return owner.parse_record(self._record_before)
+
+    def _write_record(self, data: bytes | None) -> None:
+        """Replace the record (temporary file and rename; None removes it)."""
+        if data is None:
+            try:
+                os.unlink(self._record_name, dir_fd=self._hfd)
+            except FileNotFoundError:
+                pass
+            return
+        tmp = f"{self.name}@tmp-{secrets.token_hex(6)}"
+        fd = owner.open_nofollow(tmp, self._hfd, os.O_WRONLY | os.O_CREAT | os.O_EXCL)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+            os.replace(tmp, self._record_name, src_dir_fd=self._hfd, dst_dir_fd=self._hfd)
+        except BaseException:
+            os.unlink(tmp, dir_fd=self._hfd)
+            raise
+
+    # ------------------------------------------------------------------ repair and leftovers
+
+    def _repair(self) -> None:
+        """Step 3: a two-rename commit killed between its renames left ``DIR/<name>`` missing and
+        the earlier version at ``@old``: move it back."""
+        if _lstat_at(f"{self.name}@old", self._hfd) is not None and _lstat_at(self.name, self._dfd) is None:
+            renames.move_to_free_name(self._hfd, f"{self.name}@old", self._dfd, self.name, str(self.dest))
+
+    def _clean_hidden(self, keep_old: bool) -> None:
+        """Remove what earlier builds of this name left in the hidden folder: staging folders,
+        the earlier version (``@old``), temporary records; never the lock or the record."""
+        keep = {self._lock_name, self._record_name} | ({f"{self.name}@old"} if keep_old else set())
+        for entry in os.listdir(self._hfd):
+            if entry.startswith(f"{self.name}@") and entry not in keep:
+                _remove(self.hidden / entry)
+
+    def _make_stage(self) -> str:
+        while True:
+            name = f"{self.name}@stage-{secrets.token_hex(6)}"
+            try:
+                os.mkdir(name, 0o777, dir_fd=self._hfd)
+                return name
+            except FileExistsError:
+                continue
 
     # ------------------------------------------------------------------ writing and committing
 
@@ -144,51 +339,102 @@ class StagingFolder:
         checkpoint(f"wrote {name}")
         return p
 
-    def commit(self) -> None:
-        """Switch ``dest`` to the new folder atomically, then remove the earlier version."""
-        checkpoint("staged")
-        link = self.dest.parent / f"{self.prefix}link-{self.path.name[len(self.prefix):]}"
-        os.symlink(self.path.name, link)
-        checkpoint("link made")
-        if self.legacy:
-            _exchange(link, self.dest)  # dest is now the link; ``link`` holds the older folder
-            checkpoint("committed")
-            shutil.rmtree(link, ignore_errors=True)
-        else:
-            os.replace(link, self.dest)
-            checkpoint("committed")
-            if self._current is not None:
-                _remove(self.dest.parent / self._current)
-        self.path = self.dest.parent / os.readlink(self.dest)
-        self._committed = True
+    def _committed(self) -> bool:
+        """Whether ``dest`` is the new folder now: read from the file system, not remembered."""
+        if self._new is None:
+            return False
+        st = _lstat_at(self.name, self._dfd)
+        return st is not None and (st.st_dev, st.st_ino) == self._new
 
-    _committed = False
+    def commit(self) -> None:
+        """Step 5: make the new folder ``dest`` in one step that no signal splits, then tidy up."""
+        checkpoint("staged")
+        with held():
+            new = owner.folder_of(self.hidden / self._stage)
+            known = self._current.known
+            self._write_record(owner.record_bytes([*([known] if known else []), new]))
+            self._new = (new.device, new.inode)
+            checkpoint("recorded")
+            shown = str(self.dest)
+            if self._current.kind == "none":
+                renames.move_to_free_name(self._hfd, self._stage, self._dfd, self.name, shown)
+            elif not renames.exchange(self._hfd, self._stage, self._dfd, self.name, shown):
+                os.rename(self.name, f"{self.name}@old", src_dir_fd=self._dfd, dst_dir_fd=self._hfd)
+                checkpoint("moved aside")
+                os.rename(self._stage, self.name, src_dir_fd=self._hfd, dst_dir_fd=self._dfd)
+            checkpoint("committed")
+            self._finish(new)
+
+    def _finish(self, new: owner.Folder) -> None:
+        """After the commit: remove the earlier version (now in the hidden folder), cppr-fab 0.1's
+        link layout of this name (``DIR/.<name>@*``), and record the new folder alone. Best
+        effort: what is left is removed by the next build, and the commit stands either way."""
+        try:
+            self._clean_hidden(keep_old=False)
+            legacy = f".{self.name}@"
+            for entry in os.listdir(self._dfd):
+                if entry.startswith(legacy):
+                    _remove(self.out / entry)
+            self._write_record(owner.record_bytes([new]))
+        except OSError:
+            pass
+        checkpoint("cleaned up")
 
     def __enter__(self) -> "StagingFolder":
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        """Remove the new folder unless committed, release the lock, and turn an OSError that left
-        the block (a full disk, a permission) into one naming what the user asked for."""
-        try:
-            if not self._committed:
-                shutil.rmtree(self.path, ignore_errors=True)
-        finally:
-            os.close(self._lock)
+        """Settle from the file system (committed: finish the bookkeeping; not: put the earlier
+        version back if it was moved aside, remove the new folder, the record's new entry, and the
+        lock and hidden folder if this build made them), release the lock, and turn an OSError
+        that left the block (a full disk, a permission) into one naming what the user asked for."""
+        with held():
+            try:
+                if self._committed():
+                    if exc is not None:
+                        self._finish(owner.folder_of(self.dest))
+                else:
+                    self._repair()
+                    _remove(self.hidden / self._stage)
+                    if self._new is not None:
+                        self._write_record(self._record_before)
+            finally:
+                self._release()
         if isinstance(exc, OSError):
             public = self._public(exc)
             if public is not exc:
                 raise public from None
 
+    def _release(self) -> None:
+        """Release the lock; without a commit, remove the lock and hidden folder this build made
+        (the lock first, while held: a build waiting for it then finds it gone and opens anew)."""
+        committed = self._final = self._dfd is not None and self._committed()
+        try:
+            if self._lock is not None and self._made_lock and not committed:
+                try:
+                    os.unlink(self._lock_name, dir_fd=self._hfd)
+                except OSError:
+                    pass
+            if self._made_hidden and not committed and self._dfd is not None:
+                try:
+                    os.rmdir(HIDDEN, dir_fd=self._dfd)
+                except OSError:
+                    pass  # not empty: another name's lock or a build of this one waiting
+        finally:
+            self._close_hidden()
+            if self._dfd is not None:
+                os.close(self._dfd)
+                self._dfd = None
+
     # ------------------------------------------------------------------ errors as the user sees them
 
     def _shown(self, name):
-        """``name`` as the user knows it: a path among this output's hidden entries (version
-        folder, link, lock: ``DIR/.<name>@…``) becomes the same place under ``DIR/<name>``."""
+        """``name`` as the user knows it: a path in the staging folder becomes the same place
+        under ``DIR/<name>``."""
         if not isinstance(name, (str, os.PathLike)) or not isinstance(os.fspath(name), str):
             return name
-        rel = Path(os.path.relpath(os.path.abspath(name), os.path.abspath(self.dest.parent)))
-        if not rel.parts or not rel.parts[0].startswith(self.prefix):
+        rel = Path(os.path.relpath(os.path.abspath(name), os.path.abspath(self.hidden)))
+        if not rel.parts or not rel.parts[0].startswith(f"{self.name}@stage-"):
             return name
         return str(self.dest.joinpath(*rel.parts[1:]))
 
@@ -197,7 +443,7 @@ class StagingFolder:
         is of the output folder being written. The OS's reason and the exception type are kept."""
         if e.errno is None:
             return e
-        first = getattr(self, "path", self.dest) if e.filename is None else e.filename
+        first = self.dest if e.filename is None else e.filename
         names = (self._shown(first), self._shown(e.filename2))
         if names == (e.filename, e.filename2):
             return e
@@ -207,7 +453,7 @@ class StagingFolder:
 class PlainFolder:
     """A new folder written in place, with :class:`StagingFolder`'s interface (``path``, ``write``,
     ``commit``): a robot's segment folders inside the robot's own staging folder, which alone makes
-    the whole output appear at once (no link, version folder or lock of their own)."""
+    the whole output appear at once (no lock or staging folder of their own)."""
 
     def __init__(self, dest: Path):
         self.dest = self.path = dest
@@ -242,59 +488,16 @@ def _write(path: Path, data: bytes) -> None:
         raise OSError(e.errno, e.strerror, str(path)) from None
 
 
-def _lock(path: Path) -> int:
-    """An open descriptor holding an exclusive lock on ``path`` (waits for another build)."""
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no lock, builds of one name must not overlap
-        return fd
-    fcntl.flock(fd, fcntl.LOCK_EX)
-    return fd
-
-
 def _remove(entry: Path) -> None:
-    if entry.is_dir() and not entry.is_symlink():
+    """Remove a file, link or folder (a link is removed, never followed)."""
+    try:
+        st = os.lstat(entry)
+    except FileNotFoundError:
+        return
+    if stat.S_ISDIR(st.st_mode):
         shutil.rmtree(entry, ignore_errors=True)
     else:
-        entry.unlink(missing_ok=True)
-
-
-def _legacy_strays(folder: Path) -> str | None:
-    """Why ``folder`` is not an older cppr-fab's output (None when it is).
-
-    It is when its report.json is a report of the design ``folder.name`` and every entry is a
-    regular file that report lists, or a folder holding only such files (a robot's segment
-    folders: its report lists ``<segment>/<file>``), so replacing the folder loses nothing but
-    that output.
-    """
-    try:
-        report = json.loads((folder / "report.json").read_text("utf-8"))
-    except (OSError, ValueError):
-        return "no report.json of cppr-fab in it"
-    if not isinstance(report, dict) or report.get("name") != folder.name or not isinstance(report.get("files"), list):
-        return "its report.json is not a cppr-fab report of this design"
-    listed = {f for f in report["files"] if isinstance(f, str)}
-    folders = {str(a) for f in listed for a in PurePosixPath(f).parents} - {"."}
-    for entry in sorted(folder.rglob("*")):
-        rel = entry.relative_to(folder).as_posix()
-        if entry.is_symlink() or not (rel in listed and entry.is_file() or rel in folders and entry.is_dir()):
-            return f"{rel} in it is not a file cppr-fab wrote"
-    return None
-
-
-def _exchange(a: Path, b: Path) -> None:
-    """Swap two paths atomically (Linux renameat2 RENAME_EXCHANGE), or refuse ``b``."""
-    import ctypes
-
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        renameat2 = libc.renameat2
-    except (OSError, AttributeError):
-        renameat2 = None
-    at_fdcwd, rename_exchange = -100, 2
-    if renameat2 is not None and renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
-        return
-    os.unlink(a)
-    raise _refuse(b, "is a directory an older cppr-fab wrote, and this platform cannot swap it for the new "
-                  "output link atomically")
+        try:
+            entry.unlink()
+        except FileNotFoundError:
+            pass

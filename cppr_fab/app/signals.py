@@ -1,0 +1,113 @@
+"""How SIGINT and SIGTERM end a command: one exception, raised once, never inside a commit.
+
+SIGINT raises ``KeyboardInterrupt`` and SIGTERM :class:`Terminated` in the main thread, so both
+unwind the command the same way (staging folders removed, locks released) and the command line
+prints one line and exits 130 or 143 (:mod:`cppr_fab.app.exits`). The executable installs the
+handlers with its first line (:func:`install`, ``cppr_fab/__main__.py``) and keeps them to the
+exit; :func:`handled` does the same for one command run inside a longer-lived program.
+
+- Only the first signal is raised: the ones after it, while the command unwinds and reports, are
+  dropped, so a second Ctrl-C cannot break the clean-up the first one started or print a
+  traceback (nor can one during the interpreter's shutdown once the command has ended,
+  :func:`settled`).
+- :func:`held` defers both signals across a block (an output's commit and its bookkeeping) and
+  raises what arrived when the block ends. It replaces the handlers rather than blocking the
+  signals with ``pthread_sigmask``: a mask holds for one thread only, and the kernel hands a
+  process's signal to any thread that has it unblocked (the mesh library's worker threads), whose
+  C-level handler would still make the main thread raise.
+- A signal the process inherited as ignored (``nohup``, a shell's background job) stays ignored.
+
+Python's own handlers run only in the main thread, so in any other thread these do nothing.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is, so the same unwinding as Ctrl-C cleans up."""
+
+
+#: what ends a command early, as the ``except`` clauses name it
+INTERRUPTS = (KeyboardInterrupt, Terminated)
+
+
+class _State:
+    quiet = False  # a signal was raised, or the command is over: drop what comes now
+
+
+def _on_signal(signum, frame):
+    if _State.quiet:
+        return
+    _State.quiet = True
+    raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def install() -> None:
+    """Handle SIGINT and SIGTERM from now to the end of the process (the executable's first step)."""
+    if _main_thread():
+        for s in SIGNALS:
+            if signal.getsignal(s) is not signal.SIG_IGN:
+                signal.signal(s, _on_signal)
+
+
+def exit_status(e: BaseException) -> int:
+    """The exit status of a command ended by ``e`` (one of :data:`INTERRUPTS`): 128 + the signal."""
+    return 128 + (signal.SIGTERM if isinstance(e, Terminated) else signal.SIGINT)
+
+
+def settled() -> None:
+    """The command is over (its result written and reported): later signals are dropped."""
+    _State.quiet = True
+
+
+@contextmanager
+def handled():
+    """:func:`install` for the block, then the handlers and state as they were (a command run by
+    a test or a notebook). Inside the executable, whose handlers are installed already, nothing."""
+    if not _main_thread() or signal.getsignal(signal.SIGINT) is _on_signal:
+        yield
+        return
+    before = {s: signal.getsignal(s) for s in SIGNALS}
+    quiet, _State.quiet = _State.quiet, False
+    install()
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            if h is not None:  # None: a handler not set from Python; leave ours
+                signal.signal(s, h)
+        _State.quiet = quiet
+
+
+@contextmanager
+def held():
+    """SIGINT and SIGTERM wait until the block has ended; the first that arrived is then raised.
+
+    The block's own exception, if any, gives way to that signal's (an interrupt is what the user
+    asked for last)."""
+    if not _main_thread():
+        yield
+        return
+    arrived: list[int] = []
+    before = {s: signal.getsignal(s) for s in SIGNALS}
+    for s, h in before.items():
+        if h not in (signal.SIG_IGN, None):
+            signal.signal(s, lambda signum, frame: arrived.append(signum))
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            if h not in (signal.SIG_IGN, None):
+                signal.signal(s, h)
+        if arrived:
+            signal.raise_signal(arrived[0])  # the handler it would have met raises (or drops) it now
