@@ -3,7 +3,7 @@
 The failure is made at the lowest level the build writes through (``Path.write_bytes``), the way
 the OS reports it: a full disk fails in ``write(2)``/``close(2)`` with no file name (here by
 writing to /dev/full, whose every write is ENOSPC), a refused ``open(2)`` names the file it was
-given, which is inside the hidden version folder ``DIR/.<name>@…``. Either way the message must
+given, which is inside the hidden staging folder ``DIR/.cppr-fab/<name>@stage-…``. Either way the message must
 name ``DIR/<name>/<file>`` with the OS's reason, the exit status is the CLI's for an output that
 could not be written (2), and the earlier output stays as it was.
 """
@@ -30,11 +30,11 @@ REFUSED = os.strerror(errno.EACCES)
 def _fail_writing(monkeypatch, out: pathlib.Path, name: str, rel: str, how: str) -> None:
     """Make the build's write of ``rel`` (relative to the output folder) fail as the OS would."""
     real = pathlib.Path.write_bytes
-    hidden = f".{name}@"
+    staging = f"{name}@stage-"
 
     def write_bytes(self, data):
-        parts = pathlib.Path(os.path.relpath(self, out)).parts
-        if parts and parts[0].startswith(hidden) and "/".join(parts[1:]) == rel:
+        parts = pathlib.Path(os.path.relpath(self, out / ".cppr-fab")).parts
+        if parts and parts[0].startswith(staging) and "/".join(parts[1:]) == rel:
             if how == "full disk":
                 return real(pathlib.Path("/dev/full"), data)  # the kernel's own ENOSPC, no file name
             raise PermissionError(errno.EACCES, REFUSED, str(self))  # what open(2) on it raises
@@ -65,7 +65,7 @@ def test_an_unwritable_file_is_named_under_the_output_folder_and_the_earlier_out
     args = ["build", str(design), "-q", *figures, "-o", str(out)]
     assert main(args) == 0
     dest = out / name
-    link, before = os.readlink(dest), _contents(dest)
+    inode, before = os.lstat(dest).st_ino, _contents(dest)
     assert rel in before  # the file the failure is aimed at is one the build writes
     capsys.readouterr()
 
@@ -75,20 +75,21 @@ def test_an_unwritable_file_is_named_under_the_output_folder_and_the_earlier_out
     reason = FULL_DISK if how == "full disk" else REFUSED
     expected = dest / shown
     assert err.strip() == f"cppr-fab: {reason}: {expected}", err
-    assert f".{name}@" not in err and "Traceback" not in err
+    assert ".cppr-fab" not in err and "Traceback" not in err
     monkeypatch.undo()
-    # nothing of the failed build is left: the same link, the same files, no staging folder
-    assert os.readlink(dest) == link and _contents(dest) == before
+    # nothing of the failed build is left: the same folder, the same files, no staging folder
+    assert os.lstat(dest).st_ino == inode and _contents(dest) == before
     assert sorted(p.name for p in out.iterdir()) == output_entries(out, name)
 
 
 def test_an_output_folder_that_cannot_take_the_lock_is_named_not_the_lock_file(tmp_path, monkeypatch, capsys):
-    """The first thing written is the hidden lock ``DIR/.<name>@lock``; refusing it names DIR/<name>."""
+    """The first thing written is the hidden lock ``DIR/.cppr-fab/<name>@lock``; a permission
+    refused there names DIR/<name> (the output cannot be written), and leaves nothing behind."""
     out = tmp_path / "out"
     real = os.open
 
     def refuse_lock(path, *a, **k):
-        if str(path).endswith(f".{TABLE1.stem}@lock"):
+        if str(path).endswith(f"{TABLE1.stem}@lock"):
             raise PermissionError(errno.EACCES, REFUSED, str(path))
         return real(path, *a, **k)
 
@@ -96,3 +97,4 @@ def test_an_output_folder_that_cannot_take_the_lock_is_named_not_the_lock_file(t
     assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert err.strip() == f"cppr-fab: {REFUSED}: {out / TABLE1.stem}", err
+    assert sorted(p.name for p in out.iterdir()) == []  # the hidden folder it made is removed again
