@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from helpers import ROOT
+from helpers import ROOT, output_entries
 
 TABLE1 = ROOT / "templates" / "table1_nitinol.json"
 NAME = "table1_nitinol"
@@ -66,7 +66,7 @@ def test_an_interrupted_build_says_so_exits_128_plus_the_signal_and_changes_noth
                                                                                    tmp_path):
     out = tmp_path / "out"
     shutil.copytree(built, out, symlinks=True)  # an earlier complete build
-    before = (os.readlink(out / NAME), _digest(out / NAME))
+    before = (os.lstat(out / NAME).st_ino, _digest(out / NAME))
     # its own session: the signal goes to the build alone, and the group shows whatever it started
     proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -82,11 +82,10 @@ def test_an_interrupted_build_says_so_exits_128_plus_the_signal_and_changes_noth
     lines = [ln for ln in rest_err.splitlines() if not ln.startswith("[")]  # progress lines aside
     assert lines == [f"cppr-fab: interrupted; {out / NAME} unchanged"], rest_err
     assert rest_out == ""
-    assert (os.readlink(out / NAME), _digest(out / NAME)) == before
+    assert (os.lstat(out / NAME).st_ino, _digest(out / NAME)) == before
     assert session_members(proc.pid) == [], "a process cppr-fab started outlived it"
-    # what the interrupted build staged is removed by itself (the with-block unwinds) or the next build
-    left = {p.name for p in out.iterdir()} - {NAME, f".{NAME}@lock", before[0]}
-    assert left == set()
+    # what the interrupted build staged is removed by itself (the with-block unwinds)
+    assert sorted(p.name for p in out.iterdir()) == output_entries(out, NAME)
 
 
 def test_an_interrupted_command_that_writes_nothing_says_so(tmp_path):
@@ -123,8 +122,8 @@ def test_a_build_interrupted_while_it_waits_for_the_lock_changes_nothing(sig, co
 
     out = tmp_path / "out"
     shutil.copytree(built, out, symlinks=True)
-    before = (os.readlink(out / NAME), _digest(out / NAME))
-    holder = os.open(out / f".{NAME}@lock", os.O_RDWR)  # another build of the name holds the lock
+    before = (os.lstat(out / NAME).st_ino, _digest(out / NAME))
+    holder = os.open(out / ".cppr-fab" / f"{NAME}@lock", os.O_RDWR)  # another build of the name holds the lock
     fcntl.flock(holder, fcntl.LOCK_EX)
     try:
         proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)],
@@ -143,6 +142,6 @@ def test_a_build_interrupted_while_it_waits_for_the_lock_changes_nothing(sig, co
     assert [ln for ln in rest_err.splitlines() if not ln.startswith("[")] == [
         f"cppr-fab: interrupted; {out / NAME} unchanged"], rest_err
     assert rest_out == "" and "Traceback" not in rest_err
-    assert (os.readlink(out / NAME), _digest(out / NAME)) == before
+    assert (os.lstat(out / NAME).st_ino, _digest(out / NAME)) == before
     assert session_members(proc.pid) == []
-    assert {p.name for p in out.iterdir()} == {NAME, f".{NAME}@lock", before[0]}  # it staged nothing
+    assert sorted(p.name for p in out.iterdir()) == output_entries(out, NAME)  # it staged nothing

@@ -149,7 +149,10 @@ class StagingFolder:
             self._stage = self._make_stage()
             checkpoint("staging created")
         except BaseException as e:
-            self._release()
+            with held():
+                if self._stage is not None:
+                    _remove(self.hidden / self._stage)
+                self._release()
             if isinstance(e, OSError):
                 raise self._public(e) from None
             raise

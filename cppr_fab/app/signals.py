@@ -23,7 +23,6 @@ Python's own handlers run only in the main thread, so in any other thread these 
 from __future__ import annotations
 
 import signal
-import threading
 from contextlib import contextmanager
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -49,7 +48,13 @@ def _on_signal(signum, frame):
 
 
 def _main_thread() -> bool:
-    return threading.current_thread() is threading.main_thread()
+    """Whether handlers can be set here (only the main thread may; ``threading`` is not imported
+    for this: it would lengthen the executable's start before its handlers are in)."""
+    try:
+        signal.signal(signal.SIGINT, signal.getsignal(signal.SIGINT))
+    except (ValueError, TypeError):  # another thread; or a handler not set from Python (None)
+        return False
+    return True
 
 
 def install() -> None:
