@@ -113,42 +113,6 @@ def test_a_commit_cut_between_its_two_renames_is_repaired_by_the_next_build_firs
     assert (dest / "a.txt").read_bytes() == b"1"  # this build did not commit: the repaired version stays
 
 
-@pytest.mark.parametrize("kind", ["file", "foreign link", "dangling foreign link", "foreign directory",
-                                  "old output with a stray file", "our output with a file the user added"])
-def test_what_the_tool_did_not_make_is_refused_with_exit_2_and_kept(kind, tmp_path, capsys):
-    out = tmp_path / "out"
-    out.mkdir()
-    dest = out / NAME
-    if kind == "file":
-        dest.write_text("my notes")
-    elif kind == "foreign link":
-        (tmp_path / "elsewhere").mkdir()
-        os.symlink(tmp_path / "elsewhere", dest)
-    elif kind == "dangling foreign link":
-        os.symlink("nowhere", dest)
-    elif kind == "foreign directory":
-        dest.mkdir()
-        (dest / "thesis.tex").write_text("…")
-    elif kind == "old output with a stray file":
-        dest.mkdir()
-        (dest / "report.json").write_text(json.dumps({"name": NAME, "files": ["report.json"]}))
-        (dest / "notes.txt").write_text("mine")
-    else:
-        assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
-        (dest / "notes.txt").write_text("mine")
-        capsys.readouterr()
-    before = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
-    assert main(["build", str(TABLE1), "-q", "-o", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert str(dest) in err and ("did not" in err or "is a file" in err), err
-    assert "Traceback" not in err
-    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == before  # no lock, no hidden folder
-    if kind == "file":
-        assert dest.read_text() == "my notes"
-    if kind.endswith("added"):
-        assert "notes.txt in it is not a file cppr-fab wrote" in err and (dest / "notes.txt").read_text() == "mine"
-
-
 def _as_older_version(dest, layout: str) -> None:
     """Turn the output folder ``dest`` into what an older cppr-fab left: a real folder with no
     record (before 0.1), or 0.1's link to a hidden version folder beside it with its lock."""

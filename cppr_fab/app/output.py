@@ -59,6 +59,9 @@ from cppr_fab.app.signals import held
 HIDDEN = ".cppr-fab"
 #: errors that mean "the output folder cannot be written": named as DIR/<name>, not the lock
 _CANNOT_WRITE = {errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOSPC, errno.EDQUOT}
+#: how often a build opens the lock anew when it was removed or replaced while the build waited
+#: (each time another build that made it gave up); past that something keeps replacing it
+_LOCK_TRIES = 100
 
 
 def checkpoint(stage: str) -> None:
@@ -223,7 +226,7 @@ class StagingFolder:
         not commit removes the lock it made) is not the lock any more: open the path again."""
         import fcntl
 
-        while True:
+        for _ in range(_LOCK_TRIES):
             try:
                 os.mkdir(HIDDEN, 0o777, dir_fd=self._dfd)
                 self._made_hidden = True
@@ -259,6 +262,8 @@ class StagingFolder:
                     and _same(hidden_now, os.fstat(self._hfd))):
                 return
             self._close_hidden()
+        raise owner.refusal(self.hidden / self._lock_name, f"changed each of {_LOCK_TRIES} times this build took "
+                            "it; cppr-fab uses a lock file only while it stays in place (remove it)")
 
     def _cannot(self, e: OSError) -> OSError:
         """A refused lock or hidden folder: the output cannot be written there, so name it."""
