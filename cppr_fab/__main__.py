@@ -12,11 +12,14 @@ def main() -> None:
     try:
         signals.install()
         from cppr_fab.app.cli import run
-    except signals.INTERRUPTS as e:
+    except BaseException as e:
+        e = e if isinstance(e, signals.INTERRUPTS) else signals.interrupted()
+        if e is None:
+            raise
         import sys
 
-        print("cppr-fab: interrupted; nothing written", file=sys.stderr)
-        sys.exit(signals.exit_status(e))
+        print("cppr-fab: interrupted; nothing written", file=sys.stderr, flush=True)
+        signals.leave(signals.exit_status(e))
     run()
 
 

@@ -482,16 +482,20 @@ def run() -> None:  # pragma: no cover - exercised through subprocesses
         # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         code = main(then_exit=True)
-    except signals.INTERRUPTS as e:  # before the command began: the command's own are in outcome()
+    except BaseException as e:  # before the command began (the command's own are in outcome())
+        e = e if isinstance(e, signals.INTERRUPTS) else signals.interrupted()
+        if e is None:
+            raise
         print("cppr-fab: interrupted; nothing written", file=sys.stderr)
         code = signals.exit_status(e)
-    signals.settled()  # a signal during the interpreter's shutdown changes nothing and prints nothing
+    signals.settled()  # from here a signal changes nothing and prints nothing
     try:
         sys.stdout.flush()
     except OSError:  # already reported by main(): let the interpreter's own last flush find
         # somewhere to write instead of printing an "Exception ignored" message
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    sys.exit(code)
+    sys.stderr.flush()
+    signals.leave(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

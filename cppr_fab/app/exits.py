@@ -17,7 +17,7 @@ import os
 import sys
 from typing import TYPE_CHECKING
 
-from cppr_fab.app.signals import INTERRUPTS, Terminated, exit_status, handled, settled
+from cppr_fab.app.signals import INTERRUPTS, Terminated, exit_status, handled, interrupted, settled
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -93,7 +93,12 @@ def outcome(args, command: Callable[[object], int]) -> int:
             try:
                 code = command(args)
                 settled()  # a signal from here on is dropped: the result stands as reported
-            except INTERRUPTS as e:
+                if interrupted() is not None:  # one the command caught in another form
+                    raise interrupted()
+            except BaseException as e:
+                e = e if isinstance(e, INTERRUPTS) else interrupted()
+                if e is None:
+                    raise
                 print(f"cppr-fab: {interrupted_line(args)}", file=sys.stderr)
                 code = exit_status(e)
     finally:

@@ -8,8 +8,8 @@ exit; :func:`handled` does the same for one command run inside a longer-lived pr
 
 - Only the first signal is raised: the ones after it, while the command unwinds and reports, are
   dropped, so a second Ctrl-C cannot break the clean-up the first one started or print a
-  traceback (nor can one during the interpreter's shutdown once the command has ended,
-  :func:`settled`).
+  traceback; once the command has ended (:func:`settled`) they are dropped too, and during the
+  interpreter's shutdown they end the process with the command's status (:func:`at_exit`).
 - :func:`held` defers both signals across a block (an output's commit and its bookkeeping) and
   raises what arrived when the block ends. It replaces the handlers rather than blocking the
   signals with ``pthread_sigmask``: a mask holds for one thread only, and the kernel hands a
@@ -22,6 +22,8 @@ Python's own handlers run only in the main thread, so in any other thread these 
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 from contextlib import contextmanager
 
@@ -38,13 +40,27 @@ INTERRUPTS = (KeyboardInterrupt, Terminated)
 
 class _State:
     quiet = False  # a signal was raised, or the command is over: drop what comes now
+    raised: int | None = None  # the signal that was raised
+
+
+def _exception(signum: int) -> BaseException:
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
 
 
 def _on_signal(signum, frame):
     if _State.quiet:
         return
-    _State.quiet = True
-    raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+    _State.quiet, _State.raised = True, signum
+    raise _exception(signum)
+
+
+def interrupted() -> BaseException | None:
+    """The interrupt a signal raised in this command, if one did, whatever became of it.
+
+    An exception raised inside C code can come out as another one: numpy, interrupted while it
+    imports ``datetime``, raises ``ImportError`` instead. A command that fails that way after a
+    signal was interrupted, and is reported so."""
+    return None if _State.raised is None else _exception(_State.raised)
 
 
 def _main_thread() -> bool:
@@ -75,6 +91,40 @@ def settled() -> None:
     _State.quiet = True
 
 
+def leave(code: int) -> None:
+    """End the executable with ``code`` (standard output and error flushed by the caller).
+
+    After an interrupt the process leaves at once (``os._exit``): CPython ends a process whose
+    ``KeyboardInterrupt`` it saw escape any code it ran, even code nested in an import that the
+    command then recovered from, by killing itself with SIGINT after shutdown (exit -2 instead of
+    130), and an interrupted command has nothing left to tidy. Otherwise the interpreter shuts
+    down as usual, guarded by :func:`at_exit`."""
+    if interrupted() is not None:
+        os._exit(code)
+    at_exit(code)
+    raise SystemExit(code)
+
+
+def at_exit(code: int) -> None:
+    """The executable has ended with ``code`` and said so. While the interpreter shuts down, a
+    signal then ends the process at once with that status and prints nothing: during the wait for
+    threads (``threading``'s shutdown, where a ``KeyboardInterrupt`` would print a traceback) the
+    handler leaves with ``os._exit``; from the ``atexit`` callbacks on, when Python is about to put
+    the default handlers back (which would let a last signal kill the process, exit -2 or -15),
+    both signals are ignored for the few milliseconds that remain."""
+    def end(signum, frame):
+        os._exit(code)
+
+    def ignore():
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+
+    for s in SIGNALS:
+        if signal.getsignal(s) not in (signal.SIG_IGN, None):
+            signal.signal(s, end)
+    atexit.register(ignore)  # registered last, so run first of the atexit callbacks
+
+
 @contextmanager
 def handled():
     """:func:`install` for the block, then the handlers and state as they were (a command run by
@@ -83,7 +133,8 @@ def handled():
         yield
         return
     before = {s: signal.getsignal(s) for s in SIGNALS}
-    quiet, _State.quiet = _State.quiet, False
+    state = _State.quiet, _State.raised
+    _State.quiet, _State.raised = False, None
     install()
     try:
         yield
@@ -91,7 +142,7 @@ def handled():
         for s, h in before.items():
             if h is not None:  # None: a handler not set from Python; leave ours
                 signal.signal(s, h)
-        _State.quiet = quiet
+        _State.quiet, _State.raised = state
 
 
 @contextmanager
