@@ -13,13 +13,7 @@ def main() -> None:
         signals.install()
         from cppr_fab.app.cli import run
     except BaseException as e:
-        e = e if isinstance(e, signals.INTERRUPTS) else signals.interrupted()
-        if e is None:
-            raise
-        import sys
-
-        print("cppr-fab: interrupted; nothing written", file=sys.stderr, flush=True)
-        signals.leave(signals.exit_status(e))
+        signals.leave(signals.ended_early(e))
     run()
 
 

@@ -466,16 +466,12 @@ def _command(args) -> int:
 
 
 def run() -> None:  # pragma: no cover - exercised through subprocesses
-    """The ``cppr-fab`` executable: :func:`main`'s exit status.
-
-    SIGINT and SIGTERM are handled from the first line to the exit (:mod:`cppr_fab.app.signals`;
-    ``python -m cppr_fab`` installs them before this module is even imported): one before the
-    command starts (while the interpreter imports, while arguments are parsed) ends it with the
-    one line "interrupted; nothing written" and 130 or 143, no traceback."""
+    """The ``cppr-fab`` executable: :func:`main`'s exit status; SIGINT and SIGTERM handled from
+    the first line to the exit (:mod:`cppr_fab.app.signals`)."""
     from cppr_fab.app import signals
 
     try:
-        signals.install()
+        signals.install()  # (``python -m cppr_fab`` did, before importing this module)
         # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
         # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
         # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
@@ -483,11 +479,7 @@ def run() -> None:  # pragma: no cover - exercised through subprocesses
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         code = main(then_exit=True)
     except BaseException as e:  # before the command began (the command's own are in outcome())
-        e = e if isinstance(e, signals.INTERRUPTS) else signals.interrupted()
-        if e is None:
-            raise
-        print("cppr-fab: interrupted; nothing written", file=sys.stderr)
-        code = signals.exit_status(e)
+        code = signals.ended_early(e)
     signals.settled()  # from here a signal changes nothing and prints nothing
     try:
         sys.stdout.flush()

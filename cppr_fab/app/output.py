@@ -1,42 +1,33 @@
 """Atomic outputs: a reader, a crash (even ``kill -9``), an interrupt or a concurrent build never
 sees a half-written result, and a refused build writes nothing.
 
-A single file (:func:`write_file_atomic`) is written to a temporary sibling and renamed into place.
+A single file (:func:`cppr_fab.app.output_paths.write_file_atomic`) is written to a temporary
+sibling and renamed into place.
 
 A build folder (:class:`StagingFolder`) ``DIR/<name>`` is a real folder (copy it, zip it, share it).
 cppr-fab's own files live in one hidden folder ``DIR/.cppr-fab/``: per name a lock
 ``<name>@lock``, a record ``<name>@record`` of the folder committed (see
 :mod:`cppr_fab.app.output_owner`) and, while a build runs, its staging folder
-``<name>@stage-<token>`` (``@`` cannot occur in a design name). A build
+``<name>@stage-<token>`` (``@`` cannot occur in a design name). A build (docs/output.md says it for users)
 
-1. looks, writing nothing, at what is there: ``DIR/<name>`` must be an output cppr-fab wrote
-   (or nothing), ``DIR/.cppr-fab`` and the lock must not be links or of the wrong type; else it
-   is refused (FileExistsError naming the path);
-2. makes ``DIR`` and ``DIR/.cppr-fab`` if need be and takes the lock (``flock``, opened with
-   ``O_NOFOLLOW``; the OS releases it when the process dies), so concurrent builds of one name
-   write one after the other and all succeed;
-3. repairs what a killed build left (below) and looks again, now under the lock;
+1. looks, writing nothing, at ``DIR/<name>`` (:mod:`cppr_fab.app.output_owner`), the hidden
+   folder, lock and record (no link, the right types), and refuses (FileExistsError naming it);
+2. makes ``DIR`` and ``DIR/.cppr-fab`` as needed and takes the lock (``flock``, ``O_NOFOLLOW``),
+   so concurrent builds of one name write one after the other and all succeed;
+3. repairs what a killed build left and looks again, under the lock;
 4. writes every file into a new staging folder;
-5. commits, with SIGINT and SIGTERM held (:func:`cppr_fab.app.signals.held`): records the new
-   folder, then swaps it with ``DIR/<name>`` in one atomic exchange (Linux ``renameat2``
-   ``RENAME_EXCHANGE``, macOS ``renameatx_np`` ``RENAME_SWAP``; a first build moves it to the free
-   name), then removes the earlier version and records the new folder alone.
+5. commits with SIGINT and SIGTERM held (:func:`cppr_fab.app.signals.held`): records the new
+   folder, swaps it with ``DIR/<name>`` in one atomic exchange (:mod:`cppr_fab.app.renames`; a
+   first build moves it to the free name), removes the earlier version, records the new alone.
 
-At every instant ``DIR/<name>`` is the earlier complete folder or the new complete one. Where the
-platform or file system cannot exchange, the commit is two renames (``DIR/<name>`` to
-``DIR/.cppr-fab/<name>@old``, the staging folder to ``DIR/<name>``): between them ``DIR/<name>``
-is missing, and a build killed there is repaired by the next build of that name before anything
-else (``@old`` is moved back). Whether a build committed is read from the file system (is
-``DIR/<name>`` the staging folder's inode?), never from a flag, so an exception anywhere, even
-between the renames, leaves one complete version.
-
-A build that does not commit (an error, an interrupt) removes its staging folder, and the lock
-and hidden folder if it made them: ``DIR`` is left as it was. An OSError while building names the
-place under ``DIR/<name>`` the user asked for, e.g. ``DIR/<name>/seg1/outer.stl``, never the
-staging folder, with the OS's reason.
-
-The guarantee covers crashes of the process; files are not fsynced, so a power cut may still lose
-the newest build (the file system then keeps one of the two folders, not a mix).
+Where there is no atomic exchange the commit is two renames (``DIR/<name>`` to
+``DIR/.cppr-fab/<name>@old``, the staging folder to ``DIR/<name>``); a build killed between them
+leaves ``DIR/<name>`` missing, and the next build of the name moves ``@old`` back first. Whether a
+build committed is read from the file system (is ``DIR/<name>`` the staging folder's inode?), never
+from a flag, so an exception anywhere leaves one complete version. A build that does not commit
+removes its staging folder, and the lock and hidden folder if it made them. An OSError names the
+place under ``DIR/<name>`` the user asked for, never the staging folder. Files are not fsynced: a
+power cut may lose the newest build (the file system keeps one of the two folders, not a mix).
 
 :func:`checkpoint` is called at each step with the step's name; it does nothing. Tests replace it
 to kill or interrupt the build at that exact point.
@@ -49,12 +40,14 @@ import os
 import secrets
 import shutil
 import stat
-import tempfile
 from pathlib import Path
 
 from cppr_fab.app import output_owner as owner
 from cppr_fab.app import renames
+from cppr_fab.app.output_paths import output_folder, write_file_atomic
 from cppr_fab.app.signals import held
+
+__all__ = ["HIDDEN", "PlainFolder", "StagingFolder", "checkpoint", "output_folder", "write_file_atomic"]
 
 HIDDEN = ".cppr-fab"
 #: errors that mean "the output folder cannot be written": named as DIR/<name>, not the lock
@@ -66,50 +59,6 @@ _LOCK_TRIES = 100
 
 def checkpoint(stage: str) -> None:
     """A named point in the commit sequence; inert (the crash and interrupt tests replace it)."""
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def output_folder(path: Path) -> Path:
-    """``path`` as the folder to make: a ``..`` after a component that does not exist cancels it
-    (``missing/../o`` is ``o``), so making the folder makes only the folder asked for.
-
-    Components that exist stay as written for the OS to resolve (``link/..`` is the parent of the
-    link's target, as the kernel reads it, not the folder holding the link); only those that do not
-    exist, which cannot be links, are normalised by their text."""
-    base = Path(path.anchor)
-    kept: list[str] = []
-    pending: list[str] = []  # components that do not exist yet
-    for part in path.parts[1 if path.anchor else 0:]:
-        if pending:
-            pending.pop() if part == ".." else pending.append(part)
-        elif part == ".." or os.path.lexists(base.joinpath(*kept, part)):
-            kept.append(part)
-        else:
-            pending.append(part)
-    return base.joinpath(*kept, *pending)
-
-
-def write_file_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    path = output_folder(path.parent) / path.name
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file ordinary permissions
-        os.replace(tmp, path)
-    except OSError as e:
-        Path(tmp).unlink(missing_ok=True)
-        raise OSError(e.errno, e.strerror, str(path)) from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _same(a: os.stat_result, b: os.stat_result) -> bool:

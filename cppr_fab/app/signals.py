@@ -25,6 +25,7 @@ from __future__ import annotations
 import atexit
 import os
 import signal
+import sys
 from contextlib import contextmanager
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -79,6 +80,16 @@ def install() -> None:
         for s in SIGNALS:
             if signal.getsignal(s) is not signal.SIG_IGN:
                 signal.signal(s, _on_signal)
+
+
+def ended_early(e: BaseException) -> int:
+    """For ``e``, raised before a command began (while Python imports, while arguments are parsed):
+    an interrupt is reported in one line and gives its exit status; anything else is raised again."""
+    e = e if isinstance(e, INTERRUPTS) else interrupted()
+    if e is None:
+        raise
+    print("cppr-fab: interrupted; nothing written", file=sys.stderr, flush=True)
+    return exit_status(e)
 
 
 def exit_status(e: BaseException) -> int:
