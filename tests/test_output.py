@@ -280,3 +280,40 @@ def test_a_build_waiting_for_a_lock_that_its_maker_removes_takes_the_lock_anew(t
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         os.close(fd)
         s.commit()
+
+
+@pytest.mark.parametrize("flagged", [True, False], ids=["C library", "plain renames"])
+def test_a_free_name_is_taken_only_when_free(flagged, tmp_path, monkeypatch):
+    """``rename(2)`` would silently replace an empty folder at the new name; the first commit must not."""
+    if not flagged:
+        monkeypatch.setattr(renames, "_RENAME", None)
+    (tmp_path / "new").mkdir()
+    (tmp_path / "new" / "a.txt").write_text("1")
+    (tmp_path / "taken").mkdir()
+    fd = os.open(tmp_path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        with pytest.raises(FileExistsError) as e:
+            renames.move_to_free_name(fd, "new", fd, "taken", "shown/path")
+        assert e.value.filename == "shown/path"
+        assert _entries(tmp_path / "taken") == [] and _entries(tmp_path / "new") == ["a.txt"]
+        renames.move_to_free_name(fd, "new", fd, "free", "shown/path")
+        assert _entries(tmp_path) == ["free", "taken"] and (tmp_path / "free" / "a.txt").read_text() == "1"
+    finally:
+        os.close(fd)
+
+
+def test_the_exchange_swaps_a_folder_and_a_link_in_one_step(tmp_path, monkeypatch):
+    if renames._RENAME is None:  # pragma: no cover - a C library without renameat2 / renameatx_np
+        pytest.skip("no atomic exchange on this platform")
+    (tmp_path / "stage").mkdir()
+    os.symlink("elsewhere", tmp_path / "out")
+    ino = os.lstat(tmp_path / "stage").st_ino
+    fd = os.open(tmp_path, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        assert renames.exchange(fd, "stage", fd, "out", "out")
+    finally:
+        os.close(fd)
+    assert os.lstat(tmp_path / "out").st_ino == ino and not (tmp_path / "out").is_symlink()
+    assert os.readlink(tmp_path / "stage") == "elsewhere"
+    monkeypatch.setattr(renames, "_RENAME", None)
+    assert renames.exchange(-100, "a", -100, "b", "b") is False  # none here: the caller renames twice
