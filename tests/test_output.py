@@ -89,7 +89,7 @@ def test_leftovers_of_killed_builds_are_removed_by_the_next_build(tmp_path, mode
     (hidden / "x@old").mkdir()  # an earlier version a killed build had not removed yet
     (hidden / "x@tmp-0123").write_bytes(b"{")  # a record it was writing
     (hidden / "x.y@stage-abc").mkdir()  # design "x.y": not ours to touch
-    (tmp_path / ".x@deadbeef").mkdir()  # cppr-fab 0.1's leftovers of this name
+    (tmp_path / ".x@deadbeef").mkdir()  # the link layout's leftovers of this name
     os.symlink(".x@deadbeef", tmp_path / ".x@link-deadbeef")
     (tmp_path / ".x.y@abc").mkdir()
     (tmp_path / "x.y").mkdir()
@@ -115,28 +115,28 @@ def test_a_commit_cut_between_its_two_renames_is_repaired_by_the_next_build_firs
 
 def _as_older_version(dest, layout: str) -> None:
     """Turn the output folder ``dest`` into what an older cppr-fab left: a real folder with no
-    record (before 0.1), or 0.1's link to a hidden version folder beside it with its lock."""
+    record (the oldest layout), or the link layout's link to a hidden version folder beside it with its lock."""
     hidden = dest.parent / HIDDEN
     for p in hidden.iterdir():
         p.unlink()
     hidden.rmdir()
-    if layout == "0.1 link":
+    if layout == "link layout":
         os.rename(dest, dest.parent / f".{dest.name}@abc123")
         os.symlink(f".{dest.name}@abc123", dest)
         (dest.parent / f".{dest.name}@lock").touch()
-        (dest.parent / f".{dest.name}@zz9_killed").mkdir()  # a killed 0.1 build's staging folder
+        (dest.parent / f".{dest.name}@zz9_killed").mkdir()  # a killed build's staging folder there
 
 
-@pytest.mark.parametrize("layout", ["real folder", "0.1 link"])
+@pytest.mark.parametrize("layout", ["real folder", "link layout"])
 def test_an_older_cppr_fab_output_is_migrated_to_a_real_folder(layout, tmp_path, mode, capsys):
     out = tmp_path / "out"
     assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
     dest = out / NAME
     _as_older_version(dest, layout)
-    assert dest.is_symlink() == (layout == "0.1 link")
+    assert dest.is_symlink() == (layout == "link layout")
     assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
     assert not dest.is_symlink() and (dest / "report.json").is_file()
-    assert _entries(out) == output_entries(out, NAME)  # 0.1's version folders and lock are gone
+    assert _entries(out) == output_entries(out, NAME)  # the link layout's version folders and lock are gone
 
 
 @pytest.mark.parametrize("stray", [None, "notes.txt"])

@@ -98,7 +98,7 @@ def _plant(case: str, out, victim, design) -> tuple[str, str]:
         hidden.rmdir()
         (dest / "notes.txt").write_text("mine")
         return str(dest), "notes.txt in it is not a file cppr-fab wrote"
-    if case == "0.1 link to a link":
+    if case == "link layout's link to a link":
         shutil.rmtree(dest)
         os.symlink(victim, out / f".{NAME}@abc")
         os.symlink(f".{NAME}@abc", dest)
@@ -142,7 +142,7 @@ def _plant(case: str, out, victim, design) -> tuple[str, str]:
 
 REFUSED = ["output is a file", "output is a foreign link", "output is a dangling link", "output is a foreign folder",
            "output holds a file the user added", "output holds a link", "output holds a pipe",
-           "older output with a stray file", "0.1 link to a link", "hidden folder is a file",
+           "older output with a stray file", "link layout's link to a link", "hidden folder is a file",
            "hidden folder is a link", "lock is a folder", "lock is a link to a file", "lock is a link to nothing yet",
            "record is a link", "bad design", "infeasible design"]
 
@@ -188,10 +188,10 @@ def _plant_removable(case: str, out, victim) -> None:
         os.symlink(victim, hidden / f"{NAME}@old")
     elif case == "temporary record is a link":
         os.symlink(victim / "secret.txt", hidden / f"{NAME}@tmp-0123")
-    elif case == "0.1 leftovers are links":
+    elif case == "link layout's leftovers are links":
         os.symlink(victim / "secret.txt", out / f".{NAME}@lock")
         os.symlink(victim, out / f".{NAME}@zz_killed")
-    elif case == "0.1 output with a lock that is a link":
+    elif case == "link layout with a lock that is a link":
         for p in hidden.iterdir():
             p.unlink()
         hidden.rmdir()
@@ -203,7 +203,7 @@ def _plant_removable(case: str, out, victim) -> None:
 
 
 @pytest.mark.parametrize("case", ["staging folder is a link", "earlier version is a link", "temporary record is a link",
-                                  "0.1 leftovers are links", "0.1 output with a lock that is a link"])
+                                  "link layout's leftovers are links", "link layout with a lock that is a link"])
 def test_links_among_what_a_build_removes_are_removed_as_links(case, built, victim, tmp_path):
     design, built_out = built
     out = tmp_path / "out"

@@ -323,7 +323,7 @@ class StagingFolder:
             self._finish(new)
 
     def _finish(self, new: owner.Folder) -> None:
-        """After the commit: remove the earlier version (now in the hidden folder), cppr-fab 0.1's
+        """After the commit: remove the earlier version (now in the hidden folder), the older
         link layout of this name (``DIR/.<name>@*``), and record the new folder alone. Best
         effort: what is left is removed by the next build, and the commit stands either way."""
         try:

@@ -7,8 +7,8 @@ name. It is such an output when it is
   ``DIR/.cppr-fab/<name>@record`` (written, under the lock, before and after each commit), and it
   holds nothing the record does not list (a file the user put in it is not replaced unseen);
 - a folder whose ``report.json`` is a cppr-fab report of the design ``<name>`` and lists every
-  entry (what cppr-fab versions before 0.2 wrote, and an output folder copied from elsewhere);
-- cppr-fab 0.1's layout: a symbolic link to the hidden version folder ``DIR/.<name>@<token>``,
+  entry (what the oldest cppr-fab wrote, and an output folder copied from elsewhere);
+- the link layout of the cppr-fab before this one: a symbolic link to the hidden version folder ``DIR/.<name>@<token>``,
   a real folder beside it (``@`` cannot occur in a design name).
 
 Anything else there (a regular file, another link, another folder) is refused by
@@ -48,7 +48,7 @@ class Folder:
 @dataclass(frozen=True)
 class Current:
     """What ``DIR/<name>`` is now: ``kind`` "none" (nothing), "folder" (an output folder; ``known``:
-    its record entry, when it has one) or "link" (cppr-fab 0.1's link, to ``target``)."""
+    its record entry, when it has one) or "link" (the link layout's link, to ``target``)."""
 
     kind: str
     known: Folder | None = None
