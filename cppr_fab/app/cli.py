@@ -433,6 +433,10 @@ def main(argv: list[str] | None = None, *, then_exit: bool = False) -> int:
     collector is left off."""
     argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
     args = _parser().parse_args(argv)
+    if isinstance(getattr(args, "out", None), Path):
+        from cppr_fab.app.output import output_folder
+
+        args.out = output_folder(args.out)  # -o missing/../o is o: make only the folder asked for
     solves_fea = args.command == "fea" or bool(getattr(args, "fea", False))
     with cyclic_gc_paused(not solves_fea, then_exit):
         return outcome(args, _command)
@@ -453,19 +457,28 @@ def _command(args) -> int:
 
 
 def run() -> None:  # pragma: no cover - exercised through subprocesses
-    """The ``cppr-fab`` executable: :func:`main`'s exit status."""
-    # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
-    # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
-    # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
-    # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    code = main(then_exit=True)
+    """The ``cppr-fab`` executable: :func:`main`'s exit status; SIGINT and SIGTERM handled from
+    the first line to the exit (:mod:`cppr_fab.app.signals`)."""
+    from cppr_fab.app import signals
+
+    try:
+        signals.install()  # (``python -m cppr_fab`` did, before importing this module)
+        # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
+        # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
+        # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
+        # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        code = main(then_exit=True)
+    except BaseException as e:  # before the command began (the command's own are in outcome())
+        code = signals.ended_early(e)
+    signals.settled()  # from here a signal changes nothing and prints nothing
     try:
         sys.stdout.flush()
     except OSError:  # already reported by main(): let the interpreter's own last flush find
         # somewhere to write instead of printing an "Exception ignored" message
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    sys.exit(code)
+    sys.stderr.flush()
+    signals.leave(code)
 
 
 if __name__ == "__main__":  # pragma: no cover
