@@ -413,8 +413,17 @@ def compare_cadquery(label: str, spec: str, repeat: int, runs: int) -> None:
 
 # --------------------------------------------------------------------------- whole cppr-fab processes
 
-#: whole-process budgets (issue 9), seconds, median on the 2-core machine
+#: whole-process budgets (issue 9), seconds, median on the 2-core machine; ``build`` and
+#: ``build --no-figures`` are per tube pair (issue 23: a robot of m segments gets m times them)
 BUDGETS_S = {"build": 2.0, "build --no-figures": 1.0, "check": 0.6, "simulate": 0.6}
+PER_PAIR = frozenset({"build", "build --no-figures"})
+
+
+def _pairs(path: Path) -> int:
+    """Tube pairs (segments) a template builds."""
+    import json
+
+    return max(1, len(json.loads(path.read_text()).get("segments", ())))
 
 
 def _commands(path: Path, out: Path, joints: Path) -> dict[str, list[str]]:
@@ -456,7 +465,8 @@ def whole_process(runs: int, bytecode_cache: bool = True, only: str = "") -> Non
     cache = "on" if "PYTHONDONTWRITEBYTECODE" not in env else "off (PYTHONDONTWRITEBYTECODE is set)"
     print(f"whole cppr-fab processes, median and best of {runs} runs after one untimed run; bytecode cache "
           f"{cache}; load average {os.getloadavg()[0]:.1f} (other work on this 2-core machine inflates these)")
-    print(f"  {'template':32s} {'command':20s} {'median s':>8s} {'best s':>7s} {'CPU s':>6s} {'budget s':>8s}")
+    print(f"  {'template':32s} {'command':20s} {'median s':>8s} {'best s':>7s} {'CPU s':>6s} {'budget s':>8s} "
+          f"{'per pair s':>10s}")
     over = []
     with tempfile.TemporaryDirectory() as tmp:
         for path in sorted(p for p in (REPO / "templates").glob("*.json") if only in p.stem):
@@ -473,12 +483,13 @@ def whole_process(runs: int, bytecode_cache: bool = True, only: str = "") -> Non
                     cpu.append(c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime)
                     if r.returncode not in (0, 1):  # 1: a check fails, still a full run
                         raise SystemExit(f"{' '.join(argv)} exited {r.returncode}")
-                med, budget = statistics.median(times), BUDGETS_S[label]
+                pairs = _pairs(path) if label in PER_PAIR else 1
+                med, budget = statistics.median(times), BUDGETS_S[label] * pairs
                 flag = "" if med <= budget else "  OVER BUDGET"
                 if flag:
                     over.append(f"{path.stem} {label}")
                 print(f"  {path.stem:32s} {label:20s} {med:8.3f} {min(times):7.3f} {statistics.median(cpu):6.3f} "
-                      f"{budget:8.1f}{flag}")
+                      f"{budget:8.1f} {med / pairs:10.3f}{flag}")
     print(f"  load average after: {os.getloadavg()[0]:.1f}; " +
           (f"over budget: {', '.join(over)}" if over else "every median within its budget"))
 
