@@ -20,6 +20,7 @@ from cppr_fab import __version__
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
 from cppr_fab.app.exits import snapshot as _snapshot
+from cppr_fab.app.explore_cli import add_explore_parser, cmd_explore
 
 
 class _Progress:
@@ -103,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--problems", action="store_true", help="print only the warnings and failures (and the summary)")
     add_fea_parser(sub)
+    add_explore_parser(sub)
     return ap
 
 
@@ -417,7 +419,7 @@ def cmd_compare(args) -> int:
 
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
-            "ik": cmd_ik, "compare": cmd_compare}
+            "ik": cmd_ik, "compare": cmd_compare, "explore": cmd_explore}
 
 
 @contextlib.contextmanager

@@ -1,0 +1,230 @@
+"""``cppr-fab explore SPACE.json -o DIR``: a design-space search on Dask (docs/explore.md).
+
+The candidates of the space's sampler are evaluated in batches (:func:`explore_eval.evaluate_batch`:
+design, checks, objectives; no files) on ``dask.distributed``: by default a ``LocalCluster`` of
+worker processes (one per core, one thread each) that the command starts and closes; with
+``--scheduler tcp://HOST:PORT`` a running cluster; with ``--workers 0`` in this process, no Dask.
+Rows stream into DIR/results.parquet as batches finish (:mod:`explore_results`), at most
+:data:`FLUSH_ROWS` rows or :data:`FLUSH_SECONDS` after they arrived; ``--resume`` skips candidates
+whose design hash is already there. At the end: DIR/pareto/*.json and DIR/explore.md
+(:mod:`explore_report`). Dask, pyarrow and Optuna (the extra ``explore``) are imported only here.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Iterator
+
+from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_OK
+
+#: candidates per Dask task: one candidate is ~0.1-0.3 s here, a task round trip ~2-5 ms, so 4 keep the
+#: scheduling overhead near 1 % and the tail (the last tasks of a run) short (bench/bench_explore.py)
+DEFAULT_BATCH = 4
+FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
+CONNECT_TIMEOUT_S = 10
+
+
+def add_explore_parser(sub) -> None:
+    e = sub.add_parser("explore", help="search a design space (SPACE.json) on Dask; extra 'explore'",
+                       description="Evaluate the candidates of a design space (design, checks, objectives; no files) "
+                       "on a Dask cluster, stream them to DIR/results.parquet, and write the Pareto front as "
+                       "design files DIR/pareto/*.json and DIR/explore.md. Needs pip install -e '.[explore]'.")
+    e.add_argument("space", type=Path, help="SPACE.json (docs/explore.md)")
+    e.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    e.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    e.add_argument("--workers", type=int, help="local worker processes (default: one per core; 0: evaluate in "
+                   "this process without Dask)")
+    e.add_argument("--resume", action="store_true", help="continue DIR/results.parquet: skip candidates already in it")
+    e.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"candidates per task (default {DEFAULT_BATCH})")
+    e.add_argument("-q", "--quiet", action="store_true", help="no progress or summary on stderr")
+
+
+def _fail(message: str) -> int:
+    print(f"cppr-fab: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _missing_extra() -> str | None:
+    try:
+        import dask.distributed  # noqa: F401
+        import optuna  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError as e:
+        return f"explore needs the optional extra 'explore' ({e.name} is missing): pip install -e '.[explore]'"
+    return None
+
+
+class _Serial:
+    """The engine with no Dask: each batch evaluated here, in order."""
+
+    def run(self, fn, batches, *args) -> Iterator[list[dict]]:
+        for b in batches:
+            yield fn(*args[:1], b, *args[1:])
+
+
+class _Dask:
+    """Batches as Dask tasks on a client, at most ``window`` in flight, yielded as they finish."""
+
+    def __init__(self, client, window: int):
+        self.client, self.window = client, window
+
+    def run(self, fn, batches, *args) -> Iterator[list[dict]]:
+        from dask.distributed import as_completed
+
+        base, rest = args[0], args[1:]
+        base_f = self.client.scatter(base, broadcast=True)
+        todo = iter(batches)
+        ac = as_completed()
+        for b in todo:
+            ac.add(self.client.submit(fn, base_f, b, *rest, pure=False))
+            if ac.count() >= self.window:
+                break
+        for fut in ac:
+            rows = fut.result()
+            fut.release()
+            nxt = next(todo, None)
+            if nxt is not None:
+                ac.add(self.client.submit(fn, base_f, nxt, *rest, pure=False))
+            yield rows
+
+
+class _Progress:
+    def __init__(self, total: int, show: bool):
+        self.total, self.show, self.done, self.t0 = total, show, 0, time.monotonic()
+
+    def step(self, n: int) -> None:
+        self.done += n
+        if self.show:
+            rate = self.done / max(time.monotonic() - self.t0, 1e-9)
+            print(f"\r{self.done}/{self.total} candidates ({rate:.1f}/s)", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.show:
+            print(file=sys.stderr)
+
+
+def _client(args):
+    """The Dask client and cluster as context managers (both closed on leaving, whatever happens)."""
+    import contextlib
+    import os
+
+    from dask.distributed import Client, LocalCluster
+
+    stack = contextlib.ExitStack()
+    if args.scheduler:
+        try:
+            client = stack.enter_context(Client(args.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s"))
+        except (OSError, TimeoutError, ValueError) as e:
+            stack.close()
+            raise ConnectionError(f"--scheduler {args.scheduler}: no Dask scheduler answered within "
+                                  f"{CONNECT_TIMEOUT_S} s ({type(e).__name__})") from None
+        return stack, client
+    n = args.workers or os.cpu_count() or 1
+    # one BLAS thread per worker (as the CLI runs itself): the arrays are small, the cores few
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                               dashboard_address=None, silence_logs=50))
+    client = stack.enter_context(Client(cluster))
+    return stack, client
+
+
+def cmd_explore(args) -> int:
+    from cppr_fab.app.space_file import load_space
+
+    if args.workers is not None and (args.workers < 0 or args.workers > 256):
+        return _fail(f"--workers: expected 0 ... 256, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        return _fail("--workers sizes the local cluster; a --scheduler cluster has its own workers")
+    if not 1 <= args.batch <= 1000:
+        return _fail(f"--batch: expected 1 ... 1000 candidates per task, got {args.batch}")
+    space = load_space(args.space)  # a SpaceError exits 2 naming the field
+    missing = _missing_extra()
+    if missing:
+        return _fail(missing)
+    results = args.out / "results.parquet"
+    if results.exists() and not args.resume:
+        return _fail(f"{results} already holds results: --resume to continue it, or another -o")
+    if args.out.exists() and not args.out.is_dir():
+        return _fail(f"-o {args.out}: exists and is not a folder")
+    if args.workers == 0:
+        return _explore(args, space, _Serial())
+    try:
+        stack, client = _client(args)
+    except ConnectionError as e:
+        return _fail(str(e))
+    with stack:
+        n = len(client.scheduler_info(n_workers=-1).get("workers", {})) or 1
+        return _explore(args, space, _Dask(client, window=4 * n))
+
+
+def _explore(args, space, engine) -> int:
+    from cppr_fab.app import explore_samplers as samplers
+    from cppr_fab.app.explore_eval import candidate_design, design_hash, evaluate_batch
+    from cppr_fab.app.explore_report import write_outputs
+    from cppr_fab.app.explore_results import PartWriter, flat_row, read_rows
+
+    folder = args.out / "results.parquet"
+    known = {r["hash"]: r for r in read_rows(folder)} if args.resume else {}
+    writer = PartWriter(folder, space)
+    show = not args.quiet and sys.stderr.isatty()
+    extra = (space.region, space.workspace_samples)
+
+    def evaluate_all(cands: list[tuple[int, dict]], progress: _Progress) -> dict[str, dict]:
+        """Rows by hash of ``cands`` (index, values): known ones read, the rest evaluated and written."""
+        out, todo = {}, []
+        for i, values in cands:
+            h = design_hash(candidate_design(space.base, values))
+            if h in known:
+                out[h] = known[h]
+            elif h not in out:  # a repeated candidate (Optuna may ask one twice) is evaluated once
+                todo.append((i, values))
+                out[h] = None
+        progress.step(len(cands) - len(todo))
+        by_index = dict(todo)
+        batches = [todo[k:k + args.batch] for k in range(0, len(todo), args.batch)]
+        buffer, last = [], time.monotonic()
+        for rows in engine.run(evaluate_batch, batches, space.base, *extra):
+            for r in rows:
+                flat = flat_row(space, by_index[r["index"]], r)
+                out[r["hash"]] = known[r["hash"]] = flat
+                buffer.append(flat)
+            progress.step(len(rows))
+            if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
+                writer.write(buffer)
+                buffer, last = [], time.monotonic()
+        writer.write(buffer)
+        return out
+
+    t0 = time.monotonic()
+    if space.sampler["type"] == "nsga2":
+        study = samplers.nsga2_study(space)
+        total = space.sampler["trials"]
+        progress, rows = _Progress(total, show), {}
+        while len(study.trials) < total:
+            base_i = len(study.trials)
+            asked = [samplers.ask(study, space) for _ in range(min(space.sampler["population"], total - base_i))]
+            got = evaluate_all([(base_i + k, v) for k, (_, v) in enumerate(asked)], progress)
+            for (trial, values) in asked:
+                r = got[design_hash(candidate_design(space.base, values))]
+                samplers.tell(study, space, trial, _eval_view(space, r))
+                rows[r["hash"]] = r
+    else:
+        cands = samplers.candidates(space)
+        progress = _Progress(len(cands), show)
+        rows = evaluate_all(list(enumerate(cands)), progress)
+    progress.close()
+    elapsed = time.monotonic() - t0
+    summary = write_outputs(args.out, space, list(rows.values()), writer.rows_written, elapsed)
+    if not args.quiet:
+        print(summary, file=sys.stderr)
+    print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def _eval_view(space, flat: dict) -> dict:
+    """A parquet row seen as :func:`evaluate`'s row (objectives by path), for Optuna's ``tell``."""
+    from cppr_fab.app.explore_eval import OBJECTIVES
+
+    return {"objectives": {p: flat[f"obj.{p}"] for p in OBJECTIVES}, "failed": flat["failed"]}

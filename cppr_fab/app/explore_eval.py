@@ -1,0 +1,198 @@
+"""One exploration candidate evaluated, without files: variables → design → resolve → checks →
+objectives (docs/explore.md).
+
+:func:`evaluate` is pure: the same space and candidate give the same row, bit for bit, in this
+process or on any Dask worker (no clock, no random state but the workspace's fixed seed). A row
+holds the candidate's variables, its objectives (named like report.json's paths), the codes of the
+checks that fail or warn, and :func:`design_hash` of the design file it stands for. A candidate
+that cannot be designed (invalid or infeasible) is a row too, with its status and the first
+problem's field and message, and no objectives.
+
+Objectives (units in :data:`OBJECTIVES`), all over the checks' actuation range (the sweep of
+``cppr_fab.checks.actuation``), the tip in the robot's base frame at θ = 0 (x–z plane):
+
+* ``workspace.reach_mm``: the largest distance of the tip from the base axis, max |x|;
+* ``workspace.tip_angle_range_deg``: max − min of the tip angle;
+* ``workspace.area_mm2``: the area of the surface the tip path sweeps turned 360° about the base
+  axis (the one-segment workspace), Pappus: A = 2π ∫ |x| ds along the sampled path;
+* ``workspace.volume_mm3.convex_hull`` / ``.voxel``: report.json's workspace estimators
+  (:func:`cppr_fab.model.workspace.workspace`, ``workspace_samples`` samples);
+* ``workspace.target_coverage``: the share of the target region's points within ``tolerance_mm``
+  of that surface; a surface of revolution is nearest a point in the point's own meridian plane, so
+  the distance is the planar one from (√(x²+y²), z) to the tip path's polyline (exact for it);
+* ``q_range.peak_strain``, ``q_design``, ``tau_design_N``, ``target_fit.max_position_error_mm``:
+  as in report.json; ``tubes_stock.inner.lumen_mm``: the inner tube's bore across (mm).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: objective path → (unit, what it is, default goal)
+OBJECTIVES: dict[str, tuple[str, str, str]] = {
+    "workspace.reach_mm": ("mm", "largest tip distance from the base axis over the actuation range", "max"),
+    "workspace.tip_angle_range_deg": ("deg", "tip angle range over the actuation range", "max"),
+    "workspace.area_mm2": ("mm^2", "area of the tip path turned 360 deg about the base axis", "max"),
+    "workspace.volume_mm3.convex_hull": ("mm^3", "convex hull of the sampled workspace (report.json)", "max"),
+    "workspace.volume_mm3.voxel": ("mm^3", "occupied voxels of the sampled workspace (report.json)", "max"),
+    "workspace.target_coverage": ("1", "share of the target region's points within tolerance_mm of the workspace",
+                                  "max"),
+    "q_range.peak_strain": ("1", "peak edge strain over the actuation range (report.json)", "min"),
+    "tubes_stock.inner.lumen_mm": ("mm", "the inner tube's bore across", "max"),
+    "q_design": ("mm", "design actuation (report.json)", "min"),
+    "tau_design_N": ("N", "tension at the design point (report.json)", "min"),
+    "target_fit.max_position_error_mm": ("mm", "largest distance of the designed shape from the target's samples",
+                                         "min"),
+}
+
+STATUSES = ("pass", "warn", "fail", "infeasible", "invalid")
+
+
+@dataclass(frozen=True)
+class Region:
+    """Target points (N, 3) mm in the robot's base frame and the distance that counts as reached."""
+
+    points: tuple[tuple[float, float, float], ...]
+    tolerance_mm: float
+
+
+def canonical_json(data: Any) -> str:
+    """Sorted keys, no spaces, floats as Python's shortest repr: the same dict, the same text."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def design_hash(design: dict) -> str:
+    """SHA-256 (hex) of the canonical JSON of a design file without its name: equal designs, one hash."""
+    return hashlib.sha256(canonical_json({k: v for k, v in design.items() if k != "name"}).encode()).hexdigest()
+
+
+def set_path(data: dict, path: str, value: Any) -> None:
+    """Set ``a.b.c`` in nested dicts (every level but the last must exist)."""
+    *head, last = path.split(".")
+    for key in head:
+        data = data[key]
+    data[last] = value
+
+
+def candidate_design(base: dict, values: dict[str, Any], name: str | None = None) -> dict:
+    """The design file of one candidate: ``base`` with each variable's value at its path.
+
+    ``tubes`` is a pair ``{"outer": {"od", "wall"}, "inner": {...}}`` and sets both tubes' od and
+    wall (their materials and backbones stay as the base gives them).
+    """
+    d = copy.deepcopy(base)
+    for path, v in values.items():
+        if path == "tubes":
+            for which in ("outer", "inner"):
+                d[f"{which}_tube"].update({"od": v[which]["od"], "wall": v[which]["wall"]})
+        else:
+            set_path(d, path, v)
+    if name is not None:
+        d["name"] = name
+    return d
+
+
+def _planar_tip_path(rr, q: np.ndarray) -> np.ndarray:
+    from cppr_fab.model import kinematics as kin
+
+    return kin.forward(rr, kin.joints(0.0, q[:, None], np.zeros((q.size, 1)))).tip_position[:, [0, 2]]
+
+
+def revolved_area(path_xz: np.ndarray) -> float:
+    """Area (mm²) of the polyline ``path_xz`` (x, z) turned 360° about z: Σ 2π r̄ Δs per segment,
+    exact for the polyline (each segment sweeps a frustum of area π (r₁ + r₂) Δs)."""
+    r = np.abs(path_xz[:, 0])
+    ds = np.hypot(np.diff(path_xz[:, 0]), np.diff(path_xz[:, 1]))
+    return float(np.sum(np.pi * (r[:-1] + r[1:]) * ds))
+
+
+def coverage(path_xz: np.ndarray, region: Region) -> float:
+    """Share of ``region``'s points within its tolerance of the revolved polyline (module docstring)."""
+    pts = np.asarray(region.points, float)
+    rz = np.stack([np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2]], axis=1)  # (N, 2)
+    # the path's mirror too: a meridian plane holds the path at +x and at −x (θ and θ + π)
+    half = np.concatenate([path_xz, path_xz * [-1.0, 1.0]])
+    a, b = half[:-1], half[1:]
+    seam = np.arange(len(a)) != len(path_xz) - 1  # no segment from the path's end to the mirror's start
+    a, b = a[seam], b[seam]
+    ab = b - a
+    t = np.einsum("psk,sk->ps", rz[:, None, :] - a[None], ab) / np.maximum(np.einsum("sk,sk->s", ab, ab), 1e-300)
+    near = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    dist = np.linalg.norm(rz[:, None, :] - near, axis=-1).min(axis=1)
+    return float(np.mean(dist <= region.tolerance_mm))
+
+
+def objectives(resolved, results, sw, region: Region | None, workspace_samples: int) -> dict[str, float | None]:
+    """Every objective of :data:`OBJECTIVES` for a resolved design (None where it does not apply)."""
+    from cppr_fab.app.build import target_fit
+    from cppr_fab.checks import q_range_to_json
+    from cppr_fab.model.robot import robot_from_resolved
+    from cppr_fab.model.workspace import workspace
+
+    rr = robot_from_resolved(resolved)
+    path = _planar_tip_path(rr, sw.q)
+    theta = sw.shape.theta[:, -1]
+    ws = workspace(rr, samples=workspace_samples)
+    fit = target_fit(resolved)
+    inner = resolved.design.inner.section
+    out = {
+        "workspace.reach_mm": float(np.abs(path[:, 0]).max()),
+        "workspace.tip_angle_range_deg": float(np.degrees(theta.max() - theta.min())),
+        "workspace.area_mm2": revolved_area(path),
+        "workspace.volume_mm3.convex_hull": ws.hull_volume_mm3,
+        "workspace.volume_mm3.voxel": ws.voxel_volume_mm3,
+        "workspace.target_coverage": None if region is None else coverage(path, region),
+        "q_range.peak_strain": q_range_to_json(resolved, sw)["peak_strain"],
+        "tubes_stock.inner.lumen_mm": 2 * inner.inner_half_extent,
+        "q_design": float(resolved.q),
+        "tau_design_N": float(resolved.tau),
+        "target_fit.max_position_error_mm": None if fit is None else fit["max_position_error_mm"],
+    }
+    return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
+
+
+def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
+             workspace_samples: int = 1024) -> dict[str, Any]:
+    """One candidate's row (module docstring): ``hash``, ``status`` (:data:`STATUSES`), ``failed`` and
+    ``warned`` check codes (sorted, unique), ``problem`` (field: message of an invalid or infeasible
+    design, else None) and ``objectives`` (path → value or None)."""
+    from cppr_fab import checks
+    from cppr_fab.app.design_file import parse_design
+    from cppr_fab.app.prepare import validate_resolved
+    from cppr_fab.model.design import resolve
+    from cppr_fab.model.errors import DesignError, InfeasibleDesign
+
+    design = candidate_design(base, values)
+    row: dict[str, Any] = {"hash": design_hash(design), "status": "pass", "failed": [], "warned": [],
+                           "problem": None, "objectives": dict.fromkeys(OBJECTIVES)}
+    try:
+        resolved = resolve(parse_design(design))
+        validate_resolved(resolved)
+    except DesignError as e:
+        row["status"] = "infeasible" if isinstance(e, InfeasibleDesign) else "invalid"
+        row["problem"] = str(e.problems[0]) if e.problems else e.kind
+        return row
+    except (ArithmeticError, ValueError) as e:  # a root find the model could not close
+        row["status"] = "infeasible"
+        row["problem"] = f"model: {e}"
+        return row
+    sw = checks.sweep(resolved)
+    results = checks.run_checks(resolved, sw=sw)
+    row["failed"] = sorted({c.code for c in results if c.status == "fail"})
+    row["warned"] = sorted({c.code for c in results if c.status == "warn"})
+    row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
+    row["objectives"] = objectives(resolved, results, sw, region, workspace_samples)
+    return row
+
+
+def evaluate_batch(base: dict, batch: list[tuple[int, dict]], region: Region | None,
+                   workspace_samples: int) -> list[dict]:
+    """:func:`evaluate` of each (index, values) pair, each row tagged with its index (one Dask task)."""
+    return [{"index": i, **evaluate(base, values, region, workspace_samples)} for i, values in batch]

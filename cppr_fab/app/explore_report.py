@@ -1,0 +1,108 @@
+"""The end of ``cppr-fab explore``: DIR/pareto/*.json (the non-dominated candidates as complete
+notch-table design files that ``build`` accepts), DIR/fig_pareto.png (every pair of objectives,
+the front marked) and DIR/explore.md (counts, the figure, the top candidates' table)."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+from cppr_fab.app.explore_eval import OBJECTIVES, candidate_design
+from cppr_fab.app.explore_results import pareto_front, values_of
+from cppr_fab.app.space_file import Space
+
+
+def pareto_design_text(space: Space, row: dict) -> str:
+    """The front member's design file: the candidate designed (its notch table) and named."""
+    from cppr_fab.app.design_file import dumps, parse_design
+    from cppr_fab.model.design import resolve
+
+    design = candidate_design(space.base, values_of(space, row), name=row["name"])
+    return dumps(resolve(parse_design(design)).design)
+
+
+def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bool:
+    """Pairwise scatter of the objectives (one objective: against the candidate index)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    objs = [o.path for o in space.objectives]
+    ok = [r for r in rows if r["status"] in ("pass", "warn") and all(r[f"obj.{p}"] is not None for p in objs)]
+    if not ok:
+        return False
+    pairs = [(a, b) for i, a in enumerate(objs) for b in objs[i + 1:]] or [("index", objs[0])]
+    cols = min(3, len(pairs))
+    rows_n = -(-len(pairs) // cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.6 * rows_n), squeeze=False)
+
+    def val(r, p):
+        return r["index"] if p == "index" else r[f"obj.{p}"]
+
+    for ax, (a, b) in zip(axes.flat, pairs):
+        ax.scatter([val(r, a) for r in ok], [val(r, b) for r in ok], s=8, c="0.7", label="passes the checks")
+        ax.scatter([val(r, a) for r in front], [val(r, b) for r in front], s=18, c="tab:red", label="Pareto front")
+        ax.set_xlabel(a if a == "index" else f"{a} [{OBJECTIVES[a][0]}]", fontsize=8)
+        ax.set_ylabel(f"{b} [{OBJECTIVES[b][0]}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(pairs):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"{space.name}: {len(ok)} candidates that pass every check, {len(front)} on the front", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={"Software": None})  # no version stamp: same rows, same bytes
+    plt.close(fig)
+    return True
+
+
+def _table(space: Space, front: list[dict], top: int) -> list[str]:
+    heads = ["name", *(f"`{v.path}`" for v in space.variables), *(f"`{o.path}` ({o.goal})" for o in space.objectives),
+             "status"]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for r in front[:top]:
+        var = []
+        for v in space.variables:
+            if v.path == "tubes":
+                var.append(f"{r['var.tubes.outer.od']:g}×{r['var.tubes.outer.wall']:g} / "
+                           f"{r['var.tubes.inner.od']:g}×{r['var.tubes.inner.wall']:g}")
+            else:
+                var.append(f"{r[f'var.{v.path}']:.6g}")
+        obj = [f"{r[f'obj.{o.path}']:.6g}" for o in space.objectives]
+        lines.append(f"| [{r['name']}](pareto/{r['name']}.json) | " + " | ".join(var + obj) + f" | {r['status']} |")
+    return lines
+
+
+def write_outputs(out: Path, space: Space, rows: list[dict], evaluated: int, elapsed_s: float) -> str:
+    """Write the Pareto designs, the figure and explore.md; the one-line summary."""
+    from cppr_fab.app.output import write_file_atomic
+
+    front = pareto_front(space, rows)
+    pareto = out / "pareto"
+    pareto.mkdir(parents=True, exist_ok=True)
+    names = {r["name"] for r in front}
+    for old in pareto.glob("*.json"):  # a resumed run's front replaces the earlier one
+        if old.stem not in names:
+            old.unlink()
+    for r in front:
+        write_file_atomic(pareto / f"{r['name']}.json", pareto_design_text(space, r).encode("utf-8"))
+    drawn = _figure(out / "fig_pareto.png", space, rows, front)
+    status = Counter(r["status"] for r in rows)
+    codes = Counter(c for r in rows for c in r["failed"])
+    counts = ", ".join(f"{status[s]} {s}" for s in ("pass", "warn", "fail", "infeasible", "invalid") if status[s])
+    md = [f"# Design-space exploration: {space.name}", "",
+          f"{len(rows)} candidates ({counts}); {evaluated} evaluated in this run in {elapsed_s:.1f} s, "
+          f"the others read from results.parquet. Sampler: `{space.sampler['type']}`"
+          + (f", seed {space.sampler['seed']}" if space.sampler["type"] != "grid" else "") + ".", "",
+          "Objectives: " + ", ".join(f"`{o.path}` ({o.goal}, {OBJECTIVES[o.path][0]}: {OBJECTIVES[o.path][1]})"
+                                     for o in space.objectives) + ".", ""]
+    if codes:
+        md += ["Failed checks among the candidates: " + ", ".join(f"{c} × {k}" for c, k in sorted(codes.items())) + ".",
+               ""]
+    if drawn:
+        md += ["![Pareto front](fig_pareto.png)", ""]
+    md += [f"## The front: {len(front)} non-dominated candidates (top {min(space.top, len(front))})", "",
+           "Each is a complete design file in pareto/ (`cppr-fab build pareto/<name>.json`).", "",
+           *_table(space, front, space.top), ""]
+    write_file_atomic(out / "explore.md", "\n".join(md).encode("utf-8"))
+    return f"explore: {counts}; {len(front)} on the Pareto front; {evaluated} evaluated in {elapsed_s:.1f} s"

@@ -1,0 +1,113 @@
+"""Candidates of a :class:`~cppr_fab.app.space_file.Space`: the full grid, scrambled Sobol and Latin
+hypercube points (``scipy.stats.qmc``, seeded), and Optuna's NSGA-II (seeded, ask/tell).
+
+A candidate is a dict variable path → value (a float, an integer ``target.n``, or a choice: the
+tube pair itself). Points u ∈ [0, 1)^d map to values as: a range lo + u (hi − lo); an integer range
+lo + ⌊u (hi − lo + 1)⌋; choices the ⌊u k⌋-th of k. Same space and seed, same candidates, in order.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+
+from cppr_fab.app.space_file import Space, Variable
+
+
+def _grid_values(v: Variable) -> list:
+    if v.kind == "choices":
+        return list(v.choices)
+    if v.kind == "integer":
+        return list(range(int(v.lo), int(v.hi) + 1))
+    return [float(x) for x in np.linspace(v.lo, v.hi, v.steps)]
+
+
+def grid(space: Space) -> list[dict[str, Any]]:
+    """Every combination, the first variable slowest (``itertools.product`` order)."""
+    axes = [_grid_values(v) for v in space.variables]
+    return [dict(zip((v.path for v in space.variables), combo)) for combo in itertools.product(*axes)]
+
+
+def from_unit(space: Space, u: np.ndarray) -> dict[str, Any]:
+    """The candidate at the point u (d,) of the unit cube (module docstring)."""
+    out = {}
+    for v, x in zip(space.variables, u):
+        x = float(min(max(x, 0.0), math.nextafter(1.0, 0.0)))
+        if v.kind == "choices":
+            out[v.path] = v.choices[int(x * len(v.choices))]
+        elif v.kind == "integer":
+            out[v.path] = int(v.lo) + int(x * (int(v.hi) - int(v.lo) + 1))
+        else:
+            out[v.path] = float(v.lo + x * (v.hi - v.lo))
+    return out
+
+
+def quasi_random(space: Space) -> list[dict[str, Any]]:
+    """``count`` scrambled Sobol or Latin-hypercube points, seeded (``sampler.seed``)."""
+    import warnings
+
+    from scipy.stats import qmc
+
+    s = space.sampler
+    d = len(space.variables)
+    rng = np.random.default_rng(s["seed"])
+    engine = qmc.Sobol(d, scramble=True, rng=rng) if s["type"] == "sobol" else qmc.LatinHypercube(d, rng=rng)
+    with warnings.catch_warnings():  # Sobol's balance note for counts that are not powers of two
+        warnings.simplefilter("ignore", UserWarning)
+        u = engine.random(s["count"])
+    return [from_unit(space, row) for row in u]
+
+
+def candidates(space: Space) -> list[dict[str, Any]]:
+    """The candidates of a grid, sobol or lhs sampler (NSGA-II asks :func:`nsga2_study` instead)."""
+    return grid(space) if space.sampler["type"] == "grid" else quasi_random(space)
+
+
+# --------------------------------------------------------------------------- Optuna NSGA-II
+
+
+def _constraint(trial) -> tuple[float]:
+    """NSGA-II's constraint: the count of failed checks (≤ 0 is feasible), set before ``tell``."""
+    return (float(trial.user_attrs.get("failed_checks", 0)),)
+
+
+def nsga2_study(space: Space):
+    """An in-memory Optuna study with a seeded NSGA-II sampler, one direction per objective."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    s = space.sampler
+    sampler = optuna.samplers.NSGAIISampler(population_size=s["population"], seed=s["seed"],
+                                            constraints_func=_constraint)
+    return optuna.create_study(directions=["maximize" if o.goal == "max" else "minimize" for o in space.objectives],
+                               sampler=sampler)
+
+
+def ask(study, space: Space) -> tuple[Any, dict[str, Any]]:
+    """One trial and its candidate."""
+    trial = study.ask()
+    out = {}
+    for v in space.variables:
+        if v.kind == "choices":
+            out[v.path] = v.choices[trial.suggest_categorical(v.path, list(range(len(v.choices))))]
+        elif v.kind == "integer":
+            out[v.path] = trial.suggest_int(v.path, int(v.lo), int(v.hi))
+        else:
+            out[v.path] = trial.suggest_float(v.path, v.lo, v.hi)
+    return trial, out
+
+
+def tell(study, space: Space, trial, row: dict) -> None:
+    """Report a row to the study: its objectives and failed-check count; a candidate that could not
+    be designed (no objectives) is a failed trial."""
+    import optuna
+
+    values = [row["objectives"].get(o.path) for o in space.objectives]
+    if any(v is None for v in values):
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        return
+    trial.set_user_attr("failed_checks", len(row["failed"]))
+    study.tell(trial, values)

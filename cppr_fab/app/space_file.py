@@ -1,0 +1,238 @@
+"""SPACE.json, the design space ``cppr-fab explore`` searches: validation and the :class:`Space` it
+describes (docs/explore.md; schema ``schema/space.schema.json``).
+
+Loading checks the structure against the schema, then what the schema cannot say: the base is a
+valid single-segment design, each variable applies to it (``target.*`` needs a target base,
+``notches.c`` a notch table, ``target.curve.tip_angle_deg`` an arc), each range is not empty and
+its ends (and each choice) are values the design file accepts at that path, the tube stock holds a
+nesting pair, and the objectives can be computed for this base. Every problem is collected into
+one :class:`SpaceError` naming the field (``variables.target.beta.range``); nothing is clamped.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from cppr_fab.app.explore_eval import OBJECTIVES, Region, candidate_design
+from cppr_fab.app.json_reader import field_path, plain, read_json
+from cppr_fab.model.errors import DesignError, Problem
+
+#: most candidates a grid may hold (the sampler's count has the same bound in the schema)
+MAX_CANDIDATES = 1_000_000
+
+
+class SpaceError(DesignError):
+    kind = "invalid space"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One varied design-file path: a continuous ``range`` (lo, hi; ``steps`` for the grid), an
+    integer range (every integer in [lo, hi]) or a tuple of ``choices`` (tubes: outer/inner pairs)."""
+
+    path: str
+    kind: str  # "range" | "integer" | "choices"
+    lo: float = 0.0
+    hi: float = 0.0
+    steps: int = 5
+    choices: tuple = ()
+
+    @property
+    def size(self) -> int:
+        """Values the full grid takes."""
+        if self.kind == "choices":
+            return len(self.choices)
+        return int(self.hi - self.lo) + 1 if self.kind == "integer" else self.steps
+
+
+@dataclass(frozen=True)
+class Objective:
+    path: str
+    goal: str  # "min" | "max"
+
+
+@dataclass(frozen=True)
+class Space:
+    name: str
+    base: dict
+    variables: tuple[Variable, ...]
+    sampler: dict
+    objectives: tuple[Objective, ...]
+    region: Region | None
+    workspace_samples: int
+    top: int
+
+
+@lru_cache(maxsize=1)
+def schema() -> dict:
+    return json.loads(resources.files("cppr_fab").joinpath("schema/space.schema.json").read_text("utf-8"))
+
+
+def _schema_problems(data: Any) -> list[Problem]:
+    import jsonschema
+
+    from cppr_fab.app.design_file import _branch_error, _describe
+
+    validator = jsonschema.Draft202012Validator(schema())
+    out = []
+    for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
+        if err.validator == "oneOf" and err.context:
+            err = _branch_error(err)
+        if err.validator == "additionalProperties":
+            allowed = sorted(err.schema.get("properties", {}))
+            for key in sorted(set(err.instance) - set(allowed)):
+                what = "unknown variable" if list(err.absolute_path) == ["variables"] else "unknown key"
+                out.append(Problem(field_path([*err.absolute_path, key]), f"{what}; allowed here: {', '.join(allowed)}"))
+            continue
+        if err.validator == "required":
+            missing = err.message.split("'")[1] if "'" in err.message else err.message
+            out.append(Problem(field_path([*err.absolute_path, missing]), "required key is missing"))
+            continue
+        shown = err.instance if isinstance(err.instance, (int, float, str)) else None
+        out.append(Problem(field_path(err.absolute_path), _describe(err), shown))
+    return out
+
+
+def _applies(path: str, base: dict) -> str | None:
+    """Why ``path`` cannot vary on ``base`` (None when it can)."""
+    if path.startswith("target.") and "target" not in base:
+        return "the base design has a notch table, not a target: only target designs have " + path
+    if path == "notches.c" and "notches" not in base:
+        return "the base design is a target design: its c is beta·L/n (vary target.beta)"
+    curve = base.get("target", {}).get("curve", {})
+    if path == "target.curve.tip_angle_deg" and curve.get("type") != "arc":
+        return "only an arc target has a tip angle to vary"
+    if path == "target.curve.length" and curve.get("type") not in ("arc", "curvature"):
+        return "a points curve has no length to vary; use an arc or curvature curve"
+    return None
+
+
+def _design_problems(base: dict, path: str, value: Any, field: str) -> list[Problem]:
+    """The design file's own verdict on ``value`` at ``path``: its problems at that path."""
+    from cppr_fab.app.design_file import parse_design
+
+    try:
+        parse_design(candidate_design(base, {path: value}))
+    except DesignError as e:
+        keys = ("outer_tube", "inner_tube") if path == "tubes" else (path,)
+        return [Problem(field, f"the design file refuses {json.dumps(value)}: {p.field}: {p.message}")
+                for p in e.problems if p.field.startswith(keys)]
+    return []
+
+
+def _pairs(spec: dict) -> tuple:
+    """The nesting outer/inner pairs of a stock list: diametral gap (bore − inner OD) within the window."""
+    lo, hi = spec.get("min_gap_mm", 0.0), spec["max_gap_mm"]
+    out = []
+    for o in spec["stock"]:
+        for i in spec["stock"]:
+            gap = (o["od"] - 2 * o["wall"]) - i["od"]
+            if gap > 0 and lo <= gap <= hi:
+                out.append({"outer": {"od": o["od"], "wall": o["wall"]}, "inner": {"od": i["od"], "wall": i["wall"]}})
+    return tuple(out)
+
+
+def _variable(path: str, spec: dict, base: dict, problems: list[Problem]) -> Variable | None:
+    field = f"variables.{path}"
+    why = _applies(path, base)
+    if why:
+        problems.append(Problem(field, why))
+        return None
+    if path == "tubes":
+        choices = tuple(spec["choices"]) if "choices" in spec else _pairs(spec)
+        if not choices:
+            problems.append(Problem(f"{field}.stock", f"no pair of the stock nests with a diametral gap in "
+                                    f"[{spec.get('min_gap_mm', 0)}, {spec['max_gap_mm']}] mm"))
+            return None
+        choices = tuple({w: {"od": c[w]["od"], "wall": c[w]["wall"]} for w in ("outer", "inner")} for c in choices)
+        for k, c in enumerate(choices):
+            problems += _design_problems(base, path, c, f"{field}.choices[{k}]" if "choices" in spec else f"{field}.stock")
+        return Variable(path, "choices", choices=choices)
+    if "choices" in spec:
+        for k, v in enumerate(spec["choices"]):
+            problems += _design_problems(base, path, v, f"{field}.choices[{k}]")
+        return Variable(path, "choices", choices=tuple(spec["choices"]))
+    lo, hi = spec["range"]
+    if not lo < hi:
+        problems.append(Problem(f"{field}.range", "empty range: give [low, high] with low < high", [lo, hi]))
+        return None
+    for k, v in enumerate((lo, hi)):
+        problems += _design_problems(base, path, v, f"{field}.range[{k}]")
+    kind = "integer" if path == "target.n" else "range"
+    return Variable(path, kind, lo=lo, hi=hi, steps=spec.get("steps", 5))
+
+
+def parse_space(data: Any) -> Space:
+    """Validate a decoded SPACE.json; raises :class:`SpaceError` listing every problem."""
+    from cppr_fab.app.design_file import parse_design
+
+    if not isinstance(data, dict):
+        raise SpaceError(Problem("(space)", "a space file is one JSON object {...}"))
+    data, problems = plain(data)
+    problems = problems or _schema_problems(data)
+    if problems:
+        raise SpaceError(problems)
+    base = data["base"]
+    if "segments" in base:
+        raise SpaceError(Problem("base.segments", "explore takes a single-segment base design (robots: not yet)"))
+    try:
+        parse_design(base)
+    except DesignError as e:
+        raise SpaceError([Problem(f"base.{p.field}", p.message, p.value) for p in e.problems]) from None
+    variables = [_variable(p, s, base, problems) for p, s in data["variables"].items()]
+    objectives = []
+    for k, o in enumerate(data["objectives"]):
+        path = o["path"]
+        if path in [x.path for x in objectives]:
+            problems.append(Problem(f"objectives[{k}].path", "repeats an earlier objective", path))
+        if path == "workspace.target_coverage" and "target_region" not in data:
+            problems.append(Problem(f"objectives[{k}].path", "needs a target_region to cover", path))
+        if path == "target_fit.max_position_error_mm" and "target" not in base:
+            problems.append(Problem(f"objectives[{k}].path", "needs a target base design (a curve to fit)", path))
+        objectives.append(Objective(path, o.get("goal", OBJECTIVES[path][2])))
+    sampler = {**{"seed": 0, "population": 20}, **data["sampler"]}
+    if sampler["type"] == "grid" and not problems:
+        total = 1
+        for v in variables:
+            total *= v.size
+        if total > MAX_CANDIDATES:
+            problems.append(Problem("sampler", f"the full grid holds {total:,} candidates (at most {MAX_CANDIDATES:,}):"
+                                    " fewer steps or a sobol/lhs sampler"))
+    region = None
+    if "target_region" in data:
+        region, more = _region(data["target_region"])
+        problems += more
+    if problems:
+        raise SpaceError(problems)
+    return Space(name=data["name"], base=base, variables=tuple(variables), sampler=sampler,
+                 objectives=tuple(objectives), region=region, workspace_samples=data.get("workspace_samples", 1024),
+                 top=data.get("top", 10))
+
+
+def _region(spec: dict) -> tuple[Region | None, list[Problem]]:
+    import numpy as np
+
+    if "points" in spec:
+        return Region(tuple(tuple(map(float, p)) for p in spec["points"]), float(spec["tolerance_mm"])), []
+    box = spec["box"]
+    lo, hi, k = box["min"], box["max"], box.get("steps", 5)
+    bad = [Problem("target_region.box.max", f"must be above box.min on every axis (min {lo})", hi)
+           ] if not all(a < b for a, b in zip(lo, hi)) else []
+    if bad:
+        return None, bad
+    axes = [np.linspace(a, b, k) for a, b in zip(lo, hi)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return Region(tuple(tuple(float(v) for v in p) for p in grid), float(spec["tolerance_mm"])), []
+
+
+def load_space(path: Path) -> Space:
+    """Read and validate SPACE.json; SpaceError (content, naming the file) or OSError."""
+    try:
+        return parse_space(read_json(path))
+    except DesignError as e:
+        raise SpaceError([Problem(f"{path}: {p.field}", p.message, p.value) for p in e.problems]) from None
