@@ -11,9 +11,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: single-segment templates (every single-segment test runs on each); multi-segment robots apart
-TEMPLATES = sorted(p for p in (ROOT / "templates").glob("*.json") if "segments" not in json.loads(p.read_text()))
-ROBOT_TEMPLATES = sorted(p for p in (ROOT / "templates").glob("*.json") if "segments" in json.loads(p.read_text()))
+#: single-segment templates (every single-segment test runs on each); multi-segment robots apart;
+#: design spaces (explore's SPACE.json, with "variables") are not designs
+_DESIGNS = [p for p in sorted((ROOT / "templates").glob("*.json")) if "variables" not in json.loads(p.read_text())]
+TEMPLATES = [p for p in _DESIGNS if "segments" not in json.loads(p.read_text())]
+ROBOT_TEMPLATES = [p for p in _DESIGNS if "segments" in json.loads(p.read_text())]
 
 #: The paper's Table I notch table, typed in independently of templates/table1_nitinol.json:
 #: (h, g_outer, g_inner, phi_outer) in mm and rad, flat-cut depths; c = 3.27 mm.

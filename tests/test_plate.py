@@ -171,5 +171,6 @@ def test_a_bed_too_small_fails_c605_with_the_numbers(tmp_path):
 def test_templates_state_a_bed_that_holds_them():
     for p in sorted((ROOT / "templates").glob("*.json")):
         data = json.loads(p.read_text())
+        data = data.get("base", data)  # a design space (explore's SPACE.json): its base design
         if data["fabrication"]["method"] == "print":
             assert "bed_mm" in data["fabrication"].get("printer", {}), p.name

@@ -69,19 +69,13 @@ def candidates(space: Space) -> list[dict[str, Any]]:
 # --------------------------------------------------------------------------- Optuna NSGA-II
 
 
-def _constraint(trial) -> tuple[float]:
-    """NSGA-II's constraint: the count of failed checks (≤ 0 is feasible), set before ``tell``."""
-    return (float(trial.user_attrs.get("failed_checks", 0)),)
-
-
 def nsga2_study(space: Space):
     """An in-memory Optuna study with a seeded NSGA-II sampler, one direction per objective."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     s = space.sampler
-    sampler = optuna.samplers.NSGAIISampler(population_size=s["population"], seed=s["seed"],
-                                            constraints_func=_constraint)
+    sampler = optuna.samplers.NSGAIISampler(population_size=s["population"], seed=s["seed"])
     return optuna.create_study(directions=["maximize" if o.goal == "max" else "minimize" for o in space.objectives],
                                sampler=sampler)
 
@@ -101,13 +95,14 @@ def ask(study, space: Space) -> tuple[Any, dict[str, Any]]:
 
 
 def tell(study, space: Space, trial, row: dict) -> None:
-    """Report a row to the study: its objectives and failed-check count; a candidate that could not
-    be designed (no objectives) is a failed trial."""
+    """Report a row to the study: its objectives, and as NSGA-II's constraint the count of failed
+    checks (≤ 0 is feasible: a failing candidate ranks behind every passing one); a candidate that
+    could not be designed (no objectives) is a failed trial."""
     import optuna
 
     values = [row["objectives"].get(o.path) for o in space.objectives]
     if any(v is None for v in values):
         study.tell(trial, state=optuna.trial.TrialState.FAIL)
         return
-    trial.set_user_attr("failed_checks", len(row["failed"]))
+    trial.set_constraint("failed_checks", float(len(row["failed"])))
     study.tell(trial, values)

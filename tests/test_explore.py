@@ -1,0 +1,246 @@
+"""``cppr-fab explore`` without a cluster: SPACE.json validation, the samplers, one candidate's
+evaluation against independent computations, the Pareto front against a brute-force one, and a
+one-variable space whose front's best is a serial scan's best."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from cppr_fab.app import explore_samplers as samplers
+from cppr_fab.app.cli import main
+from cppr_fab.app.explore_eval import (Region, candidate_design, coverage, design_hash, evaluate, revolved_area)
+from cppr_fab.app.explore_results import pareto_front
+from cppr_fab.app.space_file import SpaceError, parse_space
+from helpers import ROOT, template
+
+TABLE1 = template("table1_nitinol")
+
+
+def space(**changes) -> dict:
+    """A small valid space on Table I's notch table (no design method: cheap candidates)."""
+    out = {"name": "t1", "base": TABLE1, "variables": {"notches.c": {"range": [3.0, 3.5], "steps": 3}},
+           "sampler": {"type": "grid"}, "objectives": [{"path": "workspace.reach_mm"}], "workspace_samples": 256}
+    out.update(changes)
+    return out
+
+
+def _write(tmp_path, data) -> str:
+    p = tmp_path / "space.json"
+    p.write_text(json.dumps(data))
+    return str(p)
+
+
+# --------------------------------------------------------------------------- bad spaces
+
+
+BAD = {
+    "unknown variable": (dict(variables={"target.gamma": {"range": [0, 1]}}), "variables.target.gamma"),
+    "empty range": (dict(variables={"notches.c": {"range": [3.2, 3.2]}}), "variables.notches.c.range"),
+    "upside-down range": (dict(variables={"notches.c": {"range": [3.4, 3.2]}}), "variables.notches.c.range"),
+    "range end the design refuses": (dict(variables={"strain_design": {"range": [0.01, 0.2]}}),
+                                     "variables.strain_design.range[1]"),
+    "unknown objective": (dict(objectives=[{"path": "workspace.reach"}]), "objectives[0].path"),
+    "coverage without a region": (dict(objectives=[{"path": "workspace.target_coverage"}]), "objectives[0].path"),
+    "target variable on a notch table": (dict(variables={"target.beta": {"range": [0.4, 0.6]}}),
+                                         "variables.target.beta"),
+    "bad base": (dict(base={**TABLE1, "base_length": -1}), "base.base_length"),
+    "sampler without count": (dict(sampler={"type": "sobol"}), "sampler"),
+    "no nesting stock": (dict(variables={"tubes": {"stock": [{"od": 4.02, "wall": 0.16}, {"od": 3.6, "wall": 0.1}],
+                                                   "max_gap_mm": 0.05}}), "variables.tubes.stock"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_a_bad_space_exits_2_naming_the_field_and_writes_nothing(case, tmp_path, capsys):
+    changes, field = BAD[case]
+    out = tmp_path / "out"
+    assert main(["explore", _write(tmp_path, space(**changes)), "-o", str(out), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert f": {field}" in err, err
+    assert not out.exists()
+
+
+def test_a_valid_space_reads():
+    s = parse_space(space())
+    assert [v.path for v in s.variables] == ["notches.c"] and s.objectives[0].goal == "max"
+
+
+# --------------------------------------------------------------------------- samplers
+
+
+def test_the_grid_is_every_combination_in_product_order():
+    s = parse_space(space(variables={"notches.c": {"range": [3.0, 3.4], "steps": 3},
+                                     "base_length": {"choices": [8.0, 12.0]}}))
+    got = samplers.grid(s)
+    assert got == [{"notches.c": c, "base_length": b} for c in (3.0, 3.2, 3.4) for b in (8.0, 12.0)]
+
+
+@pytest.mark.parametrize("kind", ["sobol", "lhs"])
+def test_quasi_random_samplers_are_seeded(kind):
+    def cands(seed):
+        return samplers.candidates(parse_space(space(sampler={"type": kind, "count": 16, "seed": seed},
+                                                     variables={"notches.c": {"range": [3.0, 3.5]},
+                                                                "base_length": {"range": [5.0, 15.0]}})))
+    a, b, c = cands(3), cands(3), cands(4)
+    assert a == b and a != c and len(a) == 16
+    assert all(3.0 <= x["notches.c"] < 3.5 and 5.0 <= x["base_length"] < 15.0 for x in a)
+
+
+def test_latin_hypercube_puts_one_point_in_each_stratum():
+    # the defining property of an LHS, checked on the mapped values: each of the k equal slices of
+    # every range holds exactly one of the k candidates
+    k = 12
+    s = parse_space(space(sampler={"type": "lhs", "count": k, "seed": 7},
+                          variables={"notches.c": {"range": [3.0, 3.6]}, "base_length": {"range": [5.0, 17.0]}}))
+    c = samplers.candidates(s)
+    for path, lo, hi in (("notches.c", 3.0, 3.6), ("base_length", 5.0, 17.0)):
+        slots = sorted(int((x[path] - lo) / (hi - lo) * k) for x in c)
+        assert slots == list(range(k))
+
+
+def test_unit_points_map_to_every_integer_and_choice():
+    s = parse_space({**space(), "base": template("nitinol_radial_s_curve"),
+                     "variables": {"target.n": {"range": [8, 10]}, "base_length": {"choices": [5.0, 9.0]}}})
+    seen = {(samplers.from_unit(s, np.array([u, u]))["target.n"], samplers.from_unit(s, np.array([u, u]))["base_length"])
+            for u in np.linspace(0, 1, 61)}
+    assert {n for n, _ in seen} == {8, 9, 10} and {b for _, b in seen} == {5.0, 9.0}
+
+
+def _fake_row(values):
+    """An analytic two-objective row (no design): Optuna's determinism is the sampler's, not the model's."""
+    x = values["notches.c"]
+    return {"objectives": {"workspace.reach_mm": math.sin(3 * x), "q_range.peak_strain": (x - 3.2) ** 2},
+            "failed": ["C301"] if x > 3.45 else []}
+
+
+def test_nsga2_with_the_same_seed_asks_the_same_trials():
+    def trials(seed):
+        s = parse_space(space(sampler={"type": "nsga2", "trials": 24, "population": 6, "seed": seed},
+                              variables={"notches.c": {"range": [3.0, 3.5]}},
+                              objectives=[{"path": "workspace.reach_mm"}, {"path": "q_range.peak_strain"}]))
+        study, asked = samplers.nsga2_study(s), []
+        while len(study.trials) < 24:
+            batch = [samplers.ask(study, s) for _ in range(6)]
+            for trial, values in batch:
+                samplers.tell(study, s, trial, _fake_row(values))
+                asked.append(values["notches.c"])
+        return asked
+    a, b = trials(5), trials(5)
+    assert a == b and trials(6) != a
+
+
+# --------------------------------------------------------------------------- one candidate
+
+
+def test_the_hash_ignores_key_order_and_name_and_sees_every_value():
+    d = candidate_design(TABLE1, {"notches.c": 3.1})
+    shuffled = json.loads(json.dumps(dict(reversed(list(d.items())))))
+    assert design_hash(shuffled) == design_hash({**d, "name": "other"}) == design_hash(d)
+    assert design_hash(candidate_design(TABLE1, {"notches.c": math.nextafter(3.1, 4)})) != design_hash(d)
+
+
+def test_revolved_area_of_a_cone_and_a_sphere():
+    # a segment from the axis to (R, h) sweeps a cone: lateral area π R √(R² + h²) (exact for a polyline)
+    assert revolved_area(np.array([[0.0, 0.0], [3.0, 4.0]])) == pytest.approx(math.pi * 3 * 5, rel=1e-14)
+    # a half circle of radius R from pole to pole sweeps a sphere, 4πR²; the 2000-gon's inscribed
+    # surface is smaller by O((π/2000)²) ≈ 2.5e-6 relative
+    t = np.linspace(0, math.pi, 2001)
+    assert revolved_area(np.stack([2 * np.sin(t), 2 * np.cos(t)], axis=1)) == pytest.approx(16 * math.pi, rel=1e-5)
+
+
+def test_coverage_against_points_on_and_off_the_revolved_surface():
+    # the path: a quarter circle of radius 10 about (10, 0) in the x-z plane, revolved about z
+    t = np.linspace(0, math.pi / 2, 400)
+    path = np.stack([10 - 10 * np.cos(t), 10 * np.sin(t)], axis=1)
+    rng = np.random.default_rng(0)
+    tt, ph = rng.uniform(0.05, math.pi / 2 - 0.05, 40), rng.uniform(0, 2 * math.pi, 40)
+    r, z = 10 - 10 * np.cos(tt), 10 * np.sin(tt)
+    # on the surface, then 0.5 mm off it along the local normal of the circle (inside: toward its centre)
+    on = np.stack([r * np.cos(ph), r * np.sin(ph), z], axis=1)
+    off = np.stack([(r + 0.5 * np.cos(tt)) * np.cos(ph), (r + 0.5 * np.cos(tt)) * np.sin(ph), z - 0.5 * np.sin(tt)], axis=1)
+    assert coverage(path, Region(tuple(map(tuple, on)), 0.01)) == 1.0  # chord sag 10·(π/800)²/2 ≈ 8e-5 mm
+    assert coverage(path, Region(tuple(map(tuple, off)), 0.49)) == 0.0
+    assert coverage(path, Region(tuple(map(tuple, off)), 0.51)) == 1.0
+    assert coverage(path, Region(tuple(map(tuple, np.concatenate([on, off]))), 0.1)) == 0.5
+
+
+def test_objectives_match_a_separate_solve_of_the_model():
+    from cppr_fab.checks import actuation_range
+    from cppr_fab.model import mechanics as mech
+    from cppr_fab.model.design import resolve
+    from cppr_fab.app.design_file import parse_design
+
+    row = evaluate(TABLE1, {}, workspace_samples=256)
+    assert row["status"] in ("pass", "warn") and row["problem"] is None
+    r = resolve(parse_design(TABLE1))
+    lo, hi = actuation_range(r)
+    p = mech.notch_pairs(r.design)
+    sh = mech.shape(p, mech.solve_q(p, np.linspace(lo, hi, 2001)), r.design.tip_length)
+    # the objectives sample 201 actuations; a finer sweep's extremes lie within (Δq)² of theirs
+    assert row["objectives"]["workspace.reach_mm"] == pytest.approx(np.abs(sh.x[:, -1]).max(), rel=1e-4)
+    span = np.degrees(sh.theta[:, -1].max() - sh.theta[:, -1].min())
+    assert row["objectives"]["workspace.tip_angle_range_deg"] == pytest.approx(span, rel=1e-4)
+    assert row["objectives"]["tubes_stock.inner.lumen_mm"] == pytest.approx(3.50 - 2 * 0.15, abs=1e-12)
+
+
+def test_failed_and_infeasible_candidates_are_rows_with_their_codes():
+    # design 3 with Table II's own inner tube spins in the bore (C102, as tests/test_cli.py has it)
+    spin = evaluate(template("design3_hexagon_arc160"), {"tubes": {"outer": {"od": 10.0, "wall": 1.0},
+                                                                  "inner": {"od": 6.54, "wall": 1.0}}})
+    assert spin["status"] == "fail" and "C102" in spin["failed"]
+    hard = evaluate(template("nitinol_radial_s_curve"), {"strain_design": 0.001})  # no depth reaches it
+    assert hard["status"] == "infeasible" and "strain limit unreachable" in hard["problem"] and all(v is None for v in hard["objectives"].values())
+
+
+# --------------------------------------------------------------------------- the front
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 6), st.integers(0, 6), st.integers(0, 6)), min_size=1, max_size=40))
+def test_the_front_is_the_brute_force_non_dominated_set(points):
+    s = parse_space(space(objectives=[{"path": "workspace.reach_mm"}, {"path": "q_range.peak_strain"},
+                                      {"path": "workspace.area_mm2", "goal": "max"}]))
+    rows = [{"hash": f"{k:04d}", "status": "pass", "obj.workspace.reach_mm": float(a),
+             "obj.q_range.peak_strain": float(b), "obj.workspace.area_mm2": float(c)} for k, (a, b, c) in enumerate(points)]
+    vec = [(a, -b, c) for a, b, c in points]  # reach max, strain min, area max
+    dominated = {i for i, v in enumerate(vec) for w in vec if all(x >= y for x, y in zip(w, v)) and w != v}
+    first = {}
+    for i, v in enumerate(vec):  # of equal vectors, the lowest hash (the first here) stands for them
+        first.setdefault(v, i)
+    want = {f"{i:04d}" for v, i in first.items() if i not in dominated}
+    assert {r["hash"] for r in pareto_front(s, rows)} == want
+
+
+def test_one_variable_front_best_is_the_serial_scans_best(tmp_path):
+    betas = [float(b) for b in np.linspace(0.45, 0.7, 6)]
+    s1 = space(base=template("nitinol_radial_s_curve"), variables={"target.beta": {"range": [0.45, 0.7], "steps": 6}})
+    out = tmp_path / "o"
+    assert main(["explore", _write(tmp_path, s1), "-o", str(out), "--workers", "0", "-q"]) == 0
+    scan = [evaluate(s1["base"], {"target.beta": b}, workspace_samples=256) for b in betas]
+    best = max((r for r in scan if r["status"] in ("pass", "warn")), key=lambda r: r["objectives"]["workspace.reach_mm"])
+    front = sorted((out / "pareto").glob("*.json"))
+    assert [p.stem for p in front] == [f"t1-{best['hash'][:12]}"]
+    # the front's design file builds as it is written: checked, and its reach recomputed from it
+    assert main(["check", str(front[0]), "--problems"]) == 0
+    again = evaluate(json.loads(front[0].read_text()), {}, workspace_samples=256)
+    assert again["objectives"]["workspace.reach_mm"] == pytest.approx(best["objectives"]["workspace.reach_mm"], rel=1e-9)
+    assert "t1-" + best["hash"][:12] in (out / "explore.md").read_text()
+
+
+def test_the_shipped_space_and_stock_catalogue_read():
+    s = parse_space(json.loads((ROOT / "templates" / "table1_space.json").read_text()))
+    assert len(samplers.candidates(s)) >= 200
+    stock = json.loads((ROOT / "templates" / "stock" / "tube_stock.json").read_text())
+    for kind, base in (("nitinol", TABLE1), ("printable", template("design2_circle_tip_first"))):
+        got = parse_space(space(base=base, variables={"tubes": {"stock": stock[kind], "max_gap_mm": 0.6}}))
+        pairs = got.variables[0].choices
+        # independently: every ordered pair whose bore exceeds the inner OD by at most 0.6 mm
+        want = sum(0 < (o["od"] - 2 * o["wall"]) - i["od"] <= 0.6 for o in stock[kind] for i in stock[kind])
+        assert len(pairs) == want > 0
+    assert {"outer": {"od": 4.02, "wall": 0.16}, "inner": {"od": 3.5, "wall": 0.15}} in parse_space(
+        space(variables={"tubes": {"stock": stock["nitinol"], "max_gap_mm": 0.3}})).variables[0].choices
