@@ -72,10 +72,12 @@ def test_version():
 
 # What each command may import: `check`, `simulate` and `design` never draw or mesh, so they load
 # neither matplotlib nor manifold3d nor trimesh (their geometry rules are fabrication.feasibility and
-# .placement, pure arithmetic); `build --no-figures` draws nothing, so it loads no matplotlib.
+# .placement, pure arithmetic); `build --no-figures` draws nothing, so it loads no matplotlib. No
+# command but explore loads its extra (dask, distributed, pyarrow, optuna): each is reported here.
 _IMPORTS = ("import json, sys; from cppr_fab.app.cli import main; rc = main(sys.argv[1:]); "
             "top = {m.split('.')[0] for m in sys.modules}; "
-            "print(json.dumps({'rc': rc, 'heavy': sorted(top & {'matplotlib', 'manifold3d', 'trimesh'})}))")
+            "print(json.dumps({'rc': rc, 'heavy': sorted(top & {'matplotlib', 'manifold3d', 'trimesh', "
+            "'dask', 'distributed', 'pyarrow', 'optuna'})}))")
 
 
 def _heavy_imports(*argv) -> dict:

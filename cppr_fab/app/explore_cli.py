@@ -148,6 +148,9 @@ def cmd_explore(args) -> int:
         return _fail(f"{results} already holds results: --resume to continue it, or another -o")
     if args.out.exists() and not args.out.is_dir():
         return _fail(f"-o {args.out}: exists and is not a folder")
+    from cppr_fab.app.exits import snapshot
+
+    args.target, args.before = results, snapshot(results)  # an interrupt says whether rows were kept
     if args.workers == 0:
         return _explore(args, space, _Serial())
     try:
