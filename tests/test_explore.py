@@ -244,3 +244,19 @@ def test_the_shipped_space_and_stock_catalogue_read():
         assert len(pairs) == want > 0
     assert {"outer": {"od": 4.02, "wall": 0.16}, "inner": {"od": 3.5, "wall": 0.15}} in parse_space(
         space(variables={"tubes": {"stock": stock["nitinol"], "max_gap_mm": 0.3}})).variables[0].choices
+
+
+def test_the_template_is_on_or_dominated_by_the_front_of_a_space_around_it(tmp_path):
+    from cppr_fab.app.explore_results import read_rows
+
+    s1 = space(variables={"notches.c": {"choices": [3.0, 3.27, 3.5]}, "base_length": {"choices": [8.0, 10.0, 12.0]}},
+               objectives=[{"path": "workspace.reach_mm"}, {"path": "workspace.tip_angle_range_deg"}])
+    out = tmp_path / "o"
+    assert main(["explore", _write(tmp_path, s1), "-o", str(out), "--workers", "0", "-q"]) == 0
+    rows = read_rows(out / "results.parquet")
+    own = [r for r in rows if r["hash"] == design_hash(TABLE1)]  # Table I itself is one of the nine
+    assert len(rows) == 9 and len(own) == 1
+    front = pareto_front(parse_space(s1), rows)
+    keys = ("obj.workspace.reach_mm", "obj.workspace.tip_angle_range_deg")
+    mine = [own[0][k] for k in keys]
+    assert own[0] in front or any(all(f[k] >= m for k, m in zip(keys, mine)) for f in front)

@@ -158,8 +158,14 @@ def cmd_explore(args) -> int:
     except ConnectionError as e:
         return _fail(str(e))
     with stack:
-        n = len(client.scheduler_info(n_workers=-1).get("workers", {})) or 1
-        return _explore(args, space, _Dask(client, window=4 * n))
+        threads = sum(client.nthreads().values()) or 1
+        try:
+            return _explore(args, space, _Dask(client, window=4 * threads))
+        except Exception as e:  # the cluster's own failures (every worker lost, a batch killed its workers)
+            if type(e).__module__.split(".")[0] != "distributed":
+                raise
+            return _fail(f"the Dask cluster failed ({type(e).__name__}: {e}); the rows finished so far are in "
+                         f"{args.out / 'results.parquet'} (--resume continues)")
 
 
 def _explore(args, space, engine) -> int:
@@ -188,16 +194,18 @@ def _explore(args, space, engine) -> int:
         by_index = dict(todo)
         batches = [todo[k:k + args.batch] for k in range(0, len(todo), args.batch)]
         buffer, last = [], time.monotonic()
-        for rows in engine.run(evaluate_batch, batches, space.base, *extra):
-            for r in rows:
-                flat = flat_row(space, by_index[r["index"]], r)
-                out[r["hash"]] = known[r["hash"]] = flat
-                buffer.append(flat)
-            progress.step(len(rows))
-            if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
-                writer.write(buffer)
-                buffer, last = [], time.monotonic()
-        writer.write(buffer)
+        try:
+            for rows in engine.run(evaluate_batch, batches, space.base, *extra):
+                for r in rows:
+                    flat = flat_row(space, by_index[r["index"]], r)
+                    out[r["hash"]] = known[r["hash"]] = flat
+                    buffer.append(flat)
+                progress.step(len(rows))
+                if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
+                    writer.write(buffer)
+                    buffer, last = [], time.monotonic()
+        finally:  # also when interrupted: what arrived is kept
+            writer.write(buffer)
         return out
 
     t0 = time.monotonic()
