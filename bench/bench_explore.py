@@ -7,9 +7,10 @@ changes them; say so when quoting them).
 
 The candidates: Table I's notch table with c and the base length varied (no design method), and
 the shipped templates/table1_space.json (target designs: the Section III method per candidate).
-Scheduling overhead for a batch size b: wall time on a one-worker cluster (started and warmed before
-timing) over the in-process time of the same candidates, minus 1 (one worker: no parallel speed-up
-to hide it).
+Scheduling overhead for a batch size b, two ways: wall time on a one-worker cluster (started and
+warmed before timing) over the in-process time of the same candidates, minus 1 (one worker: no
+parallel speed-up to hide it; noisy on a loaded machine), and the round trip of a task that
+evaluates nothing, as a share of b candidates' evaluation time (steadier).
 """
 
 from __future__ import annotations
@@ -72,6 +73,28 @@ def _cluster_run(space, workers: int, batch: int) -> tuple[float, float]:
         return time.perf_counter() - t, up
 
 
+def _noop_batch(base, batch, region, samples):
+    """A task that evaluates nothing: its round trip is the scheduling cost alone."""
+    return [{"index": i} for i, _ in batch]
+
+
+def _round_trip(space, batch: int, tasks: int = 200) -> float:
+    """Seconds per task of :func:`_noop_batch` through the command's engine on one worker."""
+    from dask.distributed import Client, LocalCluster
+
+    from cppr_fab.app.explore_cli import _Dask
+    from cppr_fab.app.explore_samplers import candidates
+
+    c = list(enumerate(candidates(space)))[:batch]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=50) as cluster, Client(cluster) as client:
+        client.submit(_noop_batch, space.base, c, None, 0).result()
+        t = time.perf_counter()
+        for _ in _Dask(client, 4).run(_noop_batch, [c] * tasks, space.base, None, 0):
+            pass
+        return (time.perf_counter() - t) / tasks
+
+
 def _command_memory(space_path: Path) -> tuple[float, float]:
     """(wall s, peak RSS MB) of the whole command and its workers, from the children's rusage."""
     with tempfile.TemporaryDirectory(prefix="explore-bench-") as d:
@@ -109,6 +132,10 @@ def main() -> None:
         over = wall / (per * a.count) - 1
         print(f"1 worker, batch {b:>3}: {a.count / wall:6.1f} candidates/s, overhead {100 * over:+.1f} % of the "
               f"evaluation time (cluster start {up:.1f} s)")
+    for b in map(int, a.batches.split(",")):
+        rt = _round_trip(space, b)
+        print(f"batch {b:>3}: a task's round trip without evaluation {1000 * rt:.1f} ms = "
+              f"{100 * rt / (b * per):.1f} % of its {b} candidates' evaluation ({1000 * b * per:.0f} ms)")
     b = 4
     one, _ = _cluster_run(space, 1, b)
     two, _ = _cluster_run(space, 2, b)

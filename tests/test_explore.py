@@ -13,7 +13,8 @@ from hypothesis import given, settings, strategies as st
 
 from cppr_fab.app import explore_samplers as samplers
 from cppr_fab.app.cli import main
-from cppr_fab.app.explore_eval import (Region, candidate_design, coverage, design_hash, evaluate, revolved_area)
+from cppr_fab.app.explore_eval import candidate_design, design_hash, evaluate
+from cppr_fab.model.workspace_measures import Region, coverage, revolved_area
 from cppr_fab.app.explore_results import pareto_front
 from cppr_fab.app.space_file import SpaceError, parse_space
 from helpers import ROOT, template

@@ -14,7 +14,8 @@ Objectives (units in :data:`OBJECTIVES`), all over the checks' actuation range (
 * ``workspace.reach_mm``: the largest distance of the tip from the base axis, max |x|;
 * ``workspace.tip_angle_range_deg``: max − min of the tip angle;
 * ``workspace.area_mm2``: the area of the surface the tip path sweeps turned 360° about the base
-  axis (the one-segment workspace), Pappus: A = 2π ∫ |x| ds along the sampled path;
+  axis (the one-segment workspace), Pappus: A = 2π ∫ |x| ds along the sampled path
+  (:mod:`cppr_fab.model.workspace_measures`);
 * ``workspace.volume_mm3.convex_hull`` / ``.voxel``: report.json's workspace estimators
   (:func:`cppr_fab.model.workspace.workspace`, ``workspace_samples`` samples);
 * ``workspace.target_coverage``: the share of the target region's points within ``tolerance_mm``
@@ -30,10 +31,11 @@ import copy
 import hashlib
 import json
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from cppr_fab.model.workspace_measures import Region, coverage, revolved_area  # noqa: F401 (the row's types)
 
 #: objective path → (unit, what it is, default goal)
 OBJECTIVES: dict[str, tuple[str, str, str]] = {
@@ -53,14 +55,6 @@ OBJECTIVES: dict[str, tuple[str, str, str]] = {
 }
 
 STATUSES = ("pass", "warn", "fail", "infeasible", "invalid")
-
-
-@dataclass(frozen=True)
-class Region:
-    """Target points (N, 3) mm in the robot's base frame and the distance that counts as reached."""
-
-    points: tuple[tuple[float, float, float], ...]
-    tolerance_mm: float
 
 
 def canonical_json(data: Any) -> str:
@@ -105,31 +99,7 @@ def _planar_tip_path(rr, q: np.ndarray) -> np.ndarray:
     return kin.forward(rr, kin.joints(0.0, q[:, None], np.zeros((q.size, 1)))).tip_position[:, [0, 2]]
 
 
-def revolved_area(path_xz: np.ndarray) -> float:
-    """Area (mm²) of the polyline ``path_xz`` (x, z) turned 360° about z: Σ 2π r̄ Δs per segment,
-    exact for the polyline (each segment sweeps a frustum of area π (r₁ + r₂) Δs)."""
-    r = np.abs(path_xz[:, 0])
-    ds = np.hypot(np.diff(path_xz[:, 0]), np.diff(path_xz[:, 1]))
-    return float(np.sum(np.pi * (r[:-1] + r[1:]) * ds))
-
-
-def coverage(path_xz: np.ndarray, region: Region) -> float:
-    """Share of ``region``'s points within its tolerance of the revolved polyline (module docstring)."""
-    pts = np.asarray(region.points, float)
-    rz = np.stack([np.hypot(pts[:, 0], pts[:, 1]), pts[:, 2]], axis=1)  # (N, 2)
-    # the path's mirror too: a meridian plane holds the path at +x and at −x (θ and θ + π)
-    half = np.concatenate([path_xz, path_xz * [-1.0, 1.0]])
-    a, b = half[:-1], half[1:]
-    seam = np.arange(len(a)) != len(path_xz) - 1  # no segment from the path's end to the mirror's start
-    a, b = a[seam], b[seam]
-    ab = b - a
-    t = np.einsum("psk,sk->ps", rz[:, None, :] - a[None], ab) / np.maximum(np.einsum("sk,sk->s", ab, ab), 1e-300)
-    near = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
-    dist = np.linalg.norm(rz[:, None, :] - near, axis=-1).min(axis=1)
-    return float(np.mean(dist <= region.tolerance_mm))
-
-
-def objectives(resolved, results, sw, region: Region | None, workspace_samples: int) -> dict[str, float | None]:
+def objectives(resolved, sw, region: Region | None, workspace_samples: int) -> dict[str, float | None]:
     """Every objective of :data:`OBJECTIVES` for a resolved design (None where it does not apply)."""
     from cppr_fab.app.build import target_fit
     from cppr_fab.checks import q_range_to_json
@@ -188,7 +158,7 @@ def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
     row["failed"] = sorted({c.code for c in results if c.status == "fail"})
     row["warned"] = sorted({c.code for c in results if c.status == "warn"})
     row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
-    row["objectives"] = objectives(resolved, results, sw, region, workspace_samples)
+    row["objectives"] = objectives(resolved, sw, region, workspace_samples)
     return row
 
 
