@@ -19,9 +19,11 @@ from typing import Iterator
 
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_OK
 
-#: candidates per Dask task: one candidate is ~0.1-0.3 s here, a task round trip ~2-5 ms, so 4 keep the
-#: scheduling overhead near 1 % and the tail (the last tasks of a run) short (bench/bench_explore.py)
-DEFAULT_BATCH = 4
+#: candidates per Dask task, by measurement (bench/bench_explore.py, docs/benchmarks.md): a task's bare
+#: round trip was 39-55 ms on the loaded 2-core machine (load 9.5) against 0.07-0.3 s per candidate,
+#: 10 % of a 4-candidate task and 2.6 % of a 16-candidate one; 8 keeps it near 5 % there (~1 % idle)
+#: while a lost worker or the run's tail costs at most 8 candidates' time
+DEFAULT_BATCH = 8
 FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
 CONNECT_TIMEOUT_S = 10
 
