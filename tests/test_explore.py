@@ -261,3 +261,28 @@ def test_the_template_is_on_or_dominated_by_the_front_of_a_space_around_it(tmp_p
     keys = ("obj.workspace.reach_mm", "obj.workspace.tip_angle_range_deg")
     mine = [own[0][k] for k in keys]
     assert own[0] in front or any(all(f[k] >= m for k, m in zip(keys, mine)) for f in front)
+
+
+def test_a_robot_space_evaluates_its_segments_and_writes_robot_design_files(tmp_path):
+    robot = template("sec5_two_segment_nitinol")
+    beta = robot["segments"][1]["target"]["beta"]
+    s1 = {"name": "r", "base": robot, "variables": {"segments[1].target.beta": {"choices": [beta, beta - 0.05]}},
+          "sampler": {"type": "grid"}, "objectives": [{"path": "workspace.volume_mm3.convex_hull"}],
+          "workspace_samples": 256}
+    out = tmp_path / "o"
+    assert main(["explore", _write(tmp_path, s1), "-o", str(out), "--workers", "0", "-q"]) == 0
+    from cppr_fab.app.explore_results import read_rows
+
+    rows = read_rows(out / "results.parquet")
+    assert sorted(r["var.segments[1].target.beta"] for r in rows) == sorted([beta, beta - 0.05])
+    own = [r for r in rows if r["hash"] == design_hash(robot)]
+    assert len(own) == 1 and own[0]["status"] in ("pass", "warn")
+    # the innermost bore, independently from the file: the last segment's inner tube
+    inner = robot["segments"][-1]["inner_tube"]
+    assert own[0]["obj.tubes_stock.inner.lumen_mm"] == pytest.approx(inner["od"] - 2 * inner["wall"], abs=1e-12)
+    front = sorted((out / "pareto").glob("*.json"))
+    assert front and all("segments" in json.loads(p.read_text()) for p in front)
+    assert main(["check", str(front[0]), "--problems"]) == 0
+    bad = {**s1, "variables": {"target.beta": {"range": [0.4, 0.6]}}}
+    assert main(["explore", _write(tmp_path, bad), "-o", str(tmp_path / "b"), "--workers", "0"]) == 2
+    assert not (tmp_path / "b").exists()

@@ -31,6 +31,7 @@ import copy
 import hashlib
 import json
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -67,9 +68,17 @@ def design_hash(design: dict) -> str:
     return hashlib.sha256(canonical_json({k: v for k, v in design.items() if k != "name"}).encode()).hexdigest()
 
 
+_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def path_tokens(path: str) -> list:
+    """``segments[1].target.beta`` → ["segments", 1, "target", "beta"]."""
+    return [int(i) if i else k for k, i in _TOKEN.findall(path)]
+
+
 def set_path(data: dict, path: str, value: Any) -> None:
-    """Set ``a.b.c`` in nested dicts (every level but the last must exist)."""
-    *head, last = path.split(".")
+    """Set ``a.b[k].c`` in nested dicts and lists (every level but the last must exist)."""
+    *head, last = path_tokens(path)
     for key in head:
         data = data[key]
     data[last] = value
@@ -78,14 +87,17 @@ def set_path(data: dict, path: str, value: Any) -> None:
 def candidate_design(base: dict, values: dict[str, Any], name: str | None = None) -> dict:
     """The design file of one candidate: ``base`` with each variable's value at its path.
 
-    ``tubes`` is a pair ``{"outer": {"od", "wall"}, "inner": {...}}`` and sets both tubes' od and
-    wall (their materials and backbones stay as the base gives them).
+    ``tubes`` (``segments[k].tubes`` in a robot) is a pair ``{"outer": {"od", "wall"}, "inner": {...}}``
+    and sets both tubes' od and wall (their materials and backbones stay as the base gives them).
     """
     d = copy.deepcopy(base)
     for path, v in values.items():
-        if path == "tubes":
+        if path.split(".")[-1] == "tubes":
+            holder = d
+            for key in path_tokens(path)[:-1]:
+                holder = holder[key]
             for which in ("outer", "inner"):
-                d[f"{which}_tube"].update({"od": v[which]["od"], "wall": v[which]["wall"]})
+                holder[f"{which}_tube"].update({"od": v[which]["od"], "wall": v[which]["wall"]})
         else:
             set_path(d, path, v)
     if name is not None:
@@ -143,6 +155,8 @@ def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
     row: dict[str, Any] = {"hash": design_hash(design), "status": "pass", "failed": [], "warned": [],
                            "problem": None, "objectives": dict.fromkeys(OBJECTIVES)}
     try:
+        if "segments" in design:
+            return _evaluate_robot(design, row, region, workspace_samples)
         resolved = resolve(parse_design(design))
         validate_resolved(resolved)
     except DesignError as e:
@@ -159,6 +173,49 @@ def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
     row["warned"] = sorted({c.code for c in results if c.status == "warn"})
     row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
     row["objectives"] = objectives(resolved, sw, region, workspace_samples)
+    return row
+
+
+def _evaluate_robot(design: dict, row: dict, region: Region | None, workspace_samples: int) -> dict:
+    """:func:`evaluate` of a robot file (several segments): every segment's checks and the robot's.
+
+    Its objectives come from the sampled workspace (:func:`cppr_fab.model.workspace.workspace`, all
+    joints): reach the largest tip distance from the base axis, the tip angle range twice the tip
+    direction cone's half angle, coverage the share of target points within tolerance of a sampled
+    tip (an estimate that grows with ``workspace_samples``), the peak strain the largest over the
+    segments' actuation ranges, the lumen the innermost bore; no revolved area, design point or fit.
+    """
+    from scipy.spatial import cKDTree
+
+    from cppr_fab import checks
+    from cppr_fab.app.prepare import validate_resolved
+    from cppr_fab.app.robot_file import parse_robot
+    from cppr_fab.checks.robot import lumen, run_robot_checks
+    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.model.workspace import workspace
+
+    rr = resolve_robot(parse_robot(design))
+    for s in rr.segments:
+        validate_resolved(s.resolved)
+    per, cross = run_robot_checks(rr)
+    results = [c for res in per for c in res] + list(cross)
+    row["failed"] = sorted({c.code for c in results if c.status == "fail"})
+    row["warned"] = sorted({c.code for c in results if c.status == "warn"})
+    row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
+    ws = workspace(rr, samples=workspace_samples)
+    cov = None
+    if region is not None:
+        dist, _ = cKDTree(ws.tips).query(np.asarray(region.points, float))
+        cov = float(np.mean(dist <= region.tolerance_mm))
+    out = {**dict.fromkeys(OBJECTIVES),
+           "workspace.reach_mm": float(np.hypot(ws.tips[:, 0], ws.tips[:, 1]).max()),
+           "workspace.tip_angle_range_deg": float(np.degrees(2 * ws.cone_half_angle)),
+           "workspace.volume_mm3.convex_hull": ws.hull_volume_mm3,
+           "workspace.volume_mm3.voxel": ws.voxel_volume_mm3,
+           "workspace.target_coverage": cov,
+           "q_range.peak_strain": max(checks.q_range_to_json(s.resolved)["peak_strain"] for s in rr.segments),
+           "tubes_stock.inner.lumen_mm": float(lumen(rr))}
+    row["objectives"] = {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
     return row
 
 

@@ -18,6 +18,11 @@ def pareto_design_text(space: Space, row: dict) -> str:
     from cppr_fab.model.design import resolve
 
     design = candidate_design(space.base, values_of(space, row), name=row["name"])
+    if "segments" in design:
+        from cppr_fab.app.robot_file import dumps_robot, parse_robot
+        from cppr_fab.model.robot import resolve_robot
+
+        return dumps_robot(resolve_robot(parse_robot(design)))
     return dumps(resolve(parse_design(design)).design)
 
 
@@ -63,9 +68,9 @@ def _table(space: Space, front: list[dict], top: int) -> list[str]:
     for r in front[:top]:
         var = []
         for v in space.variables:
-            if v.path == "tubes":
-                var.append(f"{r['var.tubes.outer.od']:g}×{r['var.tubes.outer.wall']:g} / "
-                           f"{r['var.tubes.inner.od']:g}×{r['var.tubes.inner.wall']:g}")
+            if v.path.split(".")[-1] == "tubes":
+                var.append(f"{r[f'var.{v.path}.outer.od']:g}×{r[f'var.{v.path}.outer.wall']:g} / "
+                           f"{r[f'var.{v.path}.inner.od']:g}×{r[f'var.{v.path}.inner.wall']:g}")
             else:
                 var.append(f"{r[f'var.{v.path}']:.6g}")
         obj = [f"{r[f'obj.{o.path}']:.6g}" for o in space.objectives]

@@ -30,11 +30,11 @@ def arrow_schema(space: Space):
 
     fields = [pa.field("index", pa.int64()), pa.field("hash", pa.string()), pa.field("name", pa.string())]
     for v in space.variables:
-        if v.path == "tubes":
-            fields.append(pa.field("var.tubes", pa.int64()))
-            fields += [pa.field(f"var.tubes.{c}", pa.float64()) for c in _TUBE_COLUMNS]
+        if v.path.split(".")[-1] == "tubes":
+            fields.append(pa.field(f"var.{v.path}", pa.int64()))
+            fields += [pa.field(f"var.{v.path}.{c}", pa.float64()) for c in _TUBE_COLUMNS]
         else:
-            fields.append(pa.field(f"var.{v.path}", pa.int64() if v.path == "target.n" else pa.float64()))
+            fields.append(pa.field(f"var.{v.path}", pa.int64() if v.path.endswith("target.n") else pa.float64()))
     fields += [pa.field(f"obj.{p}", pa.float64()) for p in OBJECTIVES]
     fields += [pa.field("status", pa.string()), pa.field("failed", pa.list_(pa.string())),
                pa.field("warned", pa.list_(pa.string())), pa.field("problem", pa.string())]
@@ -45,11 +45,11 @@ def variable_columns(space: Space, values: dict[str, Any]) -> dict[str, Any]:
     out = {}
     for v in space.variables:
         x = values[v.path]
-        if v.path == "tubes":
-            out["var.tubes"] = v.choices.index(x)
+        if v.path.split(".")[-1] == "tubes":
+            out[f"var.{v.path}"] = v.choices.index(x)
             for c in _TUBE_COLUMNS:
                 which, key = c.split(".")
-                out[f"var.tubes.{c}"] = float(x[which][key])
+                out[f"var.{v.path}.{c}"] = float(x[which][key])
         else:
             out[f"var.{v.path}"] = x
     return out
@@ -59,8 +59,8 @@ def values_of(space: Space, row: dict) -> dict[str, Any]:
     """The candidate a row stands for (inverse of :func:`variable_columns`)."""
     out = {}
     for v in space.variables:
-        if v.path == "tubes":
-            out["tubes"] = v.choices[int(row["var.tubes"])]
+        if v.path.split(".")[-1] == "tubes":
+            out[v.path] = v.choices[int(row[f"var.{v.path}"])]
         else:
             out[v.path] = row[f"var.{v.path}"]
     return out

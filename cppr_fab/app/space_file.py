@@ -12,6 +12,7 @@ one :class:`SpaceError` naming the field (``variables.target.beta.range``); noth
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -24,6 +25,10 @@ from cppr_fab.model.errors import DesignError, Problem
 
 #: most candidates a grid may hold (the sampler's count has the same bound in the schema)
 MAX_CANDIDATES = 1_000_000
+
+
+#: objectives a robot's evaluation does not give (explore_eval._evaluate_robot)
+_SINGLE_ONLY = ("workspace.area_mm2", "q_design", "tau_design_N", "target_fit.max_position_error_mm")
 
 
 class SpaceError(DesignError):
@@ -86,8 +91,9 @@ def _schema_problems(data: Any) -> list[Problem]:
         if err.validator == "additionalProperties":
             allowed = sorted(err.schema.get("properties", {}))
             for key in sorted(set(err.instance) - set(allowed)):
-                what = "unknown variable" if list(err.absolute_path) == ["variables"] else "unknown key"
-                out.append(Problem(field_path([*err.absolute_path, key]), f"{what}; allowed here: {', '.join(allowed)}"))
+                var = list(err.absolute_path) == ["variables"]
+                out.append(Problem(field_path([*err.absolute_path, key]), f"{'unknown variable' if var else 'unknown key'}; "
+                                   f"allowed here: {', '.join(allowed)}" + (" (a robot: segments[k].<path>)" if var else "")))
             continue
         if err.validator == "required":
             missing = err.message.split("'")[1] if "'" in err.message else err.message
@@ -98,8 +104,21 @@ def _schema_problems(data: Any) -> list[Problem]:
     return out
 
 
+_SEGMENT = re.compile(r"^segments\[(\d+)\]\.(.+)$")
+
+
 def _applies(path: str, base: dict) -> str | None:
     """Why ``path`` cannot vary on ``base`` (None when it can)."""
+    m = _SEGMENT.match(path)
+    if "segments" in base and m is None and path != "strain_design":
+        return "a robot base varies its segments: segments[k]." + path + " (k from 0), or the shared strain_design"
+    if m is not None:
+        if "segments" not in base:
+            return "the base design has one segment: vary " + m.group(2)
+        k = int(m.group(1))
+        if k >= len(base["segments"]):
+            return f"the base robot has {len(base['segments'])} segments (k from 0)"
+        return _applies(m.group(2), base["segments"][k])
     if path.startswith("target.") and "target" not in base:
         return "the base design has a notch table, not a target: only target designs have " + path
     if path == "notches.c" and "notches" not in base:
@@ -114,12 +133,13 @@ def _applies(path: str, base: dict) -> str | None:
 
 def _design_problems(base: dict, path: str, value: Any, field: str) -> list[Problem]:
     """The design file's own verdict on ``value`` at ``path``: its problems at that path."""
-    from cppr_fab.app.design_file import parse_design
+    from cppr_fab.app.robot_file import parse_robot
 
     try:
-        parse_design(candidate_design(base, {path: value}))
+        parse_robot(candidate_design(base, {path: value}))
     except DesignError as e:
-        keys = ("outer_tube", "inner_tube") if path == "tubes" else (path,)
+        head = path[: -len("tubes")]
+        keys = (f"{head}outer_tube", f"{head}inner_tube") if path.split(".")[-1] == "tubes" else (path,)
         return [Problem(field, f"the design file refuses {json.dumps(value)}: {p.field}: {p.message}")
                 for p in e.problems if p.field.startswith(keys)]
     return []
@@ -143,7 +163,7 @@ def _variable(path: str, spec: dict, base: dict, problems: list[Problem]) -> Var
     if why:
         problems.append(Problem(field, why))
         return None
-    if path == "tubes":
+    if path.split(".")[-1] == "tubes":
         choices = tuple(spec["choices"]) if "choices" in spec else _pairs(spec)
         if not choices:
             problems.append(Problem(f"{field}.stock", f"no pair of the stock nests with a diametral gap in "
@@ -163,13 +183,13 @@ def _variable(path: str, spec: dict, base: dict, problems: list[Problem]) -> Var
         return None
     for k, v in enumerate((lo, hi)):
         problems += _design_problems(base, path, v, f"{field}.range[{k}]")
-    kind = "integer" if path == "target.n" else "range"
+    kind = "integer" if path.endswith("target.n") else "range"
     return Variable(path, kind, lo=lo, hi=hi, steps=spec.get("steps", 5))
 
 
 def parse_space(data: Any) -> Space:
     """Validate a decoded SPACE.json; raises :class:`SpaceError` listing every problem."""
-    from cppr_fab.app.design_file import parse_design
+    from cppr_fab.app.robot_file import parse_robot
 
     if not isinstance(data, dict):
         raise SpaceError(Problem("(space)", "a space file is one JSON object {...}"))
@@ -178,10 +198,8 @@ def parse_space(data: Any) -> Space:
     if problems:
         raise SpaceError(problems)
     base = data["base"]
-    if "segments" in base:
-        raise SpaceError(Problem("base.segments", "explore takes a single-segment base design (robots: not yet)"))
     try:
-        parse_design(base)
+        parse_robot(base)
     except DesignError as e:
         raise SpaceError([Problem(f"base.{p.field}", p.message, p.value) for p in e.problems]) from None
     variables = [_variable(p, s, base, problems) for p, s in data["variables"].items()]
@@ -192,7 +210,9 @@ def parse_space(data: Any) -> Space:
             problems.append(Problem(f"objectives[{k}].path", "repeats an earlier objective", path))
         if path == "workspace.target_coverage" and "target_region" not in data:
             problems.append(Problem(f"objectives[{k}].path", "needs a target_region to cover", path))
-        if path == "target_fit.max_position_error_mm" and "target" not in base:
+        if path in _SINGLE_ONLY and "segments" in base:
+            problems.append(Problem(f"objectives[{k}].path", "is defined for a single tube pair, not a robot", path))
+        if path == "target_fit.max_position_error_mm" and "target" not in base and "segments" not in base:
             problems.append(Problem(f"objectives[{k}].path", "needs a target base design (a curve to fit)", path))
         objectives.append(Objective(path, o.get("goal", OBJECTIVES[path][2])))
     sampler = {**{"seed": 0, "population": 20}, **data["sampler"]}
