@@ -59,7 +59,7 @@ def test_simulate_designs_a_target_first(capsys):
     assert json.loads(capsys.readouterr().out)["results"][0]["tip_x_mm"] > 0
 
 
-@pytest.mark.parametrize("cmd", [[], ["build"], ["design"], ["simulate"], ["check"]])
+@pytest.mark.parametrize("cmd", [[], ["build"], ["design"], ["simulate"], ["check"], ["explore"]])
 def test_help_on_every_command(cmd):
     r = subprocess.run([sys.executable, "-m", "cppr_fab", *cmd, "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "usage: cppr-fab" in r.stdout

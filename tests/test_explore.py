@@ -286,3 +286,39 @@ def test_a_robot_space_evaluates_its_segments_and_writes_robot_design_files(tmp_
     bad = {**s1, "variables": {"target.beta": {"range": [0.4, 0.6]}}}
     assert main(["explore", _write(tmp_path, bad), "-o", str(tmp_path / "b"), "--workers", "0"]) == 2
     assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.parametrize("argv, field", [(["--workers", "-1"], "--workers"), (["--batch", "0"], "--batch"),
+                                         (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "--workers")])
+def test_bad_options_exit_2_naming_them_and_write_nothing(argv, field, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["explore", _write(tmp_path, space()), "-o", str(out), *argv]) == 2
+    assert field in capsys.readouterr().err and not out.exists()
+
+
+def test_a_target_region_box_is_a_grid_of_points_and_coverage_is_a_share_of_them(tmp_path):
+    s = parse_space(space(target_region={"box": {"min": [-30, -30, 40], "max": [30, 30, 70], "steps": 4},
+                                         "tolerance_mm": 3.0},
+                          objectives=[{"path": "workspace.target_coverage"}]))
+    assert len(s.region.points) == 4 ** 3 and (-30.0, -30.0, 40.0) in s.region.points
+    cov = evaluate(s.base, {}, s.region, 256)["objectives"]["workspace.target_coverage"]
+    # independently: the tip path of a separate, denser sweep turned into a 3-D point cloud, and
+    # each box point's distance to its nearest cloud point (never below the true distance; above it
+    # by at most half the cloud's spacing, < 0.3 mm here: 0.26 mm between θ samples at 30 mm radius)
+    from scipy.spatial import cKDTree
+
+    from cppr_fab.app.explore_eval import _planar_tip_path
+    from cppr_fab.checks import actuation_range
+    from cppr_fab.app.design_file import parse_design
+    from cppr_fab.model.design import resolve
+    from cppr_fab.model.robot import robot_from_resolved
+
+    r = resolve(parse_design(s.base))
+    path = _planar_tip_path(robot_from_resolved(r), np.linspace(*actuation_range(r), 601))
+    th = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    cloud = np.stack([np.outer(path[:, 0], np.cos(th)), np.outer(path[:, 0], np.sin(th)),
+                      np.repeat(path[:, 1:2], th.size, axis=1)], axis=-1).reshape(-1, 3)
+    d, _ = cKDTree(cloud).query(np.asarray(s.region.points))
+    surely_in, surely_out = int(np.sum(d <= 3.0)), int(np.sum(d > 3.3))
+    assert surely_in + surely_out >= 60  # few points within the cloud's error of the tolerance
+    assert surely_in <= round(cov * 64) <= 64 - surely_out and 0 < cov < 1
