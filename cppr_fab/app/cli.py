@@ -26,6 +26,7 @@ from cppr_fab.app.calibrate_cli import add_calibrate_parser, cmd_calibrate
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
 from cppr_fab.app.exits import snapshot as _snapshot
+from cppr_fab.app.explore_cli import add_explore_parser, cmd_explore
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -104,6 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     add_fea_parser(sub)
     loads_cli.add_stiffness_parser(sub)
     add_calibrate_parser(sub)
+    add_explore_parser(sub)
     return ap
 
 
@@ -394,7 +396,7 @@ def cmd_compare(args) -> int:
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
             "ik": cmd_ik, "compare": cmd_compare, "stiffness": lambda a: loads_cli.stiffness_command(a, _load_robot),
-            "calibrate": cmd_calibrate}
+            "calibrate": cmd_calibrate, "explore": cmd_explore}
 
 
 @contextlib.contextmanager

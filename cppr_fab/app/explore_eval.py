@@ -1,0 +1,225 @@
+"""One exploration candidate evaluated, without files: variables → design → resolve → checks →
+objectives (docs/explore.md).
+
+:func:`evaluate` is pure: the same space and candidate give the same row, bit for bit, in this
+process or on any Dask worker (no clock, no random state but the workspace's fixed seed). A row
+holds the candidate's variables, its objectives (named like report.json's paths), the codes of the
+checks that fail or warn, and :func:`design_hash` of the design file it stands for. A candidate
+that cannot be designed (invalid or infeasible) is a row too, with its status and the first
+problem's field and message, and no objectives.
+
+Objectives (units in :data:`OBJECTIVES`), all over the checks' actuation range (the sweep of
+``cppr_fab.checks.actuation``), the tip in the robot's base frame at θ = 0 (x–z plane):
+
+* ``workspace.reach_mm``: the largest distance of the tip from the base axis, max |x|;
+* ``workspace.tip_angle_range_deg``: max − min of the tip angle;
+* ``workspace.area_mm2``: the area of the surface the tip path sweeps turned 360° about the base
+  axis (the one-segment workspace), Pappus: A = 2π ∫ |x| ds along the sampled path
+  (:mod:`cppr_fab.model.workspace_measures`);
+* ``workspace.volume_mm3.convex_hull`` / ``.voxel``: report.json's workspace estimators
+  (:func:`cppr_fab.model.workspace.workspace`, ``workspace_samples`` samples);
+* ``workspace.target_coverage``: the share of the target region's points within ``tolerance_mm``
+  of that surface; a surface of revolution is nearest a point in the point's own meridian plane, so
+  the distance is the planar one from (√(x²+y²), z) to the tip path's polyline (exact for it);
+* ``q_range.peak_strain``, ``q_design``, ``tau_design_N``, ``target_fit.max_position_error_mm``:
+  as in report.json; ``tubes_stock.inner.lumen_mm``: the inner tube's bore across (mm).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import re
+from typing import Any
+
+import numpy as np
+
+from cppr_fab.model.workspace_measures import Region, coverage, revolved_area  # noqa: F401 (the row's types)
+
+#: objective path → (unit, what it is, default goal)
+OBJECTIVES: dict[str, tuple[str, str, str]] = {
+    "workspace.reach_mm": ("mm", "largest tip distance from the base axis over the actuation range", "max"),
+    "workspace.tip_angle_range_deg": ("deg", "tip angle range over the actuation range", "max"),
+    "workspace.area_mm2": ("mm^2", "area of the tip path turned 360 deg about the base axis", "max"),
+    "workspace.volume_mm3.convex_hull": ("mm^3", "convex hull of the sampled workspace (report.json)", "max"),
+    "workspace.volume_mm3.voxel": ("mm^3", "occupied voxels of the sampled workspace (report.json)", "max"),
+    "workspace.target_coverage": ("1", "share of the target region's points within tolerance_mm of the workspace",
+                                  "max"),
+    "q_range.peak_strain": ("1", "peak edge strain over the actuation range (report.json)", "min"),
+    "tubes_stock.inner.lumen_mm": ("mm", "the inner tube's bore across", "max"),
+    "q_design": ("mm", "design actuation (report.json)", "min"),
+    "tau_design_N": ("N", "tension at the design point (report.json)", "min"),
+    "target_fit.max_position_error_mm": ("mm", "largest distance of the designed shape from the target's samples",
+                                         "min"),
+}
+
+STATUSES = ("pass", "warn", "fail", "infeasible", "invalid")
+
+
+def canonical_json(data: Any) -> str:
+    """Sorted keys, no spaces, floats as Python's shortest repr: the same dict, the same text."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def design_hash(design: dict) -> str:
+    """SHA-256 (hex) of the canonical JSON of a design file without its name: equal designs, one hash."""
+    return hashlib.sha256(canonical_json({k: v for k, v in design.items() if k != "name"}).encode()).hexdigest()
+
+
+_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def path_tokens(path: str) -> list:
+    """``segments[1].target.beta`` → ["segments", 1, "target", "beta"]."""
+    return [int(i) if i else k for k, i in _TOKEN.findall(path)]
+
+
+def set_path(data: dict, path: str, value: Any) -> None:
+    """Set ``a.b[k].c`` in nested dicts and lists (every level but the last must exist)."""
+    *head, last = path_tokens(path)
+    for key in head:
+        data = data[key]
+    data[last] = value
+
+
+def candidate_design(base: dict, values: dict[str, Any], name: str | None = None) -> dict:
+    """The design file of one candidate: ``base`` with each variable's value at its path.
+
+    ``tubes`` (``segments[k].tubes`` in a robot) is a pair ``{"outer": {"od", "wall"}, "inner": {...}}``
+    and sets both tubes' od and wall (their materials and backbones stay as the base gives them).
+    """
+    d = copy.deepcopy(base)
+    for path, v in values.items():
+        if path.split(".")[-1] == "tubes":
+            holder = d
+            for key in path_tokens(path)[:-1]:
+                holder = holder[key]
+            for which in ("outer", "inner"):
+                holder[f"{which}_tube"].update({"od": v[which]["od"], "wall": v[which]["wall"]})
+        else:
+            set_path(d, path, v)
+    if name is not None:
+        d["name"] = name
+    return d
+
+
+def _planar_tip_path(rr, q: np.ndarray) -> np.ndarray:
+    from cppr_fab.model import kinematics as kin
+
+    return kin.forward(rr, kin.joints(0.0, q[:, None], np.zeros((q.size, 1)))).tip_position[:, [0, 2]]
+
+
+def objectives(resolved, sw, region: Region | None, workspace_samples: int) -> dict[str, float | None]:
+    """Every objective of :data:`OBJECTIVES` for a resolved design (None where it does not apply)."""
+    from cppr_fab.app.build import target_fit
+    from cppr_fab.checks import q_range_to_json
+    from cppr_fab.model.robot import robot_from_resolved
+    from cppr_fab.model.workspace import workspace
+
+    rr = robot_from_resolved(resolved)
+    path = _planar_tip_path(rr, sw.q)
+    theta = sw.shape.theta[:, -1]
+    ws = workspace(rr, samples=workspace_samples)
+    fit = target_fit(resolved)
+    inner = resolved.design.inner.section
+    out = {
+        "workspace.reach_mm": float(np.abs(path[:, 0]).max()),
+        "workspace.tip_angle_range_deg": float(np.degrees(theta.max() - theta.min())),
+        "workspace.area_mm2": revolved_area(path),
+        "workspace.volume_mm3.convex_hull": ws.hull_volume_mm3,
+        "workspace.volume_mm3.voxel": ws.voxel_volume_mm3,
+        "workspace.target_coverage": None if region is None else coverage(path, region),
+        "q_range.peak_strain": q_range_to_json(resolved, sw)["peak_strain"],
+        "tubes_stock.inner.lumen_mm": 2 * inner.inner_half_extent,
+        "q_design": float(resolved.q),
+        "tau_design_N": float(resolved.tau),
+        "target_fit.max_position_error_mm": None if fit is None else fit["max_position_error_mm"],
+    }
+    return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
+
+
+def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
+             workspace_samples: int = 1024) -> dict[str, Any]:
+    """One candidate's row (module docstring): ``hash``, ``status`` (:data:`STATUSES`), ``failed`` and
+    ``warned`` check codes (sorted, unique), ``problem`` (field: message of an invalid or infeasible
+    design, else None) and ``objectives`` (path → value or None)."""
+    from cppr_fab import checks
+    from cppr_fab.app.design_file import parse_design
+    from cppr_fab.app.prepare import validate_resolved
+    from cppr_fab.model.design import resolve
+    from cppr_fab.model.errors import DesignError, InfeasibleDesign
+
+    design = candidate_design(base, values)
+    row: dict[str, Any] = {"hash": design_hash(design), "status": "pass", "failed": [], "warned": [],
+                           "problem": None, "objectives": dict.fromkeys(OBJECTIVES)}
+    try:
+        if "segments" in design:
+            return _evaluate_robot(design, row, region, workspace_samples)
+        resolved = resolve(parse_design(design))
+        validate_resolved(resolved)
+    except DesignError as e:
+        row["status"] = "infeasible" if isinstance(e, InfeasibleDesign) else "invalid"
+        row["problem"] = str(e.problems[0]) if e.problems else e.kind
+        return row
+    except (ArithmeticError, ValueError) as e:  # a root find the model could not close
+        row["status"] = "infeasible"
+        row["problem"] = f"model: {e}"
+        return row
+    sw = checks.sweep(resolved)
+    results = checks.run_checks(resolved, sw=sw)
+    row["failed"] = sorted({c.code for c in results if c.status == "fail"})
+    row["warned"] = sorted({c.code for c in results if c.status == "warn"})
+    row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
+    row["objectives"] = objectives(resolved, sw, region, workspace_samples)
+    return row
+
+
+def _evaluate_robot(design: dict, row: dict, region: Region | None, workspace_samples: int) -> dict:
+    """:func:`evaluate` of a robot file (several segments): every segment's checks and the robot's.
+
+    Its objectives come from the sampled workspace (:func:`cppr_fab.model.workspace.workspace`, all
+    joints): reach the largest tip distance from the base axis, the tip angle range twice the tip
+    direction cone's half angle, coverage the share of target points within tolerance of a sampled
+    tip (an estimate that grows with ``workspace_samples``), the peak strain the largest over the
+    segments' actuation ranges, the lumen the innermost bore; no revolved area, design point or fit.
+    """
+    from scipy.spatial import cKDTree
+
+    from cppr_fab import checks
+    from cppr_fab.app.prepare import validate_resolved
+    from cppr_fab.app.robot_file import parse_robot
+    from cppr_fab.checks.robot import lumen, run_robot_checks
+    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.model.workspace import workspace
+
+    rr = resolve_robot(parse_robot(design))
+    for s in rr.segments:
+        validate_resolved(s.resolved)
+    per, cross = run_robot_checks(rr)
+    results = [c for res in per for c in res] + list(cross)
+    row["failed"] = sorted({c.code for c in results if c.status == "fail"})
+    row["warned"] = sorted({c.code for c in results if c.status == "warn"})
+    row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
+    ws = workspace(rr, samples=workspace_samples)
+    cov = None
+    if region is not None:
+        dist, _ = cKDTree(ws.tips).query(np.asarray(region.points, float))
+        cov = float(np.mean(dist <= region.tolerance_mm))
+    out = {**dict.fromkeys(OBJECTIVES),
+           "workspace.reach_mm": float(np.hypot(ws.tips[:, 0], ws.tips[:, 1]).max()),
+           "workspace.tip_angle_range_deg": float(np.degrees(2 * ws.cone_half_angle)),
+           "workspace.volume_mm3.convex_hull": ws.hull_volume_mm3,
+           "workspace.volume_mm3.voxel": ws.voxel_volume_mm3,
+           "workspace.target_coverage": cov,
+           "q_range.peak_strain": max(checks.q_range_to_json(s.resolved)["peak_strain"] for s in rr.segments),
+           "tubes_stock.inner.lumen_mm": float(lumen(rr))}
+    row["objectives"] = {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
+    return row
+
+
+def evaluate_batch(base: dict, batch: list[tuple[int, dict]], region: Region | None,
+                   workspace_samples: int) -> list[dict]:
+    """:func:`evaluate` of each (index, values) pair, each row tagged with its index (one Dask task)."""
+    return [{"index": i, **evaluate(base, values, region, workspace_samples)} for i, values in batch]
