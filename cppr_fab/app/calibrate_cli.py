@@ -237,7 +237,7 @@ def markdown(result: dict) -> str:
 
 
 def cmd_calibrate(args) -> int:
-    from cppr_fab.app.cli import _load
+    from cppr_fab.app.cli_common import load as _load
     from cppr_fab.app.output import StagingFolder, write_file_atomic
     from cppr_fab.model.design import resolve
     from cppr_fab.report.calibration import figure_calibration
