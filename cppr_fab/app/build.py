@@ -258,6 +258,10 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
 
         files += write_report(stage.path, resolved, report, results, figures=figures, sw=sw, meshes=meshes,
                               write=stage.write)
+        if figures:  # the interactive page (docs/report-html.md); --no-figures skips it with the PNGs
+            from cppr_fab.report.html import pair_page
+
+            put("report.html", pair_page(resolved, report, meshes))
         report["files"] = sorted(files + ["report.json"])
         text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())

@@ -138,7 +138,7 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
     dest = out_dir / robot.name
     step = want_step(step)
     with StagingFolder(dest) as stage:
-        files, seg_reports, meshes, rows = [], [], [], []
+        files, seg_reports, meshes, rows, tube_meshes = [], [], [], [], []
         for k, s in enumerate(rr.segments):
             progress(f"segment {k + 1}: meshes, laser files and report")
             rep, results, m = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder,
@@ -146,6 +146,7 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
             seg_reports.append(rep)
             rows += [(k + 1, c.to_dict()) for c in results]
             meshes += [(f"seg{k + 1}_{t}", getattr(m, t)) for t in TUBES]
+            tube_meshes.append(m)
             files += [f"{s.design.name}/{f}" for f in rep["files"]]
             failures += [f"segment {k + 1}: {c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") +
                          f": {c.message}" for c in results if c.status == "fail"]
@@ -162,6 +163,10 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
             stage.write("fig_robot_workspace.png", workspace_png(rr, w))
             stage.write("fig_robot_poses.png", poses_png(rr))
             files += ["fig_robot_workspace.png", "fig_robot_poses.png"]
+            from cppr_fab.report.html import robot_page
+
+            stage.write("report.html", robot_page(rr, rep, seg_reports, tube_meshes, w.tips))
+            files.append("report.html")
         stage.write("report.md", _markdown(rep, seg_reports, figures).encode("utf-8"))
         files.append("report.md")
         rep["files"] = sorted(files + ["report.json"])
