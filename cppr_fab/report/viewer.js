@@ -4,6 +4,7 @@
 // 4x4 transforms in float64, in the order of cppr_fab.model.kinematics.forward.
 "use strict";
 (function () {
+  const started = performance.now(); // the document is parsed up to here
   const data = JSON.parse(document.getElementById("cppr-data").textContent);
   const DEG = Math.PI / 180;
   const SUB = 8; // drawing samples per notch bend
@@ -168,7 +169,7 @@
   showTip(current);
   listeners.push(() => { current = pose(read()); showTip(current); });
   document.body.dataset.ready = "numbers";
-  const marks = { numbers: performance.now() };
+  const marks = { parsed: started, numbers: performance.now() };
   $("mesh-note").textContent = "Meshes on this page: " + data.meshes.map((m) => `${m.name} ${m.faces} triangles (${m.how})`).join("; ") +
     ". The print files keep the exact meshes.";
 
@@ -185,14 +186,25 @@
     return [THREE, OrbitControls];
   }
 
-  function webglOk() {
-    try { const c = document.createElement("canvas"); return !!(c.getContext("webgl2") || c.getContext("webgl")); } catch (e) { return false; }
+  // null: no WebGL; else whether it is a software rasteriser (SwiftShader, llvmpipe), where the
+  // page renders without multisampling (4x the fragment work for no information)
+  function webgl() {
+    try {
+      const gl = document.createElement("canvas").getContext("webgl2");
+      if (!gl) return null;
+      const info = gl.getExtension("WEBGL_debug_renderer_info");
+      const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+      gl.getExtension("WEBGL_lose_context")?.loseContext();
+      document.body.dataset.webgl = name;
+      return { software: /swiftshader|llvmpipe|software/i.test(name) };
+    } catch (e) { return null; }
   }
+  const gl = webgl();
 
   function build3d(THREE, OrbitControls) {
     const box = $("scene");
-    const renderer = new THREE.WebGLRenderer({ antialias: true, alpha: true });
-    renderer.setPixelRatio(window.devicePixelRatio || 1);
+    const renderer = new THREE.WebGLRenderer({ antialias: !gl.software, alpha: true });
+    renderer.setPixelRatio(gl.software ? 1 : Math.min(window.devicePixelRatio || 1, 2));
     renderer.setSize(box.clientWidth, box.clientHeight);
     box.prepend(renderer.domElement);
     const scene = new THREE.Scene();
@@ -297,9 +309,12 @@
     const controls = new OrbitControls(camera, renderer.domElement);
     controls.target.copy(c);
     controls.update();
-    const render = () => renderer.render(scene, camera);
+    let queued = false, bent = true; // one bend and redraw per frame however many input events arrive
+    const draw = () => { queued = false; if (!bent) { apply(current); bent = true; } renderer.render(scene, camera); };
+    const render = () => { if (!queued) { queued = true; requestAnimationFrame(draw); } };
     controls.addEventListener("change", render);
-    listeners.push(() => { apply(current); render(); });
+    listeners.push(() => { bent = false; render(); });
+    const renderNow = () => { queued = false; renderer.render(scene, camera); };
     window.addEventListener("resize", () => {
       camera.aspect = box.clientWidth / box.clientHeight; camera.updateProjectionMatrix();
       renderer.setSize(box.clientWidth, box.clientHeight); render();
@@ -315,7 +330,7 @@
     toggle("inner", robot ? "inner tubes" : "inner tube", "#d39b2f", () => meshes.filter((e) => e.m.tube === "inner").map((e) => e.mesh));
     toggle("centreline", "centreline and tip", "#c0392b", () => [line, tipDot]);
     if (cloud) toggle("cloud", robot ? `workspace (${data.workspace_count || "sampled"} tip positions)` : "tip path over the q range", "#4a6fa5", () => [cloud]);
-    render();
+    renderNow();
     $("status").textContent = "";
     marks.rendered = performance.now();
     // ms since navigation start, per stage (bench/bench_html.py prints them)
@@ -324,7 +339,7 @@
     document.body.dataset.ready = "3d";
   }
 
-  if (!webglOk()) {
+  if (!gl) {
     $("status").textContent = "3D view unavailable: this browser gives no WebGL context (the numbers and tables are complete).";
     document.body.dataset.ready = "no-webgl";
     return;
