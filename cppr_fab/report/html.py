@@ -53,20 +53,26 @@ def split_at_planes(vertices: np.ndarray, faces: np.ndarray, planes) -> tuple[np
     from trimesh.intersections import slice_faces_plane
 
     v, f = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
+    zf = v[f][:, :, 2]
+    lo, hi = zf.min(axis=1), zf.max(axis=1)  # each face's z extent, kept up to date below
     for z0 in planes:
-        zf = v[f][:, :, 2]
-        cross = (zf.min(axis=1) < z0 - 1e-9) & (zf.max(axis=1) > z0 + 1e-9)
+        cross = (lo < z0 - 1e-9) & (hi > z0 + 1e-9)
         if not cross.any():
             continue
         used, sub = np.unique(f[cross], return_inverse=True)
         sv, sub = v[used], sub.reshape(-1, 3)
         parts_v, parts_f, base = [v], [f[~cross]], len(v)
+        parts_lo, parts_hi = [lo[~cross]], [hi[~cross]]
         for sign in (1.0, -1.0):
             nv, nf = slice_faces_plane(sv, sub, np.array([0.0, 0.0, sign]), np.array([0.0, 0.0, z0]))[:2]
+            nz = np.asarray(nv)[np.asarray(nf)][:, :, 2]
             parts_v.append(nv)
             parts_f.append(np.asarray(nf, np.int64) + base)
+            parts_lo.append(nz.min(axis=1))
+            parts_hi.append(nz.max(axis=1))
             base += len(nv)
         v, f = np.concatenate(parts_v), np.concatenate(parts_f)
+        lo, hi = np.concatenate(parts_lo), np.concatenate(parts_hi)
     used, f = np.unique(f, return_inverse=True)
     return v[used], f.reshape(-1, 3)
 
