@@ -32,13 +32,18 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--dis
          "--disable-component-update", "--disable-sync"]
 
 
-def best(f, repeat: int) -> tuple[float, object]:
+CPU = {}  # the best run's CPU seconds per timed label (less sensitive to other work than wall time)
+
+
+def best(f, repeat: int, label: str = "") -> tuple[float, object]:
     out, times = None, []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = f()
-        times.append(time.perf_counter() - t)
-    return min(times), out
+        times.append((time.perf_counter() - t, time.process_time() - c))
+    wall, cpu = min(times)
+    CPU[label] = cpu
+    return wall, out
 
 
 def build_inputs(name: str):
@@ -88,19 +93,19 @@ def build_cost(name: str, repeat: int, out_dir: Path) -> Path:
         t_grid, _ = best(lambda: pair_grid(resolved, qr["q_min"], qr["q_max"]), repeat)
         planes = html.bend_planes([resolved.design])
         t_mesh, _ = best(lambda: [html._mesh_entry(t, getattr(meshes, t), 0, t, planes) for t in ("outer", "inner")], repeat)
-        t_page, page = best(lambda: html.pair_page(*args), repeat)
+        t_page, page = best(lambda: html.pair_page(*args), repeat, "page")
     else:
         rr, rep, seg_reports, seg_meshes, tips = args
         t_grid, _ = best(lambda: robot_grid(rr), repeat)
         planes = html.bend_planes([s.design for s in rr.segments])
         t_mesh, _ = best(lambda: [html._mesh_entry(t, getattr(m, t), 0, t, planes) for m in seg_meshes
                                   for t in ("outer", "inner")], repeat)
-        t_page, page = best(lambda: html.robot_page(*args), repeat)
+        t_page, page = best(lambda: html.robot_page(*args), repeat, "page")
     path = out_dir / f"{name}.html"
     path.write_bytes(page)
     vendor = sum(len(html._vendor(f"vendor/{f}").encode()) for f in ("three.core.min.js", "three.module.min.js",
                                                                       "OrbitControls.js"))
-    print(f"{name:28s} page {t_page * 1e3:7.1f} ms (slider tables {t_grid * 1e3:6.1f} ms, meshes {t_mesh * 1e3:6.1f} ms)"
+    print(f"{name:28s} page {t_page * 1e3:7.1f} ms wall, {CPU['page'] * 1e3:7.1f} ms CPU (slider tables {t_grid * 1e3:6.1f} ms, meshes {t_mesh * 1e3:6.1f} ms)"
           f"  size {len(page) / 1e6:5.2f} MB (three.js {vendor / 1e6:.2f} MB)")
     return path
 

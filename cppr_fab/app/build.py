@@ -115,8 +115,8 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
           r12: bool = False, figures: bool = True, fea: str | None = None, step: bool | None = None) -> BuildResult:
     """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
 
-    ``figures=False`` skips the report's PNG figures (batch sweeps): report.md then says so and
-    links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
+    ``figures=False`` skips the report's PNG figures and report.html (batch sweeps): report.md then
+    says so and links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
     ("benchmark", "all" or a 1-based list "1,4,7"; needs the ``fea`` extra): report.json's ``fea``,
     C508 among the checks and a section of report.md. ``step``: also write the exact STEP solids
     (the ``step`` extra). Raises DesignError /
