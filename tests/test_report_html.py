@@ -251,3 +251,26 @@ def test_page_fetches_nothing_by_construction(pair_build):
     # no element loads a resource: every src/href is absent or a fragment, and the CSP forbids fetches
     assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)=", text, re.I)
     assert "connect-src 'none'" in text and "default-src 'none'" in text
+
+
+def test_decimate_keeps_small_meshes_exact_and_reduces_large_ones():
+    from cppr_fab.fabrication.meshes import build_meshes
+    from cppr_fab.model.design import resolve
+    from cppr_fab.app.robot_file import load_robot
+    from cppr_fab.report.html import decimate
+
+    tube = build_meshes(resolve(load_robot(ROOT / "templates" / "table1_nitinol.json").segments[0].design).design).outer
+    v, f, how = decimate(tube.vertices, tube.faces, max_faces=len(tube.faces))
+    assert how == "exact" and np.array_equal(f, tube.faces) and np.allclose(v, tube.vertices, atol=1e-5)
+    v, f, how = decimate(tube.vertices, tube.faces, max_faces=len(tube.faces) // 3)
+    try:
+        import fast_simplification  # noqa: F401 - the html extra
+    except ImportError:
+        assert how.startswith("exact") and len(f) == len(tube.faces)
+        return
+    assert how.startswith("decimated") and len(f) <= len(tube.faces) // 3 + 2
+    # the decimated surface stays on the tube: every vertex within 0.1 mm of the stock's walls (bore
+    # to OD, 4.02 x 0.16 mm). A display tolerance: the page's view of this 70 mm pair draws ~0.07 mm
+    # per pixel; a collapse to a third of the triangles places vertices up to ~0.07 mm off the OD.
+    r = np.hypot(v[:, 0], v[:, 1])
+    assert np.all((r >= 2.01 - 0.16 - 0.1) & (r <= 2.01 + 0.1))
