@@ -101,6 +101,13 @@ def number(page, sel: str) -> float:
     return float(page.inner_text(sel).split()[0])
 
 
+def drawn_tip_agrees(page, tip) -> None:
+    """The drawing's tip (the page's own arcs from float32 κ) within 1e-3 mm of the exact tip shown:
+    float32 κ carries a relative 6e-8, over ~200 mm of robot a few 1e-5 mm."""
+    drawn = [float(v) for v in page.get_attribute("body", "data-drawn-tip").split()]
+    assert np.max(np.abs(np.subtract(drawn, tip))) <= 1e-3, (drawn, tip)
+
+
 def no_errors(messages, blocked):
     assert blocked == [], f"the page asked the network for {blocked}"
     errors = [t for kind, t in messages if kind == "error"]
@@ -144,11 +151,13 @@ def test_robot_page_within_5_mb(robot_build):
 def test_pair_slider_tip_matches_simulate(browser, pair_build):
     page, messages, blocked = open_page(browser, pair_build / "report.html")
     stops = len(page_data(pair_build / "report.html")["kinematics"]["segments"][0]["q"])
+    base = json.loads((pair_build / "report.json").read_text())["lengths"]["base_length"]  # notch 1's z, mm
     shown = []
     for index in (0, stops // 3, stops - 1):
         set_slider(page, "q1", index)
         shown.append((page.inner_text("#value-q1").split()[0],
                       [number(page, f"#tip-{a}") for a in ("x", "z", "angle")]))
+        drawn_tip_agrees(page, [shown[-1][1][0], 0.0, shown[-1][1][1] + base])
     # simulate given the q texts the page shows, once for all of them
     code, out = _cli("simulate", str(ROOT / "templates" / "table1_nitinol.json"), "--q",
                      ",".join(q for q, _ in shown), "--json")
@@ -179,6 +188,7 @@ def test_robot_sliders_tip_matches_simulate_joints(browser, robot_build, tmp_pat
         joints.append({"z0_mm": val["z0"], "segments": [{"q_mm": val["q1"], "theta_deg": val["theta1"]},
                                                         {"q_mm": val["q2"], "theta_deg": val["theta2"]}]})
         shown.append([number(page, f"#tip-{a}") for a in "xyz"])
+        drawn_tip_agrees(page, shown[-1])
     path = tmp_path / "joints.json"
     path.write_text(json.dumps(joints))
     code, out = _cli("simulate", str(ROOT / "templates" / "sec5_two_segment_nitinol.json"), "--joints", str(path),

@@ -165,9 +165,13 @@
       $("tip-x").textContent = fmt6(p.tip[0]); $("tip-z").textContent = fmt6(p.tip[1]); $("tip-angle").textContent = fmt6(p.tip[2]);
     }
   }
+  // the drawn centreline's last point (float32 curvatures, the page's own arcs), for the test to
+  // hold against the exact tip shown: the drawing is of the same solution
+  const markDrawn = (p) => { const M = p.knots[p.knots.length - 1].M; document.body.dataset.drawnTip = [M[3], M[7], M[11]].join(" "); };
   let current = pose(read());
   showTip(current);
-  listeners.push(() => { current = pose(read()); showTip(current); });
+  markDrawn(current);
+  listeners.push(() => { current = pose(read()); showTip(current); markDrawn(current); });
   document.body.dataset.ready = "numbers";
   const marks = { parsed: started, numbers: performance.now() };
   $("mesh-note").textContent = "Meshes on this page: " + data.meshes.map((m) => `${m.name} ${m.faces} triangles (${m.how})`).join("; ") +
