@@ -115,8 +115,8 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
           r12: bool = False, figures: bool = True, fea: str | None = None, step: bool | None = None) -> BuildResult:
     """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
 
-    ``figures=False`` skips the report's PNG figures (batch sweeps): report.md then says so and
-    links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
+    ``figures=False`` skips the report's PNG figures and report.html (batch sweeps): report.md then
+    says so and links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
     ("benchmark", "all" or a 1-based list "1,4,7"; needs the ``fea`` extra): report.json's ``fea``,
     C508 among the checks and a section of report.md. ``step``: also write the exact STEP solids
     (the ``step`` extra). Raises DesignError /
@@ -263,6 +263,10 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
 
         files += write_report(stage.path, resolved, report, results, figures=figures, sw=sw, meshes=meshes,
                               write=stage.write)
+        if figures:  # the interactive page (docs/report-html.md); --no-figures skips it with the PNGs
+            from cppr_fab.report.html import pair_page
+
+            put("report.html", pair_page(resolved, report, meshes))
         report["files"] = sorted(files + ["report.json"])
         text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())
