@@ -218,6 +218,9 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
 
     # ---------------------------------------------------------------- figures
     L += ["## Figures", ""]
+    if figures:
+        L += ["`report.html` beside this file shows the tubes in 3D, bent by a q slider, with the notch table and "
+              "every check (open it in a browser; it works offline).", ""]
     if not figures:
         L += ["Figures were skipped for this build (`cppr-fab build --no-figures`).", ""]
     for fname in (f for f in figures if f != STIFFNESS):  # the stiffness figure sits in its section
