@@ -2,19 +2,31 @@
 
 * One segment, tip angle: the planar tip angle is monotone in q over the actuation range, so q is a
   1-D root (Brent, :func:`q_for_tip_angle`).
-* Any robot, tip point (and optionally direction): ``scipy.optimize.least_squares`` (dogbox: bounds as boxes, ~10 steps here) over the joints
-  within their limits — each q_k in its checks' range, θ_k free (bounded to ±2π, reported in
-  (−π, π]), z₀ in ``robot.z0_range`` when given (else held at 0) — from the best few of a
-  deterministic grid of starts (θ on a 45° grid, q at 15, 50 and 85 % of its range), evaluated in one vectorised
-  forward-kinematics call. The Jacobian is a central difference, also one vectorised call.
+* Any robot, tip point (and optionally direction): ``scipy.optimize.least_squares`` (dogbox:
+  bounds as boxes) over the joints within their limits — each q_k in its checks' range, θ_k free
+  (bounded to ±2π, reported in (−π, π]), z₀ in ``robot.z0_range`` when given (else held at its
+  value or 0). The Jacobian is a central difference, one vectorised forward-kinematics call.
   The direction residual is weighted by the robot's length, so 1 rad of direction error counts as
-  much as that many mm. A target is unreachable when the best residual stays above the tolerance;
-  the nearest point found is reported.
+  much as that many mm.
+
+Starts come from an :class:`Atlas`: the tip over a grid of the *reduced* joints (each q_k on an
+even grid over its range, each relative turn θ_k − θ_{k−1} every 22.5°, θ₁ = 0, z₀ = 0). Turning
+every θ by α turns the robot about the base z axis (the transmissions' coupling depends only on
+relative turns) and z₀ shifts it along z, so for a target each sample's best turn (to the target's
+azimuth) and best z₀ (clipped to its range) are closed forms: the atlas gives the exact distance
+from the target to every sample's orbit at once. The local solves start from the nearest few
+orbits (mutually apart by more than one grid step), at most :data:`MAX_STARTS`, each at most
+:data:`MAX_NFEV` evaluations, and stop at the first that reaches the target: a reachable and an
+unreachable target cost the same bounded work. A target farther from the base axis segment than
+the robot's longest centreline (:attr:`Atlas.reach_mm`) cannot be reached: it gets one local
+solve, for the nearest point. Reached means the best residual is within ``tol``; otherwise the
+nearest point found is reported (it is never farther than the nearest atlas sample).
 Units: mm, rad.
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from itertools import product
 
@@ -24,9 +36,22 @@ from cppr_fab.model import kinematics as kin
 from cppr_fab.model import mechanics as mech
 from cppr_fab.model.robot import ResolvedRobot
 
-#: position tolerance that counts as reached, mm (well above the forward model's ~1e-10 mm noise)
-TOL_MM = 1e-6
+#: position tolerance that counts as reached by default, mm: a thousandth of a print tolerance, far
+#: above the solver's ~1e-9 mm and the forward model's ~1e-10 mm noise
+TOL_MM = 1e-3
+#: bounds of a tolerance given by the caller, mm: below 1e-9 the forward model's round-off decides;
+#: above 1 mm "reached" says little about a robot a few mm across
+TOL_RANGE_MM = (1e-9, 1.0)
+#: largest |coordinate| of a target, mm (1 km): beyond it squared distances lose all precision
+TARGET_BOUND_MM = 1e6
+#: local solves per target at most, evaluations (one vectorised FK call each) per solve and over all
+#: of them; a later start runs only while at least _MIN_EVALS are left. A target with a direction
+#: (as many constraints as a two-segment robot with z₀ has joints: isolated solutions, which the
+#: atlas's grid finds less often in its first basins) gets twice the starts and evaluations.
+MAX_STARTS, MAX_NFEV, MAX_EVALS, _MIN_EVALS = 3, 12, 24, 5
 _STEP = 1e-6  # central-difference step in mm or rad: truncation ~1e-12 against round-off ~1e-10 / 1e-6
+_TURNS = 16  # relative turns per later segment in the atlas (every 22.5°)
+_ATLAS_SIZE = 2048  # samples aimed at (per-segment q counts follow from it)
 
 
 @dataclass(frozen=True)
@@ -41,6 +66,9 @@ class Solution:
     residual_mm: float  # |tip − target|
     direction_error_rad: float | None
     reachable: bool
+    tol_mm: float = TOL_MM  # the tolerance it was judged by
+    beyond_reach: bool = False  # decided at once: farther than the robot's longest centreline
+    evaluations: int = 0  # vectorised forward-kinematics calls the local solves made
 
 
 def q_for_tip_angle(rr: ResolvedRobot, angle: float) -> float:
@@ -66,15 +94,84 @@ def q_for_tip_angle(rr: ResolvedRobot, angle: float) -> float:
     return float(brentq(lambda q: tip_angle(q) - angle, lo, hi, xtol=1e-13, rtol=1e-15))
 
 
+# --------------------------------------------------------------------------- atlas
+
+
+@dataclass(frozen=True)
+class Atlas:
+    """Tip samples over the reduced joints (module docstring), mm and rad.
+
+    ``q`` (N, K) and ``rel`` (N, K) the joints (rel[:, 0] = θ₁ = 0, rel[:, k] = θ_k − θ_{k−1});
+    ``rho``, ``phi``, ``z`` (N,) the tip's distance from the base axis, azimuth and height at
+    z₀ = 0; ``directions`` (N, 3) the tip's unit z axis; ``shape`` the grid's shape (q₁, then q_k and
+    the turn θ_k − θ_{k−1} per later segment; the samples are in C order over it);
+    ``reach_mm`` the longest centreline from the robot base over the samples (S_K, eq 10), widened
+    by 1 % of its spread over q (what the turns' coupling could add between samples), so no pose
+    puts the tip farther than that from its base point (0, 0, z₀).
+    """
+
+    q: np.ndarray
+    rel: np.ndarray
+    rho: np.ndarray
+    phi: np.ndarray
+    z: np.ndarray
+    directions: np.ndarray
+    shape: tuple[int, ...]
+    reach_mm: float
+
+
+def _grid_counts(K: int) -> int:
+    """q values per segment so that the atlas holds about :data:`_ATLAS_SIZE` samples (at least 3)."""
+    per_q = _ATLAS_SIZE / _TURNS ** (K - 1)
+    return max(3, int(round(per_q ** (1.0 / K))))
+
+
+def build_atlas(rr: ResolvedRobot) -> Atlas:
+    """The atlas of ``rr`` (one vectorised forward-kinematics call over ~2 000 joint sets)."""
+    K = rr.m
+    nq = _grid_counts(K)
+    qs = [np.linspace(*s.q_range, nq) for s in rr.segments]
+    turns = np.arange(_TURNS) * (2 * np.pi / _TURNS) - np.pi
+    axes = [qs[0]] + [a for k in range(1, K) for a in (qs[k], turns)]
+    G = np.array(list(product(*axes)), float).reshape(-1, 2 * K - 1)
+    q = np.column_stack([G[:, 0]] + [G[:, 2 * k - 1] for k in range(1, K)])
+    rel = np.column_stack([np.zeros(len(G))] + [G[:, 2 * k] for k in range(1, K)])
+    pose = kin.forward(rr, kin.joints(0.0, q, np.cumsum(rel, axis=1)))
+    tip = pose.tip_position
+    arc = pose.arc[:, -1]
+    reach = float(arc.max() + 0.01 * (arc.max() - arc.min()))
+    return Atlas(q=q, rel=rel, rho=np.hypot(tip[:, 0], tip[:, 1]), phi=np.arctan2(tip[:, 1], tip[:, 0]),
+                 z=tip[:, 2].copy(), directions=pose.tip_direction.copy(),
+                 shape=tuple(len(a) for a in axes), reach_mm=reach)
+
+
+_ATLASES: dict[int, tuple[weakref.ref, Atlas]] = {}
+
+
+def atlas_of(rr: ResolvedRobot) -> Atlas:
+    """``rr``'s atlas, built once per resolved robot and kept while the robot lives."""
+    hit = _ATLASES.get(id(rr))
+    if hit is not None and hit[0]() is rr:
+        return hit[1]
+    at = build_atlas(rr)
+    key = id(rr)
+    _ATLASES[key] = (weakref.ref(rr, lambda _ref: _ATLASES.pop(key, None)), at)
+    return at
+
+
+# --------------------------------------------------------------------------- the problem
+
+
 class _Problem:
     """The joint vector x = [z0?, q_1, θ_1, …] with bounds, and vectorised residuals."""
 
     def __init__(self, rr: ResolvedRobot, target, direction):
         self.rr, self.K = rr, rr.m
         self.target = np.asarray(target, float)
-        self.dir = None if direction is None else np.asarray(direction, float) / np.linalg.norm(direction)
+        self.dir = None if direction is None else unit(direction)
         z0r = rr.robot.z0_range
         self.free_z0 = z0r is not None and z0r[1] > z0r[0]
+        self.z0_span = (0.0, 0.0) if z0r is None else (float(z0r[0]), float(z0r[1]))
         lo, hi = [], []
         if self.free_z0:
             lo.append(z0r[0])
@@ -83,15 +180,14 @@ class _Problem:
             lo += [s.q_range[0], -2 * np.pi]
             hi += [s.q_range[1], 2 * np.pi]
         self.lo, self.hi = np.array(lo), np.array(hi)
-        self.z0_fixed = 0.0 if z0r is None else float(z0r[0])
+        self.o = 1 if self.free_z0 else 0
         # the direction weight: the robot's straight length, mm per rad
         self.weight = max(s.design.outer_length for s in rr.segments)
 
     def joints(self, X: np.ndarray) -> kin.Joints:
         X = np.atleast_2d(X)
-        o = 1 if self.free_z0 else 0
-        z0 = X[:, 0] if self.free_z0 else np.full(X.shape[0], self.z0_fixed)
-        return kin.joints(z0, X[:, o::2], X[:, o + 1::2])
+        z0 = X[:, 0] if self.free_z0 else np.full(X.shape[0], self.z0_span[0])
+        return kin.joints(z0, X[:, self.o::2], X[:, self.o + 1::2])
 
     def residuals(self, X: np.ndarray) -> tuple[np.ndarray, kin.Pose]:
         pose = kin.forward(self.rr, self.joints(X))
@@ -100,53 +196,97 @@ class _Problem:
             r = np.concatenate([r, self.weight * (pose.tip_direction - self.dir)], axis=1)
         return r, pose
 
-    def starts(self) -> np.ndarray:
-        """The start grid: z0 mid-range, each q at 15, 50 and 85 % of its range, θ₁ = 0 and each later
-        θ_k − θ_{k−1} every 45°. Turning every θ by the same angle turns the robot about z, so each
-        start is then turned to face the target's azimuth (:meth:`best_starts`)."""
-        axes = [[(0.5 * (self.lo[0] + self.hi[0]),)]] if self.free_z0 else []
-        rel = np.arange(-np.pi, np.pi, np.pi / 4)
-        for k, s in enumerate(self.rr.segments):
-            lo, hi = s.q_range
-            qs = sorted({lo + f * (hi - lo) for f in (0.15, 0.5, 0.85)})
-            axes.append([(q, t) for q in qs for t in (rel if k else [0.0])])
-        X = np.array([[v for part in combo for v in part] for combo in product(*axes)], float)
-        o = 1 if self.free_z0 else 0
-        X[:, o + 1::2] = np.cumsum(X[:, o + 1::2], axis=1)  # relative turns → absolute θ_k
-        return X
+    def axis_distance(self) -> float:
+        """Distance from the target to the segment of base points (0, 0, z₀) over z₀'s range, mm."""
+        x, y, z = self.target
+        lo, hi = self.z0_span
+        return float(np.hypot(np.hypot(x, y), z - np.clip(z, lo, hi)))
 
-    def best_starts(self, count: int) -> np.ndarray:
-        """The ``count`` starts nearest the target once turned to its azimuth."""
-        X = self.starts()
-        tip = kin.forward(self.rr, self.joints(X)).tip_position
-        turn = np.arctan2(self.target[1], self.target[0]) - np.arctan2(tip[:, 1], tip[:, 0])
-        o = 1 if self.free_z0 else 0
-        X[:, o + 1::2] = np.mod(X[:, o + 1::2] + turn[:, None] + np.pi, 2 * np.pi) - np.pi
-        rho = np.hypot(tip[:, 0], tip[:, 1]) - np.hypot(self.target[0], self.target[1])
-        cost = rho**2 + (tip[:, 2] - self.target[2]) ** 2
-        if self.dir is not None:  # the turned start's direction error, weighted as in the residual
-            r, _ = self.residuals(X)
-            cost = cost + np.sum(r[:, 3:] ** 2, axis=1)
-        order = np.argsort(cost, kind="stable")
+    def orbit_starts(self, at: Atlas) -> tuple[np.ndarray, np.ndarray]:
+        """Every atlas sample turned by its best turn α and shifted by its best z₀: the joint
+        vectors (N, n) and their residual cost (N,), the exact least squared residual over the
+        sample's orbit. Position only, α turns the sample to the target's azimuth; with a direction
+        it is the weighted 2-D Procrustes angle of the (x, y) parts of position and direction."""
+        x, y, z = self.target
+        turn = np.arctan2(y, x) - at.phi
+        if self.dir is not None:
+            px, py = at.rho * np.cos(at.phi), at.rho * np.sin(at.phi)
+            d, w2 = at.directions, self.weight ** 2
+            cross = px * y - py * x + w2 * (d[:, 0] * self.dir[1] - d[:, 1] * self.dir[0])
+            dot = px * x + py * y + w2 * (d[:, 0] * self.dir[0] + d[:, 1] * self.dir[1])
+            turn = np.arctan2(cross, dot)
+        dz = z - at.z
+        z0 = np.clip(dz, *self.z0_span) if self.free_z0 else np.full_like(dz, self.z0_span[0])
+        c, s = np.cos(turn), np.sin(turn)
+        px, py = at.rho * np.cos(at.phi + turn), at.rho * np.sin(at.phi + turn)
+        cost = (px - x) ** 2 + (py - y) ** 2 + (dz - z0) ** 2
+        if self.dir is not None:  # the turned direction's error, weighted as in the residual
+            d = at.directions
+            turned = np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]])
+            cost = cost + self.weight ** 2 * np.sum((turned - self.dir) ** 2, axis=1)
+        theta = np.mod(np.cumsum(at.rel, axis=1) + turn[:, None] + np.pi, 2 * np.pi) - np.pi
+        X = np.empty((len(turn), len(self.lo)))
+        if self.free_z0:
+            X[:, 0] = z0
+        X[:, self.o::2], X[:, self.o + 1::2] = at.q, theta
+        return X, cost
+
+    def starts(self, X: np.ndarray, cost: np.ndarray, at: Atlas, count: int) -> np.ndarray:
+        """Up to ``count`` starts: the atlas samples whose cost no grid neighbour beats (one per
+        basin of the sampled distance; q axes end at the range, relative turns wrap), best first."""
+        from scipy.ndimage import minimum_filter
+
+        c = cost.reshape(at.shape)
+        modes = ["nearest"] + [m for _ in range(1, self.K) for m in ("nearest", "wrap")]
+        local = np.flatnonzero((c <= minimum_filter(c, size=3, mode=modes)).ravel())
+        order = local[np.argsort(cost[local], kind="stable")]
         return X[order[:count]]
 
 
-def solve(rr: ResolvedRobot, target, direction=None, tol: float = TOL_MM, n_starts: int = 24) -> Solution:
+def unit(v) -> np.ndarray:
+    """``v`` (3,) divided by its length, computed without overflow (scaled by its largest entry
+    first). Raises ValueError for a non-finite or zero vector."""
+    v = np.asarray(v, float)
+    big = float(np.max(np.abs(v))) if v.size else 0.0
+    if not np.all(np.isfinite(v)) or big == 0.0:
+        raise ValueError("a direction must be finite and non-zero")
+    w = v / big
+    return w / np.linalg.norm(w)
+
+
+def solve(rr: ResolvedRobot, target, direction=None, tol: float = TOL_MM, atlas: Atlas | None = None) -> Solution:
     """Joints within their limits that put the tip at ``target`` (3,) mm, and its z axis along
-    ``direction`` (3,) when given (module docstring)."""
+    ``direction`` (3,) when given (module docstring); ``tol`` mm decides "reached" (position, and
+    the weighted direction error). ``atlas`` defaults to :func:`atlas_of` ``rr``.
+
+    Raises ValueError for a non-finite target, a coordinate beyond :data:`TARGET_BOUND_MM`, a
+    tolerance outside :data:`TOL_RANGE_MM` or a zero direction."""
     from scipy.optimize import least_squares
 
+    target = np.asarray(target, float)
+    if target.shape != (3,) or not np.all(np.isfinite(target)) or np.max(np.abs(target)) > TARGET_BOUND_MM:
+        raise ValueError(f"a target must be three finite coordinates within ±{TARGET_BOUND_MM:g} mm")
+    if not TOL_RANGE_MM[0] <= tol <= TOL_RANGE_MM[1]:
+        raise ValueError(f"tol must lie in [{TOL_RANGE_MM[0]:g}, {TOL_RANGE_MM[1]:g}] mm")
+    at = atlas_of(rr) if atlas is None else atlas
     pr = _Problem(rr, target, direction)
-    X0 = pr.best_starts(n_starts)
+    beyond = pr.axis_distance() > at.reach_mm + tol
+    scale = 1 if direction is None else 2
+    X0 = pr.starts(*pr.orbit_starts(at), at, 1 if beyond else scale * MAX_STARTS)
     n = X0.shape[1]
     eye = np.eye(n) * _STEP
     cache: dict = {}
+    best: dict = {"cost": np.inf}
 
     def fun(x):
         # one vectorised call gives the residual and the central-difference Jacobian at x;
         # least_squares asks for jac(x) right after fun(x) at the same x
-        r, _ = pr.residuals(np.concatenate([x[None, :], x + eye, x - eye]))
+        r, pose = pr.residuals(np.concatenate([x[None, :], x + eye, x - eye]))
         cache["x"], cache["J"] = x.copy(), ((r[1:n + 1] - r[n + 1:]) / (2 * _STEP)).T
+        cost = float(r[0] @ r[0])
+        if cost < best["cost"]:  # the best point evaluated by any start: never worse than a start
+            best.update(cost=cost, x=x.copy(), r=r[0].copy(), tip=pose.tip_position[0].copy(),
+                        dir=pose.tip_direction[0].copy())
         return r[0]
 
     def jac(x):
@@ -154,28 +294,27 @@ def solve(rr: ResolvedRobot, target, direction=None, tol: float = TOL_MM, n_star
             fun(x)
         return cache["J"]
 
-    best = None
+    def reached(r: np.ndarray) -> bool:
+        return bool(np.linalg.norm(r[:3]) <= tol and (pr.dir is None or np.linalg.norm(r[3:]) <= tol))
+
+    left = budget = scale * MAX_EVALS
     for x0 in X0:
-        x0 = np.clip(x0, pr.lo, pr.hi)
-        sol = least_squares(fun, x0, jac=jac, bounds=(pr.lo, pr.hi), method="dogbox",
-                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
-        cost = float(np.sum(sol.fun**2))
-        if best is None or cost < best[0]:
-            best = (cost, sol.x)
-        pos = float(np.linalg.norm(sol.fun[:3]))
-        if pos <= 0.1 * tol and (direction is None or np.linalg.norm(sol.fun[3:]) <= 0.1 * tol):
+        # tolerances: a reachable target converges quadratically far below any tol; an unreachable
+        # one stops when the squared distance changes by less than 1e-10 of itself in a step
+        sol = least_squares(fun, np.clip(x0, pr.lo, pr.hi), jac=jac, bounds=(pr.lo, pr.hi), method="dogbox",
+                            xtol=1e-14, ftol=1e-10, gtol=1e-14, max_nfev=min(left, MAX_NFEV))
+        left -= sol.nfev
+        if reached(best["r"]) or left < _MIN_EVALS:
             break
-    x = best[1]
-    r, pose = pr.residuals(x)
+    x = best["x"]
     j = pr.joints(x)
     theta = np.mod(j.theta[0] + np.pi, 2 * np.pi) - np.pi
     theta = np.where(theta == -np.pi, np.pi, theta)
-    residual = float(np.linalg.norm(r[0, :3]))
+    residual = float(np.linalg.norm(best["r"][:3]))
     dir_err = None
     if pr.dir is not None:
-        chord = float(np.linalg.norm(pose.tip_direction[0] - pr.dir))
+        chord = float(np.linalg.norm(best["dir"] - pr.dir))
         dir_err = float(2 * np.arcsin(min(1.0, chord / 2)))  # exact angle, precise when small
-    ok = residual <= tol and (dir_err is None or dir_err * pr.weight <= tol)
-    return Solution(z0=float(j.z0[0]), q=j.q[0].copy(), theta=theta, tip=pose.tip_position[0].copy(),
-                    direction=pose.tip_direction[0].copy(), residual_mm=residual, direction_error_rad=dir_err,
-                    reachable=bool(ok))
+    return Solution(z0=float(j.z0[0]), q=j.q[0].copy(), theta=theta, tip=best["tip"], direction=best["dir"],
+                    residual_mm=residual, direction_error_rad=dir_err, reachable=reached(best["r"]), tol_mm=tol,
+                    beyond_reach=beyond, evaluations=budget - left)
