@@ -1,7 +1,8 @@
 """Tracking points (notch bases and tip per q), their CSV, and the paper's RMS shape error.
 
 The positions are checked against an independent composition of planar homogeneous transforms
-(arc of curvature κ_j over h_j, then the straight c), and the error against numbers worked out
+(arc of curvature κ_j over h_j, then the straight c) in the paper's frame (origin at notch 1's base),
+and in the base frame against the design file's notch positions, and the error against numbers worked out
 by hand: a measurement that is the model shifted by (0.3, −0.4) mm is 0.5 mm off at every notch,
 so its RMS error is 0.5 mm and its share 0.5 / L whatever the design.
 """
@@ -55,19 +56,26 @@ def _by_hand(design, q):
 @pytest.mark.parametrize("q", [-2.0, 0.0, 1.5, 3.9])
 def test_points_agree_with_hand_composed_transforms(q):
     d = _design()
-    tr = tracking_points(d, [q])
+    tr = tracking_points(d, [q], "notch1")
     got = np.column_stack([tr.x[0], tr.z[0]])
     # same model, two compositions: agreement to float round-off over ~60 mm
     assert got == pytest.approx(_by_hand(d, q), abs=1e-9)
+    # the base frame (the default) is the same points with z up by base_length, the headings unchanged
+    base = tracking_points(d, [q])
+    assert base.frame == "base" and tr.frame == "notch1"
+    assert np.column_stack([base.x[0], base.z[0]]) == pytest.approx(_by_hand(d, q) + [0.0, d.base_length], abs=1e-9)
+    assert np.array_equal(base.angle, tr.angle)
 
 
 def test_straight_at_zero_and_the_length():
     d = _design()
     tr = tracking_points(d, [0.0])
-    z = np.asarray(d.notches.z_bases(d.base_length)) - d.base_length
+    # straight, the base frame's notch bases are where the design file puts them (values.z_bases)
+    z = np.asarray(d.notches.z_bases(d.base_length))
     assert np.all(tr.x[0] == 0) and np.all(tr.angle[0] == 0)
     assert tr.z[0, :-1] == pytest.approx(z, abs=1e-12)
-    assert tr.z[0, -1] == pytest.approx(robot_length(d), abs=1e-12)  # straight: the tip is L away
+    assert tr.z[0, -1] == pytest.approx(d.base_length + robot_length(d), abs=1e-12)  # the tip is L beyond notch 1
+    assert tracking_points(d, [0.0], "notch1").z[0, :-1] == pytest.approx(z - d.base_length, abs=1e-12)
     assert robot_length(d) == pytest.approx(sum(r.h for r in d.notches.rows) + d.notches.n * d.notches.c
                                             + d.tip_length)
 
@@ -206,3 +214,9 @@ def test_build_writes_the_tracking_table(tmp_path):
         xz = [(p["x_mm"], p["z_mm"]) for p in conf["points"][:-1]]
         assert m.bases[k] == pytest.approx(np.array(xz), abs=1e-12)  # the same numbers in both
     assert "tracking.csv" in report["files"]
+    # base frame, named; compare takes the build's own table without options and finds no error
+    assert tr["frame"] == "base" and "proximal end" in tr["frame_definition"]
+    assert main(["compare", str(TABLE1), str(folder / "tracking.csv"), "-o", str(tmp_path / "cmp"), "--json"]) == 0
+    res = json.loads((tmp_path / "cmp" / "table1_nitinol_compare" / "compare.json").read_text())
+    assert res["frame"] == "base"
+    assert max(r["rms_error_mm"] for r in res["results"]) <= 1e-6  # the CSV's 6 decimals

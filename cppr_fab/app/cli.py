@@ -73,24 +73,32 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
+    _frame_option(s, "the positions printed")
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
-                       description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], the "
-                       "model frame of 'simulate --shape'), and give per q the paper's RMS shape error (Sec. "
+                       description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], in the "
+                       "frame of 'simulate --shape' and tracking.csv: the base frame unless --frame notch1), and give per q the paper's RMS shape error (Sec. "
                        "IV-C: RMS notch-base position error over the notches, divided by the robot length); "
                        "write DIR/<name>_compare/compare.json and fig_compare.png.")
     cm.add_argument("design", type=Path, help="design file (a target is designed first)")
     cm.add_argument("measured", type=Path, help="CSV of measured points")
     cm.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
     cm.add_argument("--json", action="store_true", help="print compare.json instead of the table")
+    _frame_option(cm, "the measured CSV's x_mm, z_mm")
 
     k = sub.add_parser("ik", help="inverse kinematics: joints that reach a tip position",
                        description="Joints within their limits (q over the checks' range, theta over a full turn, "
                        "z0 over actuation.z0_range) that put the robot tip at --tip (and its axis along --direction). "
-                       "Exit 1 when the target is out of reach (the nearest reachable point is printed).")
+                       "Exit 1 when the target is out of reach (the nearest reachable point is printed). The residual "
+                       "|tip - target| is always printed.")
     k.add_argument("design", type=Path, help="design file (one or several segments)")
-    k.add_argument("--tip", required=True, help="target tip position x,y,z in mm (base frame)")
-    k.add_argument("--direction", help="target tip direction dx,dy,dz (normalised)")
+    k.add_argument("--tip", required=True, help="target tip position x,y,z in mm (in --frame; each |coordinate| "
+                   "at most 1e6 mm)")
+    k.add_argument("--direction", help="target tip direction dx,dy,dz: finite, not zero (each |component| at most "
+                   "1e6), normalised")
+    k.add_argument("--tol", type=float, default=1e-3, help="distance that counts as reached, mm, in [1e-9, 1] "
+                   "(default 1e-3; with --direction also the direction error times the robot length)")
+    _frame_option(k, "--tip and the positions printed")
     k.add_argument("--json", action="store_true", help="machine-readable output")
 
     c = sub.add_parser("check", help="run the design checks only (no files)",
@@ -100,6 +108,17 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--problems", action="store_true", help="print only the warnings and failures (and the summary)")
     add_fea_parser(sub)
     return ap
+
+
+#: the frames of :mod:`cppr_fab.model.frames` (not imported here: it loads numpy; a test keeps them equal)
+FRAMES = ("base", "notch1")
+
+
+def _frame_option(parser, what: str) -> None:
+    parser.add_argument("--frame", choices=FRAMES, default="base",
+                        help=f"frame of {what}: base (default; origin at the outer tube's proximal end, z along the "
+                        "unactuated axis, x the bending direction at theta = 0) or notch1 (the paper's: origin at "
+                        "notch 1's base); docs/frames.md")
 
 
 def _fix_negative_q(argv: list[str]) -> list[str]:
@@ -229,10 +248,13 @@ def cmd_simulate(args) -> int:
         return _fail(f"--q: {e}")
     from cppr_fab.checks import DEFAULT_SETTINGS
 
+    from cppr_fab.model import frames
+
     sh = mech.shape(p, state, d.tip_length)
     peak = mech.peak_strain(p, state)
     over = d.strain_design * (1 + DEFAULT_SETTINGS.strain_rel_tol)  # the strain check's own tolerance
-    out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1]),
+    dz = d.base_length - frames.origin_z(args.frame, d.base_length)  # eq 13's origin is notch 1's base
+    out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1] + dz),
             "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
             "peak_strain": float(peak[k]), "strain_ok": bool(peak[k] <= over)}
            for k, q in enumerate(qs)]
@@ -240,15 +262,17 @@ def cmd_simulate(args) -> int:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
         from cppr_fab.model.tracking import tracking_points
 
-        tr = tracking_points(d, qs)
+        tr = tracking_points(d, qs, args.frame)
         if not args.json:
             sys.stdout.write(tracking_csv(tr))
             return EXIT_OK
         for r, conf in zip(out, tracking_json(tr)["configurations"]):
             r["points"] = conf["points"]
     if args.json:
-        print(json.dumps({"name": d.name, "strain_design": d.strain_design, "results": out}, indent=2))
+        print(json.dumps({"name": d.name, "frame": args.frame, "strain_design": d.strain_design, "results": out},
+                         indent=2))
     else:
+        print(f"positions in the {frames.DESCRIPTIONS[args.frame]}")
         print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'peak strain':>12}")
         for r in out:
             flag = "" if r["strain_ok"] else "  > eps_FS"
@@ -262,10 +286,11 @@ def _simulate_joints(args) -> int:
     from cppr_fab.model.robot import resolve_robot
 
     rr = resolve_robot(_load_robot(args.design))
-    out = robot_cli.simulate_joints(rr, args.joints)
+    out = robot_cli.simulate_joints(rr, args.joints, args.frame)
     if args.json:
         print(robot_cli.dumps(out))
     else:
+        print(f"positions in the {out['frame_definition']}")
         print(f"{'set':>4} {'tip x mm':>10} {'tip y mm':>10} {'tip z mm':>10}  tip direction            limits")
         for i, r in enumerate(out["results"]):
             x, y, z = r["tip_mm"]
@@ -279,17 +304,20 @@ def cmd_ik(args) -> int:
     from cppr_fab.model.robot import resolve_robot
 
     rr = resolve_robot(_load_robot(args.design))
-    out = robot_cli.inverse(rr, args.tip, args.direction)
+    out = robot_cli.inverse(rr, args.tip, args.direction, args.tol, args.frame)
     if args.json:
         print(robot_cli.dumps(out))
     else:
         j = out["joints"]
         print(f"z0 = {j['z0_mm']:.6f} mm; " + "; ".join(
             f"segment {k + 1}: q = {s['q_mm']:.6f} mm, theta = {s['theta_deg']:.4f} deg" for k, s in enumerate(j["segments"])))
-        print(f"tip = [{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm, residual = {out['residual_mm']:.3g} mm")
+        print(f"tip = [{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm ({args.frame} frame), residual = "
+              f"{out['residual_mm']:.3g} mm (tolerance {out['tolerance_mm']:g} mm)")
     if not out["reachable"]:
-        print(f"cppr-fab: target out of reach; nearest reachable point "
-              f"[{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm ({out['residual_mm']:.6g} mm away)", file=sys.stderr)
+        why = "beyond the robot's reach" if out["beyond_reach"] else "out of reach"
+        print(f"cppr-fab: target {why}; nearest reachable point "
+              f"[{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm ({out['residual_mm']:.6g} mm away, "
+              f"{args.frame} frame)", file=sys.stderr)
         return EXIT_CHECK_FAILED
     return EXIT_OK
 
@@ -385,7 +413,7 @@ def cmd_compare(args) -> int:
     resolved = resolve(_load(args.design))
     if not args.measured.is_file():
         raise FileNotFoundError(f"no such measurement file: {args.measured}")
-    result = compare(resolved, args.measured.read_text(encoding="utf-8-sig"), str(args.measured))
+    result = compare(resolved, args.measured.read_text(encoding="utf-8-sig"), str(args.measured), args.frame)
     folder = write_compare(resolved, result, args.out)
     shown = {k: v for k, v in result.items() if not k.startswith("_")}
     if args.json:

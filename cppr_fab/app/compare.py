@@ -25,12 +25,13 @@ DEFINITION = ("err = sqrt(sum_j |P_j - P^_j|^2 / n) / L over the n notch bases (
               "P^_j the model at the same q, L = centreline length from notch 1's base to the tip")
 
 
-def compare(resolved: Resolved, csv_text: str, source: str) -> dict:
-    """compare.json's content for a measurement; MeasurementError naming the line and column of bad input."""
+def compare(resolved: Resolved, csv_text: str, source: str, frame: str = "base") -> dict:
+    """compare.json's content for a measurement whose x_mm, z_mm are in ``frame`` (docs/frames.md);
+    MeasurementError naming the line and column of bad input."""
     d = resolved.design
     m = read_measured_csv(csv_text, d.notches.n, source)
     try:
-        model = tracking_points(d, m.q)
+        model = tracking_points(d, m.q, frame)
     except ValueError:  # find the q values the model cannot reach, each by its line
         problems = []
         for q, line in zip(m.q, m.rows):
@@ -53,7 +54,7 @@ def compare(resolved: Resolved, csv_text: str, source: str) -> dict:
             "max_notch_error_mm": float(dist[k].max()), "notch_error_mm": [float(v) for v in dist[k]],
             "tip_error_mm": float(tip_err[k]) if np.isfinite(tip_err[k]) else None,
         })
-    return {"name": d.name, "source": source, "definition": DEFINITION, "length_mm": model.length,
+    return {"name": d.name, "source": source, "frame": frame, "definition": DEFINITION, "length_mm": model.length,
             "notches": n, "results": results,
             "_measured": {"q": m.q, "bases": m.bases, "tips": m.tips, "share": share}}
 
@@ -64,7 +65,8 @@ def write_compare(resolved: Resolved, result: dict, out_dir: Path) -> Path:
 
     meas = result["_measured"]
     share = meas["share"]
-    png = figure_compare(resolved, meas["q"], meas["bases"], meas["tips"], share * result["length_mm"], share)
+    png = figure_compare(resolved, meas["q"], meas["bases"], meas["tips"], share * result["length_mm"], share,
+                         result["frame"])
     data = {k: v for k, v in result.items() if not k.startswith("_")}
     dest = out_dir / f"{resolved.design.name}_compare"
     with StagingFolder(dest) as stage:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cppr_fab.model.errors import DesignError, Problem
+from cppr_fab.model.errors import DesignError, OptionError, Problem
 
 _MAX_SETS = 1_000_000
 
@@ -61,7 +61,10 @@ def joints_dict(z0: float, q, theta) -> dict:
                                              for a, b in zip(q, theta)]}
 
 
-def _frame(T) -> list:
+def _frame(T, dz: float = 0.0) -> list:
+    """A 4×4 frame as lists, its origin moved down by ``dz`` mm (into a frame whose origin is at z = dz)."""
+    T = np.array(T, float)
+    T[2, 3] -= dz
     return [[float(v) for v in row] for row in T]
 
 
@@ -75,8 +78,11 @@ def _limits(rr, z0, q) -> np.ndarray:
     return ok
 
 
-def simulate_joints(rr, joints_path: Path) -> dict:
-    """The ``simulate --joints`` result for a resolved robot."""
+def simulate_joints(rr, joints_path: Path, frame: str = "base") -> dict:
+    """The ``simulate --joints`` result for a resolved robot, positions in ``frame``
+    (:mod:`cppr_fab.model.frames`)."""
+    from cppr_fab.model import frames
+
     from cppr_fab.app.json_reader import read_json
     from cppr_fab.model import kinematics as kin
     from cppr_fab.model import mechanics as mech
@@ -91,54 +97,75 @@ def simulate_joints(rr, joints_path: Path) -> dict:
     line = kin.centreline(rr, pose)
     peaks = [mech.peak_strain(pairs_at(s, k, j.theta), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
     within = _limits(rr, z0, q)
+    b1 = rr.segments[0].design.base_length
+    dz = frames.origin_z(frame, b1)
     results = []
     for i in range(j.m):
         results.append({
             "joints": joints_dict(z0[i], q[i], th[i]),
             "within_limits": bool(within[i]),
-            "tip_mm": [float(v) for v in pose.tip_position[i]],
+            "tip_mm": [float(v) for v in frames.from_base(pose.tip_position[i], frame, b1)],
             "tip_direction": [float(v) for v in pose.tip_direction[i]],
-            "tip_frame": _frame(pose.tip[i]),
-            "segments": [{"tip_frame": _frame(pose.tips[i, k]), "tau_N": float(pose.states[k].tau[i]),
+            "tip_frame": _frame(pose.tip[i], dz),
+            "segments": [{"tip_frame": _frame(pose.tips[i, k], dz), "tau_N": float(pose.states[k].tau[i]),
                           "peak_strain": float(peaks[k][i])} for k in range(rr.m)],
-            "centreline_mm": [[float(v) for v in p] for p in line[i]],
+            "centreline_mm": [[float(v) for v in p] for p in frames.from_base(line[i], frame, b1)],
         })
-    return {"name": rr.robot.name, "units": {"length": "mm", "force": "N", "angle": "deg"},
+    return {"name": rr.robot.name, "frame": frame, "frame_definition": frames.DESCRIPTIONS[frame],
+            "units": {"length": "mm", "force": "N", "angle": "deg"},
             "joint_limits": {"q_mm": [list(s.q_range) for s in rr.segments],
                              "z0_mm": None if rr.robot.z0_range is None else list(rr.robot.z0_range)},
             "results": results}
 
 
-def _vector(text: str, what: str) -> np.ndarray:
+def _vector(text: str, what: str, bound: float) -> np.ndarray:
+    """Three comma-separated finite numbers, each within ±``bound``; DesignError naming ``what``."""
     try:
         v = np.array([float(t) for t in text.split(",")], float)
     except ValueError:
-        raise DesignError(Problem(what, f"expected three comma-separated numbers, got {text!r}")) from None
-    if v.shape != (3,) or not np.isfinite(v).all():
-        raise DesignError(Problem(what, f"expected three finite comma-separated numbers, got {text!r}"))
+        raise OptionError(Problem(what, f"expected three comma-separated numbers, got {text!r}")) from None
+    if v.shape != (3,) or not np.isfinite(v).all() or np.max(np.abs(v)) > bound:
+        raise OptionError(Problem(what, f"expected three finite comma-separated numbers, each within ±{bound:g}, "
+                                  f"got {text!r}"))
     return v
 
 
-def inverse(rr, tip: str, direction: str | None) -> dict:
-    """The ``ik`` result: joints, residual and whether the target is reached."""
+#: smallest length of a --direction (its components are bounded like --tip's)
+_MIN_DIRECTION = 1e-9
+
+
+def inverse(rr, tip: str, direction: str | None, tol: float | None = None, frame: str = "base") -> dict:
+    """The ``ik`` result: joints, residual and whether the target is reached (within ``tol`` mm,
+    default :data:`inverse.TOL_MM`); ``tip`` and the positions returned are in ``frame``."""
+    from cppr_fab.model import frames
     from cppr_fab.model import inverse as ik
 
-    target = _vector(tip, "--tip")
+    tol = ik.TOL_MM if tol is None else tol
+    lo, hi = ik.TOL_RANGE_MM
+    if not lo <= tol <= hi:  # also refuses nan
+        raise OptionError(Problem("--tol", f"must be a distance in [{lo:g}, {hi:g}] mm", tol))
+    given = _vector(tip, "--tip", ik.TARGET_BOUND_MM)
+    b1 = rr.segments[0].design.base_length
+    target = frames.to_base(given, frame, b1)
     d = None
     if direction is not None:
-        d = _vector(direction, "--direction")
-        if np.linalg.norm(d) < 1e-12:
-            raise DesignError(Problem("--direction", "must not be the zero vector", direction))
-    sol = ik.solve(rr, target, d)
-    out = {"name": rr.robot.name, "target_mm": [float(v) for v in target],
-           "joints": joints_dict(sol.z0, sol.q, sol.theta), "reachable": sol.reachable,
-           "residual_mm": sol.residual_mm, "tip_mm": [float(v) for v in sol.tip],
-           "tip_direction": [float(v) for v in sol.direction], "tolerance_mm": ik.TOL_MM}
+        d = _vector(direction, "--direction", ik.TARGET_BOUND_MM)
+        if np.linalg.norm(d) < _MIN_DIRECTION:
+            raise OptionError(Problem("--direction", f"must not be the zero vector (length at least {_MIN_DIRECTION:g})",
+                                      direction))
+        d = ik.unit(d)
+    sol = ik.solve(rr, target, d, tol=tol)
+    tip_out = [float(v) for v in frames.from_base(sol.tip, frame, b1)]
+    out = {"name": rr.robot.name, "frame": frame, "frame_definition": frames.DESCRIPTIONS[frame],
+           "target_mm": [float(v) for v in given], "joints": joints_dict(sol.z0, sol.q, sol.theta),
+           "reachable": sol.reachable, "residual_mm": sol.residual_mm, "tolerance_mm": tol, "tip_mm": tip_out,
+           "tip_direction": [float(v) for v in sol.direction], "beyond_reach": sol.beyond_reach,
+           "reach_mm": ik.atlas_of(rr).reach_mm}
     if d is not None:
-        out["target_direction"] = [float(v) for v in d / np.linalg.norm(d)]
+        out["target_direction"] = [float(v) for v in d]
         out["direction_error_deg"] = math.degrees(sol.direction_error_rad)
     if not sol.reachable:
-        out["nearest_reachable_mm"] = out["tip_mm"]
+        out["nearest_reachable_mm"] = tip_out
     return out
 
 

@@ -4,9 +4,10 @@ CSV columns, one row per point and actuation (the same for the model's points an
 
     q_mm,notch,x_mm,z_mm,angle_deg
 
-``notch`` is 1 … n for the base of that notch or ``tip``; x_mm, z_mm in the planar model frame
-(origin at notch 1's base, z along the unactuated axis, x the bending direction); angle_deg the
-heading from +z toward +x. In a measurement ``angle_deg`` may be left out (a camera tracking dots
+``notch`` is 1 … n for the base of that notch or ``tip``; x_mm, z_mm in the robot base frame
+(origin at the outer tube's proximal end, z along the unactuated axis, x the bending direction), or
+in the ``notch1`` frame when asked (origin at notch 1's base; :mod:`cppr_fab.model.frames`);
+angle_deg the heading from +z toward +x. In a measurement ``angle_deg`` may be left out (a camera tracking dots
 gives positions only); every q must give every notch 1 … n once (the shape error averages over all
 of them), the tip is optional.
 """
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cppr_fab.model.errors import DesignError, Problem
+from cppr_fab.model.frames import DESCRIPTIONS
 from cppr_fab.model.tracking import Tracking
 
 __all__ = ["COLUMNS", "Measured", "MeasurementError", "read_measured_csv", "tracking_csv", "tracking_json"]
@@ -53,8 +55,8 @@ def tracking_json(tr: Tracking) -> dict:
     """report.json's ``tracking`` block: per q, every notch base and the tip (mm, degrees)."""
     n = tr.n
     return {
-        "frame": "planar model frame: origin at notch 1's base, z along the unactuated axis, x the bending "
-                 "direction; angle_deg = heading from +z toward +x",
+        "frame": tr.frame,
+        "frame_definition": DESCRIPTIONS[tr.frame] + "; angle_deg = heading from +z toward +x",
         "columns": list(COLUMNS),
         "length_mm": tr.length,
         "configurations": [

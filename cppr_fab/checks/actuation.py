@@ -82,7 +82,8 @@ def q_range_to_json(resolved: Resolved, sw: Sweep | None = None) -> dict:
     for key, q in (("min", sw.q_lo), ("max", sw.q_hi)):
         k = sw.at(q)
         ends[key] = {"q": float(sw.q[k]), "tau_N": float(sw.state.tau[k]), "tip_x": float(sw.shape.x[k, -1]),
-                     "tip_z": float(sw.shape.z[k, -1]), "tip_theta": float(sw.shape.theta[k, -1])}
+                     # the robot base frame, as every position reported (docs/frames.md)
+                     "tip_z": float(sw.shape.z[k, -1] + d.base_length), "tip_theta": float(sw.shape.theta[k, -1])}
     return {
         "q_min": sw.q_min,
         "q_max": sw.q_max,

@@ -4,9 +4,10 @@ paper's RMS shape error between measured and modelled points (Sec. IV-C).
 The paper tracked dots painted on the centreline ridges at the base of every notch with a camera
 looking along y. Seen along y, a ridge in the plane x = 0 projects onto the centreline, so a
 tracking point is the centreline position at notch j's base (eq 13: the pose before notch j),
-plus the tip at the end of the rigid tip. Frame: the planar model frame — origin at notch 1's
-base, z along the unactuated tube axis, x the bending direction (κ > 0 toward +x); angles are
-the heading from +z toward +x.
+plus the tip at the end of the rigid tip. Frame (:mod:`cppr_fab.model.frames`): the robot base
+frame by default — origin at the outer tube's proximal end, z along the unactuated tube axis, x
+the bending direction (κ > 0 toward +x) — or ``notch1``, the paper's, with its origin at notch 1's
+base (z smaller by ``base_length``); angles are the heading from +z toward +x in both.
 
 Shape error (Sec. IV-C, unnumbered equation after Fig. 13)::
 
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cppr_fab.model import frames
 from cppr_fab.model import mechanics as mech
 from cppr_fab.model.values import Design
 
@@ -35,7 +37,8 @@ class Tracking:
     """Tracking points at m actuations of a robot with n notches (mm, rad).
 
     q (m,) actuation, mm; x, z, angle (m, n + 1): columns 0 … n − 1 are the bases of notches
-    1 … n, column n is the tip; ``length`` is L of the shape error, mm.
+    1 … n, column n is the tip, in ``frame`` (:data:`frames.FRAMES`); ``length`` is L of the shape
+    error, mm.
     """
 
     q: np.ndarray
@@ -43,6 +46,7 @@ class Tracking:
     z: np.ndarray
     angle: np.ndarray
     length: float
+    frame: str = frames.DEFAULT
 
     @property
     def n(self) -> int:
@@ -56,18 +60,20 @@ def robot_length(design: Design) -> float:
     return design.notches.segment_length() + design.tip_length
 
 
-def tracking_points(design: Design, q) -> Tracking:
-    """Notch-base and tip positions and headings at each actuation q (mm), eq 13.
+def tracking_points(design: Design, q, frame: str = frames.DEFAULT) -> Tracking:
+    """Notch-base and tip positions and headings at each actuation q (mm), eq 13, in ``frame``
+    (eq 13's own is ``notch1``; ``base`` adds ``base_length`` to z).
 
     Raises ValueError (from :func:`mechanics.solve_q`) for a q beyond the push or pull limit.
     """
+    dz = frames.origin_z("notch1", design.base_length) - frames.origin_z(frame, design.base_length)
     q = np.atleast_1d(np.asarray(q, dtype=np.float64))
     p = mech.notch_pairs(design)
     sh = mech.shape(p, mech.solve_q(p, q), design.tip_length)
     for name, a in (("x", sh.x), ("z", sh.z), ("angle", sh.theta)):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"tracking: non-finite {name} at q = {q.tolist()}")
-    return Tracking(q=q, x=sh.x, z=sh.z, angle=sh.theta, length=robot_length(design))
+    return Tracking(q=q, x=sh.x, z=sh.z + dz, angle=sh.theta, length=robot_length(design), frame=frame)
 
 
 def rms_shape_error(measured, model, length: float) -> np.ndarray:

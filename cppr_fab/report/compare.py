@@ -1,6 +1,7 @@
 """The figure of measured tracking points against the model (``cppr-fab compare``), as PNG bytes.
 
-One panel in the planar model frame (x horizontal, z up, mm): for each measured actuation the
+One panel in the measurement's frame (x horizontal, z up, mm; the base frame unless the
+measurement was given in the notch 1 frame, docs/frames.md): for each measured actuation the
 model's centreline (line), its notch bases (hollow circles) and tip (hollow square), and the
 measured points (crosses) in the same colour; the legend gives each q's RMS shape error
 (Sec. IV-C) in mm and as a share of the robot length. Deterministic like the report figures
@@ -19,18 +20,22 @@ __all__ = ["SIZE", "figure_compare"]
 SIZE = (8.0, 7.0)  # inches, at plots.DPI
 
 
-def figure_compare(resolved: Resolved, q, bases, tips, rms_mm, share) -> bytes:
+def figure_compare(resolved: Resolved, q, bases, tips, rms_mm, share, frame: str = "base") -> bytes:
     """PNG of measured points against the model.
 
-    q (m,) mm; bases (m, n, 2) measured notch bases (x, z), mm; tips (m, 2) measured tips, NaN
-    where absent; rms_mm, share (m,) the RMS error in mm and divided by the robot length.
+    q (m,) mm; bases (m, n, 2) measured notch bases (x, z), mm, in ``frame``; tips (m, 2) measured
+    tips, NaN where absent; rms_mm, share (m,) the RMS error in mm and divided by the robot length.
     """
+    from cppr_fab.model.frames import origin_z
+
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     q = np.asarray(q, dtype=float)
-    model = plots.actuated_shapes(resolved, q)
+    model = plots.actuated_shapes(resolved, q)  # eq 13's frame: origin at notch 1's base
+    b = resolved.design.base_length
+    up = np.array([0.0, b - origin_z(frame, b)])  # into the measurement's frame
     with matplotlib.rc_context(plots._RC):
         fig = Figure(figsize=SIZE, dpi=plots.DPI)
         FigureCanvasAgg(fig)
@@ -38,17 +43,17 @@ def figure_compare(resolved: Resolved, q, bases, tips, rms_mm, share) -> bytes:
         cols = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.9, len(q)))
         for k, qk in enumerate(q):
             c = cols[k]
-            line = model.lines[k]
+            line = model.lines[k] + up
             ax.plot(line[:, 0], line[:, 1], color=c, lw=1.2,
                     label=f"q = {qk:.3g} mm: RMS {rms_mm[k]:.3g} mm = {100 * share[k]:.3g} % of L")
-            ax.plot(model.bases[k, :, 0], model.bases[k, :, 1], "o", ms=4, mfc="none", color=c)
-            ax.plot(*model.tips[k], marker="s", ms=5, mfc="none", color=c)
+            ax.plot(model.bases[k, :, 0], model.bases[k, :, 1] + up[1], "o", ms=4, mfc="none", color=c)
+            ax.plot(*(model.tips[k] + up), marker="s", ms=5, mfc="none", color=c)
             ax.plot(bases[k][:, 0], bases[k][:, 1], "x", ms=5, color=c)
             if np.all(np.isfinite(tips[k])):
                 ax.plot(*tips[k], marker="x", ms=7, mew=1.5, color=c)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x (mm)")
-        ax.set_ylabel("z (mm)")
+        ax.set_ylabel(f"z (mm, {frame} frame)")
         ax.set_title(f"{resolved.design.name}: measured (crosses) against the model (lines; circles: notch "
                      "bases, squares: tip)\nRMS shape error over the notch bases, paper Sec. IV-C")
         ax.legend(loc="best", fontsize=6.5)

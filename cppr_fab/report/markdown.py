@@ -142,7 +142,7 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
                      f"({_pct(fit['max_position_error_share_of_length'])} of L = {_f(fit['length_mm'])} mm); tip angle "
                      f"{_f(fit['tip_angle_design_deg'], 5)}° vs desired {_f(fit['tip_angle_desired_deg'], 5)}°"))
     ends = qr.get("ends") or {}
-    for key, label in (("min", "tip at q_min"), ("max", "tip at q_max")):
+    for key, label in (("min", "tip at q_min (base frame)"), ("max", "tip at q_max (base frame)")):
         e = ends.get(key)
         if e:
             rows.append((label, f"x = {_f(e['tip_x'])} mm, z = {_f(e['tip_z'])} mm, θ = "
