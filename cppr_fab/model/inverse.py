@@ -18,9 +18,12 @@ from the target to every sample's orbit at once. The local solves start from the
 orbits (mutually apart by more than one grid step), at most :data:`MAX_STARTS`, each at most
 :data:`MAX_NFEV` evaluations, and stop at the first that reaches the target: a reachable and an
 unreachable target cost the same bounded work. A target farther from the base axis segment than
-the robot's longest centreline (:attr:`Atlas.reach_mm`) cannot be reached: it gets one local
-solve, for the nearest point. Reached means the best residual is within ``tol``; otherwise the
-nearest point found is reported (it is never farther than the nearest atlas sample).
+the robot's longest centreline (:attr:`Atlas.reach_mm`) is known unreachable at once
+(:attr:`Solution.beyond_reach`); the same budget then goes to its nearest point. Reached means the
+best residual is within ``tol``; otherwise the nearest point found is reported: never farther than
+the nearest atlas sample, and within :data:`NEAREST_SHARE` of the distance of the nearest point
+(the budget stops Gauss–Newton's slow, linear convergence on a far target; tests/test_inverse.py
+checks it against dense scans, bench/bench_robot.py prints the gap to unbounded solves).
 Units: mm, rad.
 """
 
@@ -49,6 +52,9 @@ TARGET_BOUND_MM = 1e6
 #: (as many constraints as a two-segment robot with z₀ has joints: isolated solutions, which the
 #: atlas's grid finds less often in its first basins) gets twice the starts and evaluations.
 MAX_STARTS, MAX_NFEV, MAX_EVALS, _MIN_EVALS = 3, 12, 24, 5
+#: share of the distance by which an unreachable target's reported nearest point may be farther
+#: than the true nearest point after the evaluation budget (module docstring)
+NEAREST_SHARE = 5e-3
 _STEP = 1e-6  # central-difference step in mm or rad: truncation ~1e-12 against round-off ~1e-10 / 1e-6
 _TURNS = 16  # relative turns per later segment in the atlas (every 22.5°)
 _ATLAS_SIZE = 2048  # samples aimed at (per-segment q counts follow from it)
@@ -272,7 +278,7 @@ def solve(rr: ResolvedRobot, target, direction=None, tol: float = TOL_MM, atlas:
     pr = _Problem(rr, target, direction)
     beyond = pr.axis_distance() > at.reach_mm + tol
     scale = 1 if direction is None else 2
-    X0 = pr.starts(*pr.orbit_starts(at), at, 1 if beyond else scale * MAX_STARTS)
+    X0 = pr.starts(*pr.orbit_starts(at), at, scale * MAX_STARTS)
     n = X0.shape[1]
     eye = np.eye(n) * _STEP
     cache: dict = {}
