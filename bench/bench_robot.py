@@ -75,15 +75,16 @@ def _ik_bench(rr, label: str, args) -> None:
             sols.append(sol)
         rows[kind] = (per, cpu, ev, sols)
         ok = sum(s.reachable for s in sols)
-        print(f"  {kind + ' the workspace' if kind == 'off' else kind:>16} ({len(targets)}, {ok} reached): mean {1e3 * statistics.mean(per):.1f} ms, worst "
+        name = kind + " the workspace" if kind == "off" else kind
+        print(f"  {name:>16} ({len(targets)}, {ok} reached): mean {1e3 * statistics.mean(per):.1f} ms, worst "
               f"{1e3 * max(per):.1f} ms wall; CPU mean {1e3 * statistics.mean(cpu):.1f}, worst {1e3 * max(cpu):.1f} ms; "
               f"evaluations mean {statistics.mean(ev):.1f}, most {max(ev)}"
               + (f"; worst residual {max(s.residual_mm for s in sols):.1e} mm" if kind == "reachable" else ""))
     per = rows["reachable"][0] + rows["off"][0]
     cpu = rows["reachable"][1] + rows["off"][1]
     mean, worst = statistics.mean(per), max(per)
-    print(f"  all {len(per)} targets: mean {1e3 * mean:.1f} ms (budget {1e3 * IK_BUDGET_S:.0f}: {mean / IK_BUDGET_S:.2f}), "
-          f"worst {1e3 * worst:.1f} ms (budget {1e3 * IK_WORST_S:.0f}: {worst / IK_WORST_S:.2f}) wall; CPU mean "
+    print(f"  all {len(per)} targets: mean {1e3 * mean:.1f} ms (budget {1e3 * IK_BUDGET_S:.0f}: "
+          f"{mean / IK_BUDGET_S:.2f}), worst {1e3 * worst:.1f} ms (budget {1e3 * IK_WORST_S:.0f}: {worst / IK_WORST_S:.2f}) wall; CPU mean "
           f"{1e3 * statistics.mean(cpu):.1f} ms, worst {1e3 * max(cpu):.1f} ms; load average {os.getloadavg()[0]:.1f}")
     gaps = []
     saved = ik.MAX_STARTS, ik.MAX_NFEV, ik.MAX_EVALS

@@ -85,7 +85,8 @@ def test_tables_name_their_frame(tmp_path, capsys):
 def test_joints_frames_differ_by_segment_1s_base_length(tmp_path, capsys):
     """A robot: every position of --frame notch1 is the base frame's moved by b₁, directions kept."""
     joints = tmp_path / "j.json"
-    joints.write_text(json.dumps([{"z0_mm": 4.0, "segments": [{"q_mm": 0.5, "theta_deg": 30}, {"q_mm": -1.0, "theta_deg": 200}]}]))
+    joints.write_text(json.dumps([{"z0_mm": 4.0, "segments": [{"q_mm": 0.5, "theta_deg": 30},
+                                                              {"q_mm": -1.0, "theta_deg": 200}]}]))
     base = _json(capsys, ["simulate", str(SEC5), "--joints", str(joints), "--json"])["results"][0]
     n1 = _json(capsys, ["simulate", str(SEC5), "--joints", str(joints), "--json", "--frame", "notch1"])["results"][0]
     b1 = json.loads(SEC5.read_text())["segments"][0]["base_length"]

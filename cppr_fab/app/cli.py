@@ -77,9 +77,9 @@ def _parser() -> argparse.ArgumentParser:
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
                        description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], in the "
-                       "frame of 'simulate --shape' and tracking.csv: the base frame unless --frame notch1), and give per q the paper's RMS shape error (Sec. "
-                       "IV-C: RMS notch-base position error over the notches, divided by the robot length); "
-                       "write DIR/<name>_compare/compare.json and fig_compare.png.")
+                       "frame of 'simulate --shape' and tracking.csv: the base frame unless --frame notch1), and give "
+                       "per q the paper's RMS shape error (Sec. IV-C: RMS notch-base position error over the notches, "
+                       "divided by the robot length); write DIR/<name>_compare/compare.json and fig_compare.png.")
     cm.add_argument("design", type=Path, help="design file (a target is designed first)")
     cm.add_argument("measured", type=Path, help="CSV of measured points")
     cm.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
@@ -247,7 +247,6 @@ def cmd_simulate(args) -> int:
     except ValueError as e:
         return _fail(f"--q: {e}")
     from cppr_fab.checks import DEFAULT_SETTINGS
-
     from cppr_fab.model import frames
 
     sh = mech.shape(p, state, d.tip_length)
@@ -282,44 +281,15 @@ def cmd_simulate(args) -> int:
 
 
 def _simulate_joints(args) -> int:
-    from cppr_fab.app import robot_cli
-    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.app.robot_cli import cmd_simulate_joints
 
-    rr = resolve_robot(_load_robot(args.design))
-    out = robot_cli.simulate_joints(rr, args.joints, args.frame)
-    if args.json:
-        print(robot_cli.dumps(out))
-    else:
-        print(f"positions in the {out['frame_definition']}")
-        print(f"{'set':>4} {'tip x mm':>10} {'tip y mm':>10} {'tip z mm':>10}  tip direction            limits")
-        for i, r in enumerate(out["results"]):
-            x, y, z = r["tip_mm"]
-            d = ", ".join(f"{v:.4f}" for v in r["tip_direction"])
-            print(f"{i:>4} {x:10.4f} {y:10.4f} {z:10.4f}  [{d}]  {'ok' if r['within_limits'] else 'OUTSIDE'}")
-    return EXIT_OK
+    return cmd_simulate_joints(args, _load_robot(args.design))
 
 
 def cmd_ik(args) -> int:
-    from cppr_fab.app import robot_cli
-    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.app.robot_cli import cmd_ik as run
 
-    rr = resolve_robot(_load_robot(args.design))
-    out = robot_cli.inverse(rr, args.tip, args.direction, args.tol, args.frame)
-    if args.json:
-        print(robot_cli.dumps(out))
-    else:
-        j = out["joints"]
-        print(f"z0 = {j['z0_mm']:.6f} mm; " + "; ".join(
-            f"segment {k + 1}: q = {s['q_mm']:.6f} mm, theta = {s['theta_deg']:.4f} deg" for k, s in enumerate(j["segments"])))
-        print(f"tip = [{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm ({args.frame} frame), residual = "
-              f"{out['residual_mm']:.3g} mm (tolerance {out['tolerance_mm']:g} mm)")
-    if not out["reachable"]:
-        why = "beyond the robot's reach" if out["beyond_reach"] else "out of reach"
-        print(f"cppr-fab: target {why}; nearest reachable point "
-              f"[{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm ({out['residual_mm']:.6g} mm away, "
-              f"{args.frame} frame)", file=sys.stderr)
-        return EXIT_CHECK_FAILED
-    return EXIT_OK
+    return run(args, _load_robot(args.design))
 
 
 def _summary(statuses) -> str:

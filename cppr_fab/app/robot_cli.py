@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from cppr_fab.app.exits import EXIT_CHECK_FAILED, EXIT_OK
 from cppr_fab.model.errors import DesignError, OptionError, Problem
 
 _MAX_SETS = 1_000_000
@@ -151,8 +153,8 @@ def inverse(rr, tip: str, direction: str | None, tol: float | None = None, frame
     if direction is not None:
         d = _vector(direction, "--direction", ik.TARGET_BOUND_MM)
         if np.linalg.norm(d) < _MIN_DIRECTION:
-            raise OptionError(Problem("--direction", f"must not be the zero vector (length at least {_MIN_DIRECTION:g})",
-                                      direction))
+            raise OptionError(Problem("--direction", "must not be the zero vector (length at least "
+                                      f"{_MIN_DIRECTION:g})", direction))
         d = ik.unit(d)
     sol = ik.solve(rr, target, d, tol=tol)
     tip_out = [float(v) for v in frames.from_base(sol.tip, frame, b1)]
@@ -167,6 +169,47 @@ def inverse(rr, tip: str, direction: str | None, tol: float | None = None, frame
     if not sol.reachable:
         out["nearest_reachable_mm"] = tip_out
     return out
+
+
+def cmd_simulate_joints(args, robot) -> int:
+    """``simulate --joints``: print the result (a table, or JSON with ``--json``)."""
+    from cppr_fab.model.robot import resolve_robot
+
+    out = simulate_joints(resolve_robot(robot), args.joints, args.frame)
+    if args.json:
+        print(dumps(out))
+        return EXIT_OK
+    print(f"positions in the {out['frame_definition']}")
+    print(f"{'set':>4} {'tip x mm':>10} {'tip y mm':>10} {'tip z mm':>10}  tip direction            limits")
+    for i, r in enumerate(out["results"]):
+        x, y, z = r["tip_mm"]
+        d = ", ".join(f"{v:.4f}" for v in r["tip_direction"])
+        print(f"{i:>4} {x:10.4f} {y:10.4f} {z:10.4f}  [{d}]  {'ok' if r['within_limits'] else 'OUTSIDE'}")
+    return EXIT_OK
+
+
+def cmd_ik(args, robot) -> int:
+    """``ik``: print the joints, the tip and the residual; exit 1 (and the nearest point on stderr)
+    when out of reach."""
+    from cppr_fab.model.robot import resolve_robot
+
+    out = inverse(resolve_robot(robot), args.tip, args.direction, args.tol, args.frame)
+    tip = ", ".join(f"{v:.6f}" for v in out["tip_mm"])
+    if args.json:
+        print(dumps(out))
+    else:
+        j = out["joints"]
+        print(f"z0 = {j['z0_mm']:.6f} mm; " + "; ".join(
+            f"segment {k + 1}: q = {s['q_mm']:.6f} mm, theta = {s['theta_deg']:.4f} deg"
+            for k, s in enumerate(j["segments"])))
+        print(f"tip = [{tip}] mm ({args.frame} frame), residual = {out['residual_mm']:.3g} mm (tolerance "
+              f"{out['tolerance_mm']:g} mm)")
+    if not out["reachable"]:
+        why = "beyond the robot's reach" if out["beyond_reach"] else "out of reach"
+        print(f"cppr-fab: target {why}; nearest reachable point [{tip}] mm ({out['residual_mm']:.6g} mm away, "
+              f"{args.frame} frame)", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
 
 
 def dumps(obj) -> str:
