@@ -14,10 +14,10 @@ even grid over its range, each relative turn θ_k − θ_{k−1} every 22.5°, �
 every θ by α turns the robot about the base z axis (the transmissions' coupling depends only on
 relative turns) and z₀ shifts it along z, so for a target each sample's best turn (to the target's
 azimuth) and best z₀ (clipped to its range) are closed forms: the atlas gives the exact distance
-from the target to every sample's orbit at once. The local solves start from the nearest few
-orbits (mutually apart by more than one grid step), at most :data:`MAX_STARTS`, each at most
-:data:`MAX_NFEV` evaluations, and stop at the first that reaches the target: a reachable and an
-unreachable target cost the same bounded work. A target farther from the base axis segment than
+from the target to every sample's orbit at once. The local solves start from the grid's local
+minima of that distance (one per basin), nearest first: at most :data:`MAX_STARTS` of them, each
+at most :data:`MAX_NFEV` evaluations and :data:`MAX_EVALS` over all, stopping at the first that
+reaches the target, so a reachable and an unreachable target cost the same bounded work. A target farther from the base axis segment than
 the robot's longest centreline (:attr:`Atlas.reach_mm`) is known unreachable at once
 (:attr:`Solution.beyond_reach`); the same budget then goes to its nearest point. Reached means the
 best residual is within ``tol``; otherwise the nearest point found is reported: never farther than
@@ -45,7 +45,8 @@ TOL_MM = 1e-3
 #: bounds of a tolerance given by the caller, mm: below 1e-9 the forward model's round-off decides;
 #: above 1 mm "reached" says little about a robot a few mm across
 TOL_RANGE_MM = (1e-9, 1.0)
-#: largest |coordinate| of a target, mm (1 km): beyond it squared distances lose all precision
+#: largest |coordinate| of a target, mm (1 km): far beyond any robot, and far below where squared
+#: distances overflow (1e154 mm)
 TARGET_BOUND_MM = 1e6
 #: local solves per target at most, evaluations (one vectorised FK call each) per solve and over all
 #: of them; a later start runs only while at least _MIN_EVALS are left. A target with a direction
