@@ -139,3 +139,18 @@ def test_bad_frame_is_refused(capsys):
     with pytest.raises(SystemExit) as e:
         main(["simulate", str(TABLE1), "--q=1", "--frame", "tip"])
     assert e.value.code == 2 and "--frame" in capsys.readouterr().err
+
+
+def test_report_range_ends_are_in_the_base_frame():
+    """report.json q_range.ends: the tips at the range ends, where simulate --joints (the 4×4
+    composition from the robot base) puts them."""
+    from cppr_fab import checks
+    from cppr_fab.model import kinematics as kin
+    from cppr_fab.model.robot import resolve_robot, robot_of
+
+    res = resolve(load_design(TABLE1))
+    ends = checks.q_range_to_json(res)["ends"]
+    rr = resolve_robot(robot_of(res.design))
+    for e in ends.values():
+        tip = kin.forward(rr, kin.joints(0.0, [[e["q"]]], [[0.0]])).tip_position[0]
+        assert [e["tip_x"], e["tip_z"]] == pytest.approx([tip[0], tip[2]], abs=1e-9)
