@@ -17,7 +17,8 @@ azimuth) and best z₀ (clipped to its range) are closed forms: the atlas gives 
 from the target to every sample's orbit at once. The local solves start from the grid's local
 minima of that distance (one per basin), nearest first: at most :data:`MAX_STARTS` of them, each
 at most :data:`MAX_NFEV` evaluations and :data:`MAX_EVALS` over all, stopping at the first that
-reaches the target, so a reachable and an unreachable target cost the same bounded work. A target farther from the base axis segment than
+reaches the target, so a reachable and an unreachable target cost the same bounded work. (No
+basin is skipped for looking far: a narrow basin's minimum can lie far below its grid samples.) A target farther from the base axis segment than
 the robot's longest centreline (:attr:`Atlas.reach_mm`) is known unreachable at once
 (:attr:`Solution.beyond_reach`); the same budget then goes to its nearest point. Reached means the
 best residual is within ``tol``; otherwise the nearest point found is reported: never farther than
@@ -52,7 +53,7 @@ TARGET_BOUND_MM = 1e6
 #: of them; a later start runs only while at least _MIN_EVALS are left. A target with a direction
 #: (as many constraints as a two-segment robot with z₀ has joints: isolated solutions, which the
 #: atlas's grid finds less often in its first basins) gets twice the starts and evaluations.
-MAX_STARTS, MAX_NFEV, MAX_EVALS, _MIN_EVALS = 3, 12, 24, 5
+MAX_STARTS, MAX_NFEV, MAX_EVALS, _MIN_EVALS = 3, 10, 20, 5
 #: share of the distance by which an unreachable target's reported nearest point may be farther
 #: than the true nearest point after the evaluation budget (module docstring)
 NEAREST_SHARE = 5e-3
