@@ -390,7 +390,7 @@ def cmd_compare(args) -> int:
         print(json.dumps(shown, indent=2))
         return EXIT_OK
     print(f"RMS shape error over the {result['notches']} notch bases / L = {result['length_mm']:.4g} mm "
-          "(paper Sec. IV-C)")
+          f"(paper Sec. IV-C); measured points read in the {args.frame} frame")
     print(f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}")
     for r in result["results"]:
         tip = "—" if r["tip_error_mm"] is None else f"{r['tip_error_mm']:.4f}"
