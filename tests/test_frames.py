@@ -154,3 +154,17 @@ def test_report_range_ends_are_in_the_base_frame():
     for e in ends.values():
         tip = kin.forward(rr, kin.joints(0.0, [[e["q"]]], [[0.0]])).tip_position[0]
         assert [e["tip_x"], e["tip_z"]] == pytest.approx([tip[0], tip[2]], abs=1e-9)
+
+
+def test_batch_joints_follow_the_frame(tmp_path, capsys):
+    """A .csv joints batch: its tips in the notch 1 frame are the base frame's moved by b₁."""
+    f = tmp_path / "j.csv"
+    f.write_text("z0_mm,q1_mm,theta1_deg,q2_mm,theta2_deg\n0,0.5,30,-1,200\n3,-1,0,2,90\n")
+    assert main(["simulate", str(SEC5), "--joints", str(f), "--json"]) == 0
+    base = [json.loads(ln) for ln in capsys.readouterr().out.splitlines()]
+    assert main(["simulate", str(SEC5), "--joints", str(f), "--json", "--frame", "notch1"]) == 0
+    n1 = [json.loads(ln) for ln in capsys.readouterr().out.splitlines()]
+    b1 = json.loads(SEC5.read_text())["segments"][0]["base_length"]
+    for a, c in zip(n1, base):
+        assert np.array(a["tip_mm"]) + [0.0, 0.0, b1] == pytest.approx(c["tip_mm"], abs=2e-6)  # 6 decimals
+        assert a["tip_direction"] == c["tip_direction"]

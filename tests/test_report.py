@@ -133,11 +133,11 @@ def test_build_without_figures_writes_no_png_and_says_so(tmp_path, table1):
     text = (res.folder / "report.md").read_text("utf-8")
     assert "Figures were skipped" in text and "![" not in text and "fig_" not in text
     # the checks are those a build with figures reports (the fixture's report is written from the
-    # design checks alone, without meshes, so it lacks the build's mesh verification rows, C610)
+    # design checks alone, without meshes or laser files, so it lacks the build's rows C610 and C611)
     with_figs = (table1["folder"] / "report.md").read_text("utf-8")
     checks_md = text.split("## Notch table")[0].split("## Checks")[1]
-    assert "| C610 | fab.mesh_verified |" in checks_md
-    assert "".join(ln for ln in checks_md.splitlines(keepends=True) if "C610" not in ln) == \
+    assert "| C610 | fab.mesh_verified |" in checks_md and "| C611 | fab.laser_files_match_mesh |" in checks_md
+    assert "".join(ln for ln in checks_md.splitlines(keepends=True) if "C610" not in ln and "C611" not in ln) == \
         with_figs.split("## Notch table")[0].split("## Checks")[1]
 
 
@@ -285,14 +285,17 @@ def test_many_notches_get_a_colour_bar_and_sparse_labels():
     from helpers import uniform_design
 
     few, many = (resolve(parse_design(uniform_design(n))) for n in (12, 45))
-    # strain: one legend entry per notch up to 20 notches; beyond, a colour bar and only the limits
+    # strain: a colour bar keyed by notch always; up to 20 notches each line's number at both ends too
     f = _drawn(plots._draw_strain, few, checks.sweep(few))
     labels = [t.get_text() for t in f.axes[0].get_legend().get_texts()]
-    assert len(f.axes) == 1 and labels[:12] == [f"notch {j}" for j in range(1, 13)]
+    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch (1 = proximal)"
+    assert not any("notch" in t for t in labels)
+    assert sorted(int(t.get_text()) for t in f.axes[0].texts) == sorted(2 * list(range(1, 13)))
     f = _drawn(plots._draw_strain, many, checks.sweep(many))
     labels = [t.get_text() for t in f.axes[0].get_legend().get_texts()]
-    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch" and not any("notch" in t for t in labels)
-    assert f.axes[1].get_ylim() == (1.0, 45.0)
+    assert len(f.axes) == 2 and f.axes[1].get_ylabel() == "notch (1 = proximal)" and not f.axes[0].texts
+    assert not any("notch" in t for t in labels)
+    assert f.axes[1].get_ylim() == (0.5, 45.5)  # one band per notch, 1 … 45
     curves = [seg for c in f.axes[0].collections for seg in c.get_segments()]  # every notch, as one artist
     assert len(f.axes[0].collections) == 1 and len(curves) == 45
     peak = checks.sweep(many).strain.max(axis=2)

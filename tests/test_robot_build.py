@@ -106,8 +106,10 @@ def test_transmission_angles_alternate(rr):
 
 def test_dxf_transmission_contours_are_the_pattern(rr):
     """Read the DXF back (ezdxf) and compare every transmission contour with the pattern itself,
-    computed here from the Pattern (not from the laser job): x ∈ [s_j, s_j + h] and two arcs of g
-    centred at r₁·(a_j − seam) and half a turn on, each shrunk by the electropolish allowance."""
+    computed here from the Pattern (not from the laser job): X ∈ [s_j, s_j + h] from the tube's
+    proximal end (design z s_j, plus inner_extension on the inner tube, which starts that much
+    before the outer) and two arcs of g centred at r₁·(a_j − seam) and half a turn on, each shrunk
+    by the electropolish allowance."""
     seg = rr.segments[1]
     d = seg.design
     fab = dataclasses.replace(d.fabrication, laser={**d.fabrication.laser, "dxf_seam": "extend"})
@@ -115,7 +117,7 @@ def test_dxf_transmission_contours_are_the_pattern(rr):
     pat = seg.pattern
     e = d.fabrication.laser["electropolish_mm"]
     seam = math.radians(d.fabrication.laser["seam_angle_deg"])
-    for tube, t, g in (("outer", d.outer, pat.g_outer), ("inner", d.inner, pat.g_inner)):
+    for tube, t, g, shift in (("outer", d.outer, pat.g_outer, 0.0), ("inner", d.inner, pat.g_inner, d.inner_extension)):
         r1 = t.od / 2
         P = 2 * math.pi * r1
         doc = ezdxf.read(io.StringIO(laser.dxf_bytes(d, tube).decode("utf-8")))
@@ -124,10 +126,10 @@ def test_dxf_transmission_contours_are_the_pattern(rr):
             p = np.array([q[:2] for q in ent.get_points("xy")])
             boxes.append((p[:, 0].min(), p[:, 0].max(), p[:, 1].min(), p[:, 1].max()))
         boxes = np.array(boxes)
-        x0s = pat.z_bases() + e
+        x0s = pat.z_bases() + shift + e
         got = boxes[np.isin(np.round(boxes[:, 0], 9), np.round(x0s, 9))]
         assert len(got) == 2 * pat.n  # one closed contour per cut ("extend" keeps seam-crossers whole)
-        for j, (x0, a) in enumerate(zip(pat.z_bases(), pat.angles())):
+        for j, (x0, a) in enumerate(zip(pat.z_bases() + shift, pat.angles())):
             rows = got[np.isclose(got[:, 0], x0 + e, atol=1e-9)]
             assert np.allclose(rows[:, 1], x0 + pat.h - e, atol=1e-6)
             centres = 0.5 * (rows[:, 2] + rows[:, 3])
@@ -175,8 +177,9 @@ def test_a_tube_given_g_zero_gets_no_transmission_cut_in_any_file(tmp_path):
 
 def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
     """The unwrapped pattern of segment 2 has both cuts of every transmission notch, where the laser
-    job puts them: the same count, centres r₁·ψ at the job's centre angles, widths its removed arc
-    (g for radial cuts); segment 1 (no transmission) has none."""
+    job puts them: the same count, the job's X less the tube's proximal end (design z; the inner
+    tube starts at z = −inner_extension), centres r₁·ψ at the job's centre angles, widths its
+    removed arc (g for radial cuts); segment 1 (no transmission) has none."""
     from cppr_fab.report.unwrapped import notch_pattern
 
     seg = rr.segments[1]
@@ -186,8 +189,53 @@ def test_the_pattern_figure_data_holds_every_transmission_cut(rr):
         assert len(pat["transmission"]) == len(job) == 2 * seg.pattern.n
         r1 = (seg.design.outer if tube == "outer" else seg.design.inner).od / 2
         got = sorted((round(z, 9), round(s, 9), arc) for z, _h, s, arc in pat["transmission"])
-        want = sorted((round(n.x_start, 9), round(r1 * math.radians(n.centre_angle_deg), 9), n.arc_removed)
+        z0 = 0.0 if tube == "outer" else -seg.design.inner_extension
+        want = sorted((round(n.x_start + z0, 9), round(r1 * math.radians(n.centre_angle_deg), 9), n.arc_removed)
                       for n in job)
         assert [g[:2] for g in got] == [w[:2] for w in want]
         assert np.allclose([g[2] for g in got], [w[2] for w in want], rtol=1e-12, atol=0)
     assert notch_pattern(rr.segments[0].resolved, "outer")["transmission"] == []
+
+
+def test_a_robot_build_counts_and_names_every_segments_check(tmp_path, capsys):
+    """#18 item 1: the build's summary counts every segment's checks as ``check`` does (plus the
+    C610 and C611 file checks only a build can run), and every warning and failure is one line naming code,
+    segment, notch and message in the build's output, check's output and the robot's report.md."""
+    import re
+
+    from cppr_fab.app.cli import main
+
+    path = str(ROOT / "templates" / f"{NAME}.json")
+    assert main(["check", path, "--json"]) == 0
+    every = json.loads(capsys.readouterr().out)  # check's own results: run_robot_checks, no build involved
+    problems = [c for c in every if c["status"] != "pass"]
+    assert [(c["code"], c["segment"]) for c in problems] == [("C501", 1)]  # the warning the issue saw
+    assert main(["check", path, "--problems"]) == 0
+    check_out = capsys.readouterr().out.splitlines()
+    assert main(["build", path, "-o", str(tmp_path), "--no-figures"]) == 0
+    build_err = capsys.readouterr().err.splitlines()
+
+    summary = [ln for ln in build_err if ln.startswith("checks: ")]
+    assert len(summary) == 1
+    m = re.fullmatch(r"checks: (\d+) pass, (\d+) warn, (\d+) fail \((\d+) of them, C610, .* without them "
+                     r"(\d+) pass, (\d+) warn, (\d+) fail, as check counts\)", summary[0])
+    assert m, summary[0]
+    total, n_mesh, without = [int(v) for v in m.groups()[:3]], int(m[4]), [int(v) for v in m.groups()[4:]]
+    want = [sum(c["status"] == s for c in every) for s in ("pass", "warn", "fail")]
+    assert without == want
+    assert n_mesh == 8  # one C610 (its mesh) and one C611 (its laser files) per tube, two tubes per segment
+    assert total == [want[0] + n_mesh, want[1], want[2]]  # every C610 passes (the robot build's own tests)
+
+    report = (tmp_path / NAME / "report.md").read_text()
+    for c in problems:
+        for lines in (check_out, [ln for ln in build_err if ln[:5] in ("WARN ", "FAIL ")]):
+            hits = [ln for ln in lines if f" {c['code']} " in ln]
+            assert len(hits) == 1, (c["code"], lines)
+            assert hits[0].startswith(f"{c['status'].upper()} {c['code']} {c['name']} segment {c['segment']}")
+            assert hits[0].endswith(c["message"])
+        assert f"segment {c['segment']}: {c['message']}" in report
+    assert "0 failed checks" not in report and "1 warn" in report
+    rep = json.loads((tmp_path / NAME / "report.json").read_text())
+    assert rep["check_counts"] == dict(zip(("pass", "warn", "fail"), total))
+    assert sum(s["check_counts"]["warn"] for s in rep["segments"]) == want[1] - sum(
+        c["status"] == "warn" for c in every if c["segment"] is None)

@@ -32,6 +32,9 @@ class BuildResult:
     files: list[str]
     failures: list[str] = field(default_factory=list)
     report: dict = field(default_factory=dict)
+    #: (segment, check dict) of every check a robot build ran: 1-based segment, "robot" across
+    #: segments; empty for a single tube pair, whose checks are ``report["checks"]``
+    checks: tuple = ()
 
 
 def notch_report(resolved: Resolved) -> list[dict]:
@@ -109,14 +112,15 @@ def target_fit(resolved: Resolved) -> dict | None:
 
 
 def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = lambda m: None,
-          r12: bool = False, figures: bool = True, fea: str | None = None) -> BuildResult:
+          r12: bool = False, figures: bool = True, fea: str | None = None, step: bool | None = None) -> BuildResult:
     """Write every output of ``design`` into ``out_dir / design.name``; returns what was written.
 
     ``figures=False`` skips the report's PNG figures (batch sweeps): report.md then says so and
     links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
     ("benchmark", "all" or a 1-based list "1,4,7"; needs the ``fea`` extra): report.json's ``fea``,
-    C508 among the checks and a section of report.md. Raises DesignError / InfeasibleDesign before
-    anything is written.
+    C508 among the checks and a section of report.md. ``step``: also write the exact STEP solids
+    (the ``step`` extra). Raises DesignError /
+    InfeasibleDesign before anything is written.
     """
     progress("designing" if design.notches is None else "resolving the notch table")
     resolved = resolve(design)
@@ -124,7 +128,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
         from cppr_fab.app.fea_cli import build_notches
 
         fea = build_notches(resolved, fea)
-    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea)
+    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=want_step(step))
     failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
                 for c in results if c.status == "fail"]
     return BuildResult(folder=out_dir / resolved.design.name, files=report["files"], failures=failures, report=report)
@@ -137,8 +141,16 @@ def tracking_qs(resolved: Resolved, q_range: dict, count: int = 9) -> np.ndarray
     return np.unique(np.round(q, 3))
 
 
+def want_step(step: bool | None) -> bool:
+    """Whether a build writes STEP files: only when asked (``--step``). Importing OpenCASCADE alone
+    takes 1.5-4 s on the 2-core machine (the whole build's budget is 2 s) and a robot segment with
+    two hundred transmission cuts adds ~10 s of solids and ~25 MB of files, so having the extra
+    installed does not make every build pay for them."""
+    return bool(step)
+
+
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,
-                fea: list[int] | None = None, folder=StagingFolder) -> tuple[dict, list, object]:
+                fea: list[int] | None = None, folder=StagingFolder, step: bool = False) -> tuple[dict, list, object]:
     """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder
     (``folder=PlainFolder``: written in place, inside a robot's staging folder). ``fea``: the 0-based
     notches to solve by FEA, if any. Returns the report, the check results and the tube meshes (a
@@ -151,7 +163,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     from cppr_fab.fabrication import placement
     from cppr_fab.fabrication.threemf import threemf_bytes
     from cppr_fab.fabrication.verify import verify_pose, verify_tube
-    from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, plate_parts
+    from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, plate_parts, slicer_settings
     from cppr_fab.report.print_sheet import filament
 
     progress("building and verifying meshes")
@@ -165,9 +177,14 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     verified = {t: verify_pose(getattr(meshes, t), posed[t], verify_tube(d, t, getattr(meshes, t))) for t in TUBES}
     for t, placed in on_plate:
         verified[t] = verify_pose(getattr(meshes, t), placed, verified[t])
+    laser_files, laser_verified = {}, {}
+    if d.fabrication.method == "laser":
+        progress("making the laser jobs and reading them back against the meshes")
+        laser_files, laser_verified = _laser_files(d, meshes, r12)
     progress("running checks")
     sw = checks.sweep(resolved)  # one solve over the actuation range for the checks, q_range and report
-    results = checks.run_checks(resolved, sw=sw) + checks.mesh_checks(verified)
+    results = (checks.run_checks(resolved, sw=sw) + checks.mesh_checks(verified)
+               + checks.laser_checks(laser_verified))
     report = base_report(resolved)
     if fea is not None:
         progress("solving notch cells by FEA")
@@ -189,7 +206,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
 
     dest = out_dir / d.name
     with folder(dest) as stage:
-        progress("writing print files")
+        view_only = d.fabrication.method != "print"
+        # "writing print files" stays the stage's name (tests and scripts wait for it)
+        progress("writing print files (STL/3MF) for viewing only: a laser design is cut by outer.nc, inner.nc, "
+                 "not printed" if view_only else "writing print files")
+        labels = print_file_labels(d, bed)
         files = []
 
         def put(name: str, data: bytes) -> None:
@@ -197,7 +218,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
             files.append(name)
 
         for t in TUBES:
-            put(f"{t}.stl", geometry.stl_bytes(posed[t]))
+            put(f"{t}.stl", geometry.stl_bytes(posed[t], header=labels[f"{t}.stl"]))
             tube = d.outer if t == "outer" else d.inner
             report["tubes"][t]["filament"] = filament(report["tubes"][t]["volume_mm3"], tube.material.density)
             report["tubes"][t]["print_pose"] = {
@@ -207,9 +228,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
                         "over their cut (the other notches' backbones rest on the bed)",
             }
             report["tubes"][t]["verified"] = verified[t].to_dict()
-        put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES]))
-        put("plate.3mf", threemf_bytes(on_plate))
-        report["plate"] = {"file": "plate.3mf", "pose": layout.pose, "angle_deg": layout.angle_deg, "bed_mm": bed,
+        put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES], metadata=labels["assembly.3mf"]))
+        nozzle = None if view_only else d.fabrication.printer.get("nozzle_mm")
+        put("plate.3mf", threemf_bytes(on_plate, metadata=labels["plate.3mf"], slicer_config=slicer_settings(bed, nozzle)))
+        report["plate"] = {"file": "plate.3mf", "purpose": "view" if view_only else "print",
+                           "pose": layout.pose, "angle_deg": layout.angle_deg, "bed_mm": bed,
                            "room_mm": layout.room_mm, "margin_mm": MARGIN_MM, "gap_mm": GAP_MM,
                            "fits": layout.fits and layout.fits_height}
         put("design.resolved.json", dumps(d).encode("utf-8"))
@@ -218,12 +241,10 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
             progress("writing laser jobs")
             from cppr_fab.fabrication import laser
 
-            for t in TUBES:
-                put(f"{t}.dxf", laser.dxf_bytes(d, t))
-                if r12:
-                    put(f"{t}.r12.dxf", laser.dxf_bytes(d, t, r12=True))
-                put(f"{t}.nc", laser.gcode_text(d, t).encode("utf-8"))
+            for name, data in laser_files.items():
+                put(name, data)
             report["laser"] = laser.laser_sheet(d)
+            report["laser"]["verified"] = {t: v.to_dict() for t, v in laser_verified.items()}
             from cppr_fab.model.cut_conversion import flat_to_radial
 
             conversion = flat_to_radial(resolved)
@@ -231,6 +252,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
                 report["laser"]["flat_to_radial"] = conversion
         else:
             progress("laser jobs: not a laser design")
+        report["step"] = _write_step(d, put) if step else {"written": False}
         progress("writing the report")
         from cppr_fab.report.markdown import write_report
 
@@ -241,6 +263,68 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         stage.write("report.json", text.encode())
         stage.commit()
     return report, results, meshes
+
+
+def _write_step(d: Design, put) -> dict:
+    """outer.step, inner.step and assembly.step (the ``step`` extra); report.json's ``step``."""
+    from cppr_fab.fabrication import step
+
+    shapes = {t: step.tube_shape(d, t) for t in TUBES}
+    for t in TUBES:
+        put(f"{t}.step", step.tube_step_bytes(d, t, shapes[t]))
+    put("assembly.step", step.assembly_step_bytes(d, shapes))
+    return {"written": True, "files": [f"{t}.step" for t in TUBES] + ["assembly.step"], "schema": "AP214",
+            "frame": "design frame: z the tube axis, z = 0 at the outer tube's proximal end; mm",
+            "model": {t: step.tube_model(d, t) for t in TUBES},
+            "model_meaning": {"laser": "each cut as the radial beam removes it along the laser job's outline "
+                                       "(the DXF's fillets and electropolish allowance)",
+                              "print": "the print meshes' cutters (flat or radial walls) and ridges as exact solids"}}
+
+
+def print_file_labels(d: Design, bed) -> dict:
+    """What each STL/3MF says it is: the STL header text (ASCII, ≤ 80 characters) and the 3MF's
+    ``Title``/``Description`` metadata. A laser design's meshes are for viewing only (walls of
+    tenths of a millimetre, which no 0.4 mm nozzle prints); each file says so and names the job
+    files that make the part."""
+    bed_text = " x ".join(f"{float(v):g}" for v in bed)
+    if d.fabrication.method == "print":
+        return {
+            "outer.stl": "cppr-fab: outer tube in its print pose (mm)",
+            "inner.stl": "cppr-fab: inner tube in its print pose (mm)",
+            "assembly.3mf": (("Title", f"{d.name}: the tube pair assembled"),
+                             ("Description", "Both tubes in the design frame, for viewing the assembly; print from "
+                                             "plate.3mf (or outer.stl and inner.stl).")),
+            "plate.3mf": (("Title", f"{d.name}: print plate"),
+                          ("Description", f"Both tubes in their print pose on the {bed_text} mm bed "
+                                          "(fabrication.printer.bed_mm), which the file carries for PrusaSlicer: open "
+                                          "it as a project to get that bed, and keep the parts where they lie.")),
+        }
+    why = (f"View only, not for printing: {d.name} is laser-cut from tubes with {d.outer.wall:g} mm (outer) and "
+           f"{d.inner.wall:g} mm (inner) walls, too thin for a printer's nozzle; the parts are cut by outer.nc and "
+           "inner.nc (flat patterns: outer.dxf, inner.dxf).")
+    return {
+        "outer.stl": "cppr-fab: outer tube, VIEW ONLY (laser-cut design: cut by outer.nc)",
+        "inner.stl": "cppr-fab: inner tube, VIEW ONLY (laser-cut design: cut by inner.nc)",
+        "assembly.3mf": (("Title", f"{d.name}: the tube pair assembled (view only)"), ("Description", why)),
+        "plate.3mf": (("Title", f"{d.name}: both tubes side by side (view only)"), ("Description", why)),
+    }
+
+
+def _laser_files(d: Design, meshes, r12: bool) -> tuple[dict[str, bytes], dict]:
+    """Every laser file of ``d`` (name → bytes, in writing order) and each tube's read-back of them
+    against its design-frame mesh (C611: :func:`cppr_fab.fabrication.laser_verify.verify_laser_files`)."""
+    from cppr_fab.fabrication import laser
+    from cppr_fab.fabrication.laser_verify import verify_laser_files
+
+    files, verified = {}, {}
+    for t in TUBES:
+        mine = {f"{t}.dxf": laser.dxf_bytes(d, t)}
+        if r12:
+            mine[f"{t}.r12.dxf"] = laser.dxf_bytes(d, t, r12=True)
+        mine[f"{t}.nc"] = laser.gcode_text(d, t).encode("utf-8")
+        files.update(mine)
+        verified[t] = verify_laser_files(d, t, getattr(meshes, t), mine)
+    return files, verified
 
 
 def _jsonable(x):

@@ -54,6 +54,8 @@ def _parser() -> argparse.ArgumentParser:
                    "sweeps); report.md says they were skipped")
     b.add_argument("--r12", action="store_true", help="laser designs: also write <tube>.r12.dxf (plain polylines, "
                    "no bulges) for older laser software")
+    b.add_argument("--step", action="store_true", help="also write the exact STEP solids (outer.step, inner.step, "
+                   "assembly.step; extra 'step': exit 2 without it)")
     add_build_options(b)
 
     d = sub.add_parser("design", help="turn a target curve into a notch-table design",
@@ -63,13 +65,17 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
 
     s = sub.add_parser("simulate", help="forward kinematics at given actuations",
-                       description="Tip position, tip angle, tension and peak strain for each actuation q (mm; "
-                       "q > 0 pulls the inner tube). Write negative values as --q=-4,4.")
+                       description="Tip position, tip angle, tension and peak strain (%) for each actuation q (mm; "
+                       "q > 0 pulls the inner tube); q outside the checked actuation range is flagged, and a laser-cut "
+                       "flat table also gets the made part's strain (radial walls, C609), which strain_ok judges. "
+                       "Write negative values as --q=-4,4.")
     s.add_argument("design", type=Path, help="design file (a target is designed first)")
     how = s.add_mutually_exclusive_group(required=True)
     how.add_argument("--q", help="one segment: comma-separated actuations in mm, e.g. --q=-4,0,4")
     how.add_argument("--joints", type=Path, help="JOINTS.json: a list of {\"z0_mm\": mm, \"segments\": "
-                     "[{\"q_mm\": mm, \"theta_deg\": deg}, ...]} (proximal segment first); spatial results")
+                     "[{\"q_mm\": mm, \"theta_deg\": deg}, ...]} (proximal segment first); spatial results. "
+                     "Many sets: a .csv (columns z0_mm,q1_mm,theta1_deg,q2_mm,...) or .npy file, answered by one "
+                     "CSV line per set (JSON lines with --json); see docs/inputs.md")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
@@ -79,7 +85,8 @@ def _parser() -> argparse.ArgumentParser:
                        description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], in the "
                        "frame of 'simulate --shape' and tracking.csv: the base frame unless --frame notch1), and give "
                        "per q the paper's RMS shape error (Sec. IV-C: RMS notch-base position error over the notches, "
-                       "divided by the robot length); write DIR/<name>_compare/compare.json and fig_compare.png.")
+                       "divided by the robot length); "
+                       "write DIR/<name>_compare/compare.json and fig_compare.png.")
     cm.add_argument("design", type=Path, help="design file (a target is designed first)")
     cm.add_argument("measured", type=Path, help="CSV of measured points")
     cm.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
@@ -144,7 +151,7 @@ def _load_robot(path: Path):
     """The robot a design file describes (a single-segment file: a robot of one segment)."""
     from cppr_fab.app.robot_file import load_robot
 
-    if not path.is_file():
+    if not path.exists():  # a FIFO, device or directory: refused by name when it is opened
         raise FileNotFoundError(f"no such design file: {path}")
     return load_robot(path)
 
@@ -246,16 +253,16 @@ def cmd_simulate(args) -> int:
         state = mech.solve_q(p, np.array(qs))
     except ValueError as e:
         return _fail(f"--q: {e}")
-    from cppr_fab.checks import DEFAULT_SETTINGS
+    from cppr_fab.checks.at_actuations import flags, judge_actuations, notes
     from cppr_fab.model import frames
 
     sh = mech.shape(p, state, d.tip_length)
     peak = mech.peak_strain(p, state)
-    over = d.strain_design * (1 + DEFAULT_SETTINGS.strain_rel_tol)  # the strain check's own tolerance
+    judged = judge_actuations(resolved, qs, peak)  # in the checked range? the made part's strain, strain_ok
     dz = d.base_length - frames.origin_z(args.frame, d.base_length)  # eq 13's origin is notch 1's base
     out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1] + dz),
             "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
-            "peak_strain": float(peak[k]), "strain_ok": bool(peak[k] <= over)}
+            "peak_strain": float(peak[k]), **judged["rows"][k]}
            for k, q in enumerate(qs)]
     if args.shape:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
@@ -268,15 +275,19 @@ def cmd_simulate(args) -> int:
         for r, conf in zip(out, tracking_json(tr)["configurations"]):
             r["points"] = conf["points"]
     if args.json:
-        print(json.dumps({"name": d.name, "frame": args.frame, "strain_design": d.strain_design, "results": out},
-                         indent=2))
+        print(json.dumps({"name": d.name, "frame": args.frame, "strain_design": d.strain_design,
+                          "q_range_mm": judged["q_range_mm"],
+                          "strain_reading": judged["strain_reading"], "results": out}, indent=2))
     else:
+        laser = out[0]["peak_strain_laser_cut"] is not None
         print(f"positions in the {frames.DESCRIPTIONS[args.frame]}")
-        print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'peak strain':>12}")
+        print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'strain %':>9}"
+              + (f" {'laser-cut %':>11}" if laser else ""))
         for r in out:
-            flag = "" if r["strain_ok"] else "  > eps_FS"
             print(f"{r['q_mm']:9.4f} {r['tip_x_mm']:10.4f} {r['tip_z_mm']:10.4f} {r['tip_angle_deg']:10.4f} "
-                  f"{r['tau_N']:10.4f} {r['peak_strain']:12.6f}{flag}")
+                  f"{r['tau_N']:10.4f} {100 * r['peak_strain']:9.3f}"
+                  + (f" {100 * r['peak_strain_laser_cut']:11.3f}" if laser else "") + flags(r))
+        print(notes(judged, d.strain_design, out))
     return EXIT_OK
 
 
@@ -292,12 +303,6 @@ def cmd_ik(args) -> int:
     return run(args, _load_robot(args.design))
 
 
-def _summary(statuses) -> str:
-    """One line of check counts, e.g. ``142 pass, 3 warn, 1 fail``."""
-    statuses = list(statuses)
-    return ", ".join(f"{statuses.count(s)} {s}" for s in ("pass", "warn", "fail"))
-
-
 def cmd_build(args) -> int:
     from cppr_fab.app.build import build
 
@@ -305,6 +310,11 @@ def cmd_build(args) -> int:
     problem, fea = build_request(args, robot)
     if problem:
         return _fail(problem)
+    if args.step:
+        from cppr_fab.fabrication.step import step_available
+
+        if not step_available():
+            return _fail("build --step needs the optional extra 'step' (OpenCASCADE): pip install -e '.[step]'")
     args.target = args.out / robot.name
     args.before = _snapshot(args.target)
     if args.r12 and not args.quiet and all(s.design.fabrication.method != "laser" for s in robot.segments):
@@ -314,18 +324,23 @@ def cmd_build(args) -> int:
         from cppr_fab.app.robot_build import build_robot
 
         progress = _Progress(args.quiet, total=robot.m + 2)
-        result = build_robot(robot, args.out, progress=progress, r12=args.r12, figures=not args.no_figures)
+        result = build_robot(robot, args.out, progress=progress, r12=args.r12, figures=not args.no_figures,
+                             step=args.step)
     else:
         progress = _Progress(args.quiet, total=6 + bool(fea))
         result = build(robot.segments[0].design, args.out, progress=progress, r12=args.r12,
-                       figures=not args.no_figures, fea=fea)
+                       figures=not args.no_figures, fea=fea, step=args.step)
+    from cppr_fab.report.check_lines import build_summary, problem_lines
+
+    rows = result.checks or tuple((None, c) for c in result.report.get("checks", []))  # a robot: every segment's
     if not args.quiet:
         for w in result.report.get("warnings", []):
             print(f"warning: {w}", file=sys.stderr)
-    for f in result.failures:  # -q keeps these: they are why the exit status is 1
-        print(f"FAIL {f}", file=sys.stderr)
+    for line in problem_lines(rows):  # -q keeps the failures: they are why the exit status is 1
+        if not args.quiet or line.startswith("FAIL"):
+            print(line, file=sys.stderr)
     if not args.quiet:
-        print(f"checks: {_summary(c['status'] for c in result.report.get('checks', []))}", file=sys.stderr)
+        print(f"checks: {build_summary(c for _, c in rows)}", file=sys.stderr)
     print(f"wrote {result.folder}")
     return EXIT_CHECK_FAILED if result.failures else EXIT_OK
 
@@ -345,10 +360,11 @@ def cmd_check(args) -> int:
     if args.json:
         print(json.dumps([c.to_dict() for c in shown], indent=2))
     else:
+        from cppr_fab.report.check_lines import check_line, summary
+
         for c in shown:
-            where = f" notch {c.notch}" if c.notch is not None else ""
-            print(f"{c.status.upper():4} {c.code} {c.name}{where}: {c.message}")
-        print(_summary(c.status for c in results))
+            print(check_line(c.to_dict()))
+        print(summary(c.status for c in results))
     return checks.exit_status(results)
 
 
@@ -363,39 +379,31 @@ def _check_robot(args, robot) -> int:
     for s in rr.segments:
         validate_resolved(s.resolved)
     per, cross = run_robot_checks(rr)
-    rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [(None, c) for c in cross]
+    rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [("robot", c) for c in cross]
     results = [c for _, c in rows]
     shown = [(k, c) for k, c in rows if c.status != "pass"] if args.problems else rows
     if args.json:
-        print(json.dumps([{"segment": k, **c.to_dict()} for k, c in shown], indent=2))
+        print(json.dumps([{"segment": None if k == "robot" else k, **c.to_dict()} for k, c in shown], indent=2))
     else:
+        from cppr_fab.report.check_lines import check_line, summary
+
         for k, c in shown:
-            where = (f" segment {k}" if k is not None else " robot") + (f" notch {c.notch}" if c.notch is not None else "")
-            print(f"{c.status.upper():4} {c.code} {c.name}{where}: {c.message}")
-        print(_summary(c.status for c in results))
+            print(check_line(c.to_dict(), k))
+        print(summary(c.status for c in results))
     return checks.exit_status(results)
 
 
 def cmd_compare(args) -> int:
-    from cppr_fab.app.compare import compare, write_compare
+    from cppr_fab.app.compare import compare, dumps_compare, table, write_compare
     from cppr_fab.model.design import resolve
 
     resolved = resolve(_load(args.design))
-    if not args.measured.is_file():
-        raise FileNotFoundError(f"no such measurement file: {args.measured}")
-    result = compare(resolved, args.measured.read_text(encoding="utf-8-sig"), str(args.measured), args.frame)
+    result = compare(resolved, args.measured, args.frame)
     folder = write_compare(resolved, result, args.out)
-    shown = {k: v for k, v in result.items() if not k.startswith("_")}
     if args.json:
-        print(json.dumps(shown, indent=2))
+        sys.stdout.write(dumps_compare(result))
         return EXIT_OK
-    print(f"RMS shape error over the {result['notches']} notch bases / L = {result['length_mm']:.4g} mm "
-          f"(paper Sec. IV-C); measured points read in the {args.frame} frame")
-    print(f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}")
-    for r in result["results"]:
-        tip = "—" if r["tip_error_mm"] is None else f"{r['tip_error_mm']:.4f}"
-        print(f"{r['q_mm']:9.4f} {r['rms_error_mm']:9.4f} {100 * r['rms_error_share_of_length']:7.3g} % "
-              f"{r['max_notch_error_mm']:13.4f} {tip:>9}")
+    print(table(result))
     print(f"wrote {folder}")
     return EXIT_OK
 

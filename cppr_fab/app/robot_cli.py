@@ -1,7 +1,8 @@
 """The robot commands of the CLI: ``simulate --joints`` and ``ik`` (multi-segment kinematics).
 
 JOINTS.json is a list of joint sets ``{"z0_mm": .., "segments": [{"q_mm": .., "theta_deg": ..}, …]}``
-(proximal segment first). ``ik`` prints one joint set in that form, ready for ``simulate``.
+(proximal segment first); many sets come as .csv or .npy (:mod:`cppr_fab.app.joints_file`,
+evaluated by :mod:`cppr_fab.app.joint_batch`). ``ik`` prints one joint set in that form, ready for ``simulate``.
 Exit codes as the rest of the CLI: 0 ok, 1 target out of reach (the nearest point is printed),
 2 bad input.
 """
@@ -16,46 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from cppr_fab.app.exits import EXIT_CHECK_FAILED, EXIT_OK
-from cppr_fab.model.errors import DesignError, OptionError, Problem
-
-_MAX_SETS = 1_000_000
-
-
-def parse_joints(data, K: int, field: str = "joints") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(z0 (m,), q (m, K) mm, theta (m, K) rad) from decoded JOINTS.json; DesignError naming the entry."""
-    problems = []
-    if not isinstance(data, list) or not data:
-        raise DesignError(Problem(field, "expected a non-empty list of joint sets"))
-    if len(data) > _MAX_SETS:
-        raise DesignError(Problem(field, f"at most {_MAX_SETS} joint sets", len(data)))
-    z0, q, th = np.zeros(len(data)), np.zeros((len(data), K)), np.zeros((len(data), K))
-
-    def num(v, where):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            problems.append(Problem(where, "expected a finite number", v if isinstance(v, (int, float, str)) else None))
-            return 0.0
-        return float(v)
-
-    for i, js in enumerate(data):
-        where = f"{field}[{i}]"
-        if not isinstance(js, dict) or set(js) - {"z0_mm", "segments"} or "segments" not in js:
-            problems.append(Problem(where, "expected {\"z0_mm\": mm, \"segments\": [{\"q_mm\": mm, \"theta_deg\": deg}, …]}"))
-            continue
-        z0[i] = num(js.get("z0_mm", 0.0), f"{where}.z0_mm")
-        segs = js["segments"]
-        if not isinstance(segs, list) or len(segs) != K:
-            problems.append(Problem(f"{where}.segments", f"the robot has {K} segment(s): give one entry each"))
-            continue
-        for k, s in enumerate(segs):
-            w = f"{where}.segments[{k}]"
-            if not isinstance(s, dict) or set(s) - {"q_mm", "theta_deg"} or "q_mm" not in s:
-                problems.append(Problem(w, "expected {\"q_mm\": mm, \"theta_deg\": deg} (theta_deg optional, 0)"))
-                continue
-            q[i, k] = num(s["q_mm"], f"{w}.q_mm")
-            th[i, k] = math.radians(num(s.get("theta_deg", 0.0), f"{w}.theta_deg"))
-    if problems:
-        raise DesignError(problems[:50])
-    return z0, q, th
+from cppr_fab.app.joints_file import JointsError
+from cppr_fab.model.errors import OptionError, Problem
 
 
 def joints_dict(z0: float, q, theta) -> dict:
@@ -70,35 +33,26 @@ def _frame(T, dz: float = 0.0) -> list:
     return [[float(v) for v in row] for row in T]
 
 
-def _limits(rr, z0, q) -> np.ndarray:
-    """(m,) True where every joint is within its range (q: the checks' range; z0: z0_range)."""
-    ok = np.ones(len(z0), bool)
-    for k, s in enumerate(rr.segments):
-        ok &= (q[:, k] >= s.q_range[0] - 1e-12) & (q[:, k] <= s.q_range[1] + 1e-12)
-    if rr.robot.z0_range is not None:
-        ok &= (z0 >= rr.robot.z0_range[0]) & (z0 <= rr.robot.z0_range[1])
-    return ok
-
-
 def simulate_joints(rr, joints_path: Path, frame: str = "base") -> dict:
-    """The ``simulate --joints`` result for a resolved robot, positions in ``frame``
-    (:mod:`cppr_fab.model.frames`)."""
+    """The ``simulate --joints`` result for a resolved robot and a JSON joints file (a .csv or .npy
+    file: :func:`simulate_batch`), positions in ``frame`` (:mod:`cppr_fab.model.frames`)."""
+    from cppr_fab.app.joint_batch import limits, refuse_non_finite
     from cppr_fab.model import frames
-
-    from cppr_fab.app.json_reader import read_json
     from cppr_fab.model import kinematics as kin
     from cppr_fab.model import mechanics as mech
     from cppr_fab.model.robot import pairs_at
 
-    z0, q, th = parse_joints(read_json(Path(joints_path)), rr.m)
+    sets = read_checked_joints(rr, joints_path)
+    z0, q, th = sets.arrays()
     j = kin.joints(z0, q, th)
     try:
         pose = kin.forward(rr, j)
     except ValueError as e:
-        raise DesignError(Problem("joints", str(e))) from None
+        raise JointsError(Problem(f"{sets.source}", f"the model cannot be solved: {e}")) from None
     line = kin.centreline(rr, pose)
-    peaks = [mech.peak_strain(pairs_at(s, k, j.theta), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
-    within = _limits(rr, z0, q)
+    peaks = [mech.peak_strain(pairs_at(s, k, j.theta, j.q), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
+    refuse_non_finite(sets, [pose.tip, pose.tips, line, *peaks, *(st.tau for st in pose.states)])
+    within = limits(rr, z0, q)
     b1 = rr.segments[0].design.base_length
     dz = frames.origin_z(frame, b1)
     results = []
@@ -120,8 +74,36 @@ def simulate_joints(rr, joints_path: Path, frame: str = "base") -> dict:
             "results": results}
 
 
+def is_batch(joints_path: Path) -> bool:
+    """A .csv or .npy joints file: many sets, evaluated by :func:`simulate_batch`."""
+    return Path(joints_path).suffix.lower() in (".csv", ".npy")
+
+
+def read_checked_joints(rr, joints_path: Path):
+    """The joint sets of the file, every joint within its absolute bound (:mod:`joints_file`)."""
+    from cppr_fab.app.joints_file import check_bounds, read_joints
+
+    sets = read_joints(Path(joints_path), rr.m)
+    check_bounds(rr, sets)
+    return sets
+
+
+def simulate_batch(rr, joints_path: Path, out, as_json: bool, frame: str = "base") -> None:
+    """``simulate --joints`` of a .csv or .npy file: every set evaluated, then one CSV line (or JSON
+    line) per set written to the text stream ``out`` (:mod:`joint_batch`), positions in ``frame``."""
+    import dataclasses
+
+    from cppr_fab.app import joint_batch
+    from cppr_fab.model import frames
+
+    batch = joint_batch.evaluate(rr, read_checked_joints(rr, joints_path))
+    if frame != "base":
+        batch = dataclasses.replace(batch, tip=frames.from_base(batch.tip, frame, rr.segments[0].design.base_length))
+    (joint_batch.write_jsonl if as_json else joint_batch.write_csv)(batch, out)
+
+
 def _vector(text: str, what: str, bound: float) -> np.ndarray:
-    """Three comma-separated finite numbers, each within ±``bound``; DesignError naming ``what``."""
+    """Three comma-separated finite numbers, each within ±``bound``; OptionError naming ``what``."""
     try:
         v = np.array([float(t) for t in text.split(",")], float)
     except ValueError:
@@ -172,10 +154,15 @@ def inverse(rr, tip: str, direction: str | None, tol: float | None = None, frame
 
 
 def cmd_simulate_joints(args, robot) -> int:
-    """``simulate --joints``: print the result (a table, or JSON with ``--json``)."""
+    """``simulate --joints``: print the result (a table, or JSON with ``--json``; a .csv or .npy
+    file streams one line per set, :func:`simulate_batch`)."""
     from cppr_fab.model.robot import resolve_robot
 
-    out = simulate_joints(resolve_robot(robot), args.joints, args.frame)
+    rr = resolve_robot(robot)
+    if is_batch(args.joints):  # many sets: a CSV (or JSON-lines) stream, one line per set
+        simulate_batch(rr, args.joints, sys.stdout, args.json, args.frame)
+        return EXIT_OK
+    out = simulate_joints(rr, args.joints, args.frame)
     if args.json:
         print(dumps(out))
         return EXIT_OK

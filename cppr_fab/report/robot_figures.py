@@ -14,6 +14,7 @@ from cppr_fab.model import kinematics as kin
 from cppr_fab.model.robot import ResolvedRobot
 from cppr_fab.model.workspace import Workspace
 from cppr_fab.report import figures as plots
+from cppr_fab.report.figure_scales import box_aspect, scale_note
 
 DPI = plots.DPI
 _RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
@@ -35,6 +36,46 @@ def poses(rr: ResolvedRobot) -> kin.Joints:
     q[4] = hi
     th[4, 1:] = np.pi / 2
     return kin.joints(0.0, q, th)
+
+
+_SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
+def _sub(k: int) -> str:
+    """k as subscript digits (q₁, θ₁₂)."""
+    return str(k).translate(_SUB)
+
+
+def pose_names(K: int) -> list[str]:
+    """What each of :func:`poses`' five joint sets shows, for the legend."""
+    turned = "segment 2" if K == 2 else f"segments 2–{K}"
+    return ["straight", "segment 1 bent", f"segment {K} bent", "all bent, in one plane",
+            f"all bent, {turned} turned 90°"]
+
+
+def pose_label(j: kin.Joints, i: int, name: str | None = None) -> str:
+    """Legend text of joint set i: its name, then every joint that is not zero, e.g.
+    "segment 1 bent: q₁ = 1.95 mm" or "q₁ = 1.95 mm, θ₂ = 90°" (q in mm, θ in degrees, base
+    translation z₀ in mm); "all joints 0" when none is."""
+    parts = [f"z₀ = {j.z0[i]:.3g} mm"] if j.z0[i] != 0 else []
+    for k in range(j.q.shape[1]):
+        if j.q[i, k] != 0:
+            parts.append(f"q{_sub(k + 1)} = {j.q[i, k]:.3g} mm")
+        if j.theta[i, k] != 0:
+            parts.append(f"θ{_sub(k + 1)} = {np.degrees(j.theta[i, k]):.3g}°")
+    values = ", ".join(parts) if parts else "all joints 0"
+    return f"{name}: {values}" if name else values
+
+
+def _to_scale(ax, pts: np.ndarray) -> str:
+    """Make a 3-D panel to scale (its box the points' ranges, mm; an axis under a tenth of the
+    largest range stretched to a tenth) with few tick labels; returns the title's note on scale."""
+    from matplotlib.ticker import MaxNLocator
+
+    stretch = box_aspect(ax, pts, min_share=0.1)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a narrow axis of the to-scale box holds few labels
+        axis.set_major_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
+    return f"\n({scale_note(stretch)})"
 
 
 def _equal(ax, pts: np.ndarray, dims: tuple[int, int]) -> None:
@@ -67,7 +108,7 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
         ax.set_xlabel("x mm")
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
-        ax.set_title(f"workspace: {len(t)} tip points")
+        ax.set_title(f"workspace: {len(t)} tip points" + _to_scale(ax, t))
         for i, (a, b, name) in enumerate(((0, 2, "x–z"), (1, 2, "y–z"), (0, 1, "x–y (top)"))):
             axs = fig.add_subplot(1, 4, i + 2)
             axs.scatter(t[:, a], t[:, b], c=colour, s=_DOT_2D, linewidths=0, cmap="viridis")
@@ -88,10 +129,8 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
     j = poses(rr) if joints is None else joints
     pose = kin.forward(rr, j)
     line = kin.centreline(rr, pose)
-    labels = []
-    for i in range(j.m):
-        labels.append(", ".join(f"q{k + 1} {j.q[i, k]:.3g} mm θ{k + 1} {np.degrees(j.theta[i, k]):.0f}°"
-                                for k in range(rr.m)))
+    names = pose_names(rr.m) if joints is None else [None] * j.m
+    labels = [pose_label(j, i, names[i]) for i in range(j.m)]
     with rc_context(_RC):
         fig = Figure(figsize=(13.0, 5.0), dpi=DPI)
         ax = fig.add_subplot(1, 3, 1, projection="3d")
@@ -106,13 +145,13 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
         ax.set_xlabel("x mm")
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
-        ax.set_title("robot in joint poses (centreline)")
         allp = line.reshape(-1, 3)
+        ax.set_title("robot in joint poses (centreline)" + _to_scale(ax, allp))
         for v, (a, b), name in zip(views, ((0, 2), (1, 2)), ("x–z", "y–z")):
             v.set_xlabel("xyz"[a] + " mm")
             v.set_ylabel("xyz"[b] + " mm")
             v.set_title(f"side view {name}")
             _equal(v, allp, (a, b))
-        fig.legend(loc="lower center", ncol=2, fontsize=7, frameon=False)
+        fig.legend(loc="lower center", ncol=2 if j.m > 3 else 1, fontsize=7, frameon=False)
         fig.subplots_adjust(left=0.03, right=0.98, bottom=0.22, wspace=0.3)
         return plots._png(fig)

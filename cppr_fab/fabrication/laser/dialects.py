@@ -14,7 +14,9 @@ A design picks a preset with ``fabrication.laser.controller`` and may override a
     GRBL 1.1 in laser mode (``$32=1``) and grblHAL: ``M4 S<power>`` is dynamic power (GRBL
     scales the power with the actual speed, so corners and accelerations do not over-burn),
     ``M5`` off, S from 0 to 1000 (the default ``$30=1000``); assist air on the flood-coolant
-    pin, ``M8`` on, ``M9`` off. GRBL 1.1 accepts G93; stock GRBL drives X, Y and Z only, so a
+    pin, ``M8`` on, ``M9`` off. Laser mode fires the beam only in G1/G2/G3 and, under M4, only
+    while moving, so the pierce enters G1 without moving and dwells under M3 (constant power)
+    before the cut's M4 (:data:`LASER_MODE_CONTROLLERS`). GRBL 1.1 accepts G93; stock GRBL drives X, Y and Z only, so a
     rotary attachment wired in place of the Y motor needs ``rotary_axis: Y`` (surface mm, the
     rotary's steps/mm set to the tube's circumference), while grblHAL also drives an A axis.
 
@@ -27,7 +29,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["DIALECT_KEYS", "PRESETS", "SCALES", "dialect_problems", "power_value", "preset"]
+__all__ = ["DIALECT_KEYS", "LASER_MODE_CONTROLLERS", "PIERCE_CODE", "PRESETS", "SCALES", "dialect_problems",
+           "power_value", "preset"]
 
 #: Full-scale value of the power word for each ``power_scale``.
 SCALES = {"percent": 100.0, "0-1000": 1000.0, "0-255": 255.0}
@@ -38,6 +41,13 @@ PRESETS: dict[str, dict[str, str]] = {
     "grbl": {"laser_on_code": "M4", "laser_off_code": "M5", "power_word": "S", "power_scale": "0-1000",
              "gas_on_code": "M8", "gas_off_code": "M9"},
 }
+
+#: Controllers whose laser mode fires the beam only in a G1/G2/G3 motion mode, and under M4 only
+#: while moving (GRBL 1.1 ``$32=1``, grblHAL: GRBL's doc/markdown/laser_mode.md). Their pierce
+#: enters G1 without moving and dwells under :data:`PIERCE_CODE`, constant power.
+LASER_MODE_CONTROLLERS = frozenset({"grbl"})
+#: The constant-power code a laser-mode controller pierces with (M3 keeps the power while standing).
+PIERCE_CODE = "M3"
 
 #: The settings a preset fills in (a design may give any of them to override its preset).
 DIALECT_KEYS = ("laser_on_code", "laser_off_code", "power_word", "power_scale", "gas_on_code", "gas_off_code")
