@@ -94,20 +94,21 @@ def _ik_bench(rr, label: str, args) -> None:
         for tgt, sol in pairs[::max(1, len(pairs) // max(args.gap_targets, 1))][:args.gap_targets]:
             if not sol.reachable:
                 ref = ik.solve(rr, tgt, atlas=at)
-                gaps.append((sol.residual_mm - ref.residual_mm) / ref.residual_mm)
+                gaps.append((sol.residual_mm - ref.residual_mm, ref.residual_mm))
     finally:
         ik.MAX_STARTS, ik.MAX_NFEV, ik.MAX_EVALS = saved
     if gaps:
+        worst = max(g / max(ik.NEAREST_MM, ik.NEAREST_SHARE * d) for g, d in gaps)
         print(f"  nearest point of {len(gaps)} unreachable targets against unbounded solves: largest gap "
-              f"{100 * max(gaps):.3f} % of the distance (allowed {100 * ik.NEAREST_SHARE:.1f} %), median "
-              f"{100 * statistics.median(gaps):.4f} %")
+              f"{max(g for g, _ in gaps):.2e} mm, {100 * max(g / d for g, d in gaps):.3f} % of the distance; "
+              f"largest share of the allowance (max({ik.NEAREST_MM} mm, {100 * ik.NEAREST_SHARE:.1f} %)): {worst:.2f}")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--targets", type=int, default=50)
-    ap.add_argument("--gap-targets", type=int, default=12)
+    ap.add_argument("--gap-targets", type=int, default=25)
     args = ap.parse_args(argv)
     data = json.loads((REPO / "templates" / "sec5_two_segment_nitinol.json").read_text())
     t = time.perf_counter()

@@ -169,23 +169,24 @@ def test_the_nearest_point_of_an_unreachable_target_is_nearest(name, nq, nturn, 
     rr = request.getfixturevalue(name)
     rng = np.random.default_rng(seed)
     tips = kin.forward(rr, _random_joints(rr, 6, seed)).tip_position
-    # off the workspace: pushed out, pulled toward the base, or thrown sideways
-    targets = np.concatenate([tips * [[1.3, 1.3, 1.15]], tips * [[0.4, 0.4, 0.5]], tips + rng.normal(size=(6, 3)) * 25])
+    # off the workspace: pushed out (far, and just beyond: many basins of nearly equal distance),
+    # pulled toward the base, or thrown sideways
+    targets = np.concatenate([tips * [[1.3, 1.3, 1.15]], tips * [[1.04, 1.04, 1.02]], tips * [[0.4, 0.4, 0.5]],
+                              tips + rng.normal(size=(6, 3)) * 25])
     checked, scan = 0, _scan(rr, nq, nturn)
     for t in targets:
         sol = ik.solve(rr, t)
         if sol.reachable:
             continue
         checked += 1
-        assert sol.evaluations <= 2 * ik.MAX_EVALS
+        assert sol.evaluations <= ik.MAX_EVALS
         back = kin.forward(rr, kin.joints(sol.z0, sol.q, sol.theta)).tip_position[0]
         assert back == pytest.approx(sol.tip, abs=1e-9)  # a real pose
         best, bound = _nearest(rr, scan, t)
-        # never farther than the scan's nearest sample, up to what the evaluation budget leaves of
-        # the local solve's slow (linear) convergence on a distant target: at most 0.5 % of the
-        # distance (ik.NEAREST_SHARE; the bench prints the gap to unbounded solves, ≤ 0.35 % seen),
-        # and no nearer than the true nearest point can be: within the sampling bound below the best
-        assert sol.residual_mm <= best * (1 + ik.NEAREST_SHARE)
+        # never farther than the scan's nearest sample, up to what the evaluation budget leaves
+        # (ik.NEAREST_MM or NEAREST_SHARE of the distance; the bench prints the gap to unbounded
+        # solves), and no nearer than the true nearest point can be: the sampling bound below the best
+        assert sol.residual_mm <= best + max(ik.NEAREST_MM, ik.NEAREST_SHARE * best)
         assert sol.residual_mm >= best - bound
     assert checked >= 8
 

@@ -22,8 +22,8 @@ basin is skipped for looking far: a narrow basin's minimum can lie far below its
 the robot's longest centreline (:attr:`Atlas.reach_mm`) is known unreachable at once
 (:attr:`Solution.beyond_reach`); the same budget then goes to its nearest point. Reached means the
 best residual is within ``tol``; otherwise the nearest point found is reported: never farther than
-the nearest atlas sample, and within :data:`NEAREST_SHARE` of the distance of the nearest point
-(the budget stops Gauss–Newton's slow, linear convergence on a far target; tests/test_inverse.py
+the nearest atlas sample, and within :data:`NEAREST_MM` or :data:`NEAREST_SHARE` of the distance
+(whichever is larger) of the nearest point (the budget stops Gauss–Newton's slow, linear convergence on a far target; tests/test_inverse.py
 checks it against dense scans, bench/bench_robot.py prints the gap to unbounded solves).
 Units: mm, rad.
 """
@@ -50,16 +50,21 @@ TOL_RANGE_MM = (1e-9, 1.0)
 #: distances overflow (1e154 mm)
 TARGET_BOUND_MM = 1e6
 #: local solves per target at most, evaluations (one vectorised FK call each) per solve and over all
-#: of them; a later start runs only while at least _MIN_EVALS are left. A target with a direction
-#: (as many constraints as a two-segment robot with z₀ has joints: isolated solutions, which the
-#: atlas's grid finds less often in its first basins) gets twice the starts and evaluations.
+#: of them; a later start runs only while at least _MIN_EVALS are left.
 MAX_STARTS, MAX_NFEV, MAX_EVALS, _MIN_EVALS = 3, 10, 20, 5
-#: share of the distance by which an unreachable target's reported nearest point may be farther
-#: than the true nearest point after the evaluation budget (module docstring)
-NEAREST_SHARE = 5e-3
+#: A target with a direction has as many constraints as a two-segment robot with z₀ has joints:
+#: isolated solutions, which the grid finds less often in its first basins, and a stiffer problem
+#: (a start 0.1 rad off took 46 evaluations): twice the starts, five times the evaluations.
+POSE_SCALE = (2, 5)
+#: how much farther than the true nearest point an unreachable target's reported one may be after
+#: the evaluation budget: NEAREST_MM or NEAREST_SHARE of the distance, whichever is larger (module
+#: docstring; the bench's worst against unbounded solves is a quarter of it)
+NEAREST_MM, NEAREST_SHARE = 0.02, 5e-3
 _STEP = 1e-6  # central-difference step in mm or rad: truncation ~1e-12 against round-off ~1e-10 / 1e-6
 _TURNS = 16  # relative turns per later segment in the atlas (every 22.5°)
-_ATLAS_SIZE = 2048  # samples aimed at (per-segment q counts follow from it)
+#: samples aimed at (per-segment q counts follow from it): a quarter of this picked a basin up to
+#: 0.09 mm worse than the nearest for targets near the workspace (bench); this, under 0.01 mm
+_ATLAS_SIZE = 8192
 
 
 @dataclass(frozen=True)
@@ -135,7 +140,7 @@ def _grid_counts(K: int) -> int:
 
 
 def build_atlas(rr: ResolvedRobot) -> Atlas:
-    """The atlas of ``rr`` (one vectorised forward-kinematics call over ~2 000 joint sets)."""
+    """The atlas of ``rr`` (one vectorised forward-kinematics call over ~8 000 joint sets)."""
     K = rr.m
     nq = _grid_counts(K)
     qs = [np.linspace(*s.q_range, nq) for s in rr.segments]
@@ -241,14 +246,19 @@ class _Problem:
 
     def starts(self, X: np.ndarray, cost: np.ndarray, at: Atlas, count: int) -> np.ndarray:
         """Up to ``count`` starts: the atlas samples whose cost no grid neighbour beats (one per
-        basin of the sampled distance; q axes end at the range, relative turns wrap), best first."""
+        basin of the sampled distance; q axes end at the range, relative turns wrap), best first,
+        one of each pair of equal cost."""
         from scipy.ndimage import minimum_filter
 
         c = cost.reshape(at.shape)
         modes = ["nearest"] + [m for _ in range(1, self.K) for m in ("nearest", "wrap")]
         local = np.flatnonzero((c <= minimum_filter(c, size=3, mode=modes)).ravel())
         order = local[np.argsort(cost[local], kind="stable")]
-        return X[order[:count]]
+        # a basin's mirror image (every turn negated: the robot is symmetric about its bending plane)
+        # has the same cost to round-off: one start for both
+        v = cost[order]
+        keep = np.concatenate([[True], np.abs(np.diff(v)) > 1e-9 * np.maximum(v[1:], 1e-12)])
+        return X[order[keep][:count]]
 
 
 def unit(v) -> np.ndarray:
@@ -279,8 +289,8 @@ def solve(rr: ResolvedRobot, target, direction=None, tol: float = TOL_MM, atlas:
     at = atlas_of(rr) if atlas is None else atlas
     pr = _Problem(rr, target, direction)
     beyond = pr.axis_distance() > at.reach_mm + tol
-    scale = 1 if direction is None else 2
-    X0 = pr.starts(*pr.orbit_starts(at), at, scale * MAX_STARTS)
+    more, longer = (1, 1) if direction is None else POSE_SCALE
+    X0 = pr.starts(*pr.orbit_starts(at), at, more * MAX_STARTS)
     n = X0.shape[1]
     eye = np.eye(n) * _STEP
     cache: dict = {}
@@ -305,12 +315,12 @@ def solve(rr: ResolvedRobot, target, direction=None, tol: float = TOL_MM, atlas:
     def reached(r: np.ndarray) -> bool:
         return bool(np.linalg.norm(r[:3]) <= tol and (pr.dir is None or np.linalg.norm(r[3:]) <= tol))
 
-    left = budget = scale * MAX_EVALS
+    left = budget = longer * MAX_EVALS
     for x0 in X0:
         # tolerances: a reachable target converges quadratically far below any tol; an unreachable
         # one stops when the squared distance changes by less than 1e-10 of itself in a step
         sol = least_squares(fun, np.clip(x0, pr.lo, pr.hi), jac=jac, bounds=(pr.lo, pr.hi), method="dogbox",
-                            xtol=1e-14, ftol=1e-10, gtol=1e-14, max_nfev=min(left, MAX_NFEV))
+                            xtol=1e-14, ftol=1e-10, gtol=1e-14, max_nfev=min(left, longer * MAX_NFEV))
         left -= sol.nfev
         if reached(best["r"]) or left < _MIN_EVALS:
             break
