@@ -19,7 +19,8 @@ import sys
 import pytest
 
 from cppr_fab.app.cli import main
-from cppr_fab.app.design_file import MAX_TRIANGLES, estimated_triangles, parse_design, schema
+from cppr_fab.app.design_file import parse_design, schema
+from cppr_fab.app.mesh_budget import MAX_TRIANGLES, estimated_triangles
 from cppr_fab.fabrication import meshes
 from cppr_fab.model.design import resolve
 from helpers import ROOT, TEMPLATES, template
@@ -64,6 +65,9 @@ def _base_for(path: str) -> tuple[dict, str]:
         return ARC, path
     if path.startswith("material"):
         return {**copy.deepcopy(TABLE1), "material": {"name": "x", "E_GPa": 67, "strain_max": 0.06}}, path
+    if path.startswith("loads"):  # an array of load-case objects
+        return {**copy.deepcopy(TABLE1), "loads": [{"name": "a", "tip_force_N": [0, 0, 0], "tip_moment_Nmm": [0, 0, 0],
+                                                   "gravity_m_s2": [0, 0, 0]}]}, path
     if path == "safety_factor":
         return {k: v for k, v in TABLE1.items() if k != "strain_design"}, path
     return TABLE1, path

@@ -125,7 +125,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     progress("designing" if design.notches is None else "resolving the notch table")
     resolved = resolve(design)
     if fea is not None:  # a bad --fea-notches is refused now, not after the meshes are built
-        from cppr_fab.app.fea_cli import build_notches
+        from cppr_fab.app.fea_check import build_notches
 
         fea = build_notches(resolved, fea)
     report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=want_step(step))
@@ -188,7 +188,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     report = base_report(resolved)
     if fea is not None:
         progress("solving notch cells by FEA")
-        from cppr_fab.app.fea_cli import design_check
+        from cppr_fab.app.fea_check import design_check
 
         report["fea"], c508 = design_check(resolved, fea, None)
         results = sorted(results + c508, key=lambda c: c.code)  # stable: each rule keeps its order
@@ -201,6 +201,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     # the pair's own workspace (a robot segment's is of that pair alone; the robot's is in its report)
     report["workspace"] = workspace(robot_from_resolved(resolved), samples=4096).to_dict(
         of="this tube pair: q over the checks' range, theta over 360 deg, no base translation")
+    from cppr_fab.checks.stiffness import stiffness_summary
+
+    # the pair's own tip stiffness (a robot segment's of that pair alone); the deflection curves only
+    # for the figure that draws them (about 30 loaded solves)
+    report["stiffness"] = stiffness_summary(resolved, curves=figures)
     tracking = tracking_points(d, tracking_qs(resolved, report["q_range"]))
     report["tracking"] = tracking_json(tracking)
 

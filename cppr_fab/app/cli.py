@@ -17,21 +17,16 @@ import sys
 from pathlib import Path
 
 from cppr_fab import __version__
+from cppr_fab.app import loads_cli
+from cppr_fab.app.cli_common import Progress as _Progress
+from cppr_fab.app.cli_common import fail as _fail
+from cppr_fab.app.cli_common import load as _load
+from cppr_fab.app.cli_common import load_robot_file as _load_robot
+from cppr_fab.app.calibrate_cli import add_calibrate_parser, cmd_calibrate
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
 from cppr_fab.app.exits import snapshot as _snapshot
-
-
-class _Progress:
-    """Stage messages on stderr for long commands; silent with -q."""
-
-    def __init__(self, quiet: bool, total: int):
-        self.quiet, self.total, self.k = quiet, total, 0
-
-    def __call__(self, message: str) -> None:
-        self.k += 1
-        if not self.quiet:
-            print(f"[{self.k}/{self.total}] {message}", file=sys.stderr, flush=True)
+from cppr_fab.app.explore_cli import add_explore_parser, cmd_explore
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -79,6 +74,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--shape", action="store_true", help="the tracking points too: every notch base and the tip "
                    "per q (x, z, heading); as CSV q_mm,notch,x_mm,z_mm,angle_deg, or in the JSON with --json")
+    loads_cli.add_load_options(s)
+    s.add_argument("--direction", choices=("out", "back"), default="out", help="with a calibration block's friction: "
+                   "moving outward (|q| growing, Pass 1, default) or coming back (Pass 2)")
     _frame_option(s, "the positions printed")
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
@@ -114,6 +112,9 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.add_argument("--problems", action="store_true", help="print only the warnings and failures (and the summary)")
     add_fea_parser(sub)
+    loads_cli.add_stiffness_parser(sub)
+    add_calibrate_parser(sub)
+    add_explore_parser(sub)
     return ap
 
 
@@ -133,39 +134,13 @@ def _fix_negative_q(argv: list[str]) -> list[str]:
     as an option)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] in ("--q", "--tip", "--direction") and i + 1 < len(argv):
+        if argv[i] in ("--q", "--tip", "--direction", "--gravity") and i + 1 < len(argv):
             out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
         else:
             out.append(argv[i])
             i += 1
     return out
-
-
-def _fail(message: str) -> int:
-    print(f"cppr-fab: {message}", file=sys.stderr)
-    return EXIT_BAD_INPUT
-
-
-def _load_robot(path: Path):
-    """The robot a design file describes (a single-segment file: a robot of one segment)."""
-    from cppr_fab.app.robot_file import load_robot
-
-    if not path.exists():  # a FIFO, device or directory: refused by name when it is opened
-        raise FileNotFoundError(f"no such design file: {path}")
-    return load_robot(path)
-
-
-def _load(path: Path):
-    """A single-segment design (a one-segment ``segments`` file is the same design); DesignError
-    for a multi-segment file, which this command does not take."""
-    from cppr_fab.model.errors import DesignError, Problem
-
-    robot = _load_robot(path)
-    if robot.m > 1:
-        raise DesignError(Problem("segments", f"this command takes one tube pair; the file has {robot.m} "
-                                  "(multi-segment designs: simulate --joints, ik, check, build)"))
-    return robot.segments[0].design
 
 
 def _notch_table(resolved) -> str:
@@ -229,11 +204,18 @@ def _design_robot(args, robot) -> int:
 
 
 def cmd_simulate(args) -> int:
+    if args.load or args.gravity is not None:
+        if args.joints is not None:
+            return _fail("--load/--gravity: loads on a multi-segment robot (--joints) are not modelled yet; "
+                         "give one segment with --q")
+        from cppr_fab.model.design import resolve
+
+        return loads_cli.simulate(args, resolve(_load(args.design)).design)
     if args.joints is not None:
         return _simulate_joints(args)
     import numpy as np
 
-    from cppr_fab.model import mechanics as mech
+    from cppr_fab.model import as_built, mechanics as mech
     from cppr_fab.model.design import resolve
 
     try:
@@ -248,9 +230,9 @@ def cmd_simulate(args) -> int:
                      f"(the bound of actuation.q_min/q_max), got {args.q!r}")
     resolved = resolve(_load(args.design))
     d = resolved.design
-    p = mech.notch_pairs(d)
+    p, solve = as_built.model(d, args.direction)  # the design's calibration block, if any
     try:
-        state = mech.solve_q(p, np.array(qs))
+        state = solve(np.array(qs))
     except ValueError as e:
         return _fail(f"--q: {e}")
     from cppr_fab.checks.at_actuations import flags, judge_actuations, notes
@@ -268,7 +250,7 @@ def cmd_simulate(args) -> int:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
         from cppr_fab.model.tracking import tracking_points
 
-        tr = tracking_points(d, qs, args.frame)
+        tr = tracking_points(d, qs, args.frame, direction=args.direction)
         if not args.json:
             sys.stdout.write(tracking_csv(tr))
             return EXIT_OK
@@ -409,7 +391,8 @@ def cmd_compare(args) -> int:
 
 
 COMMANDS = {"fea": cmd_fea, "build": cmd_build, "design": cmd_design, "simulate": cmd_simulate, "check": cmd_check,
-            "ik": cmd_ik, "compare": cmd_compare}
+            "ik": cmd_ik, "compare": cmd_compare, "stiffness": lambda a: loads_cli.stiffness_command(a, _load_robot),
+            "calibrate": cmd_calibrate, "explore": cmd_explore}
 
 
 @contextlib.contextmanager
@@ -448,6 +431,10 @@ def main(argv: list[str] | None = None, *, then_exit: bool = False) -> int:
     collector is left off."""
     argv = _fix_negative_q(list(sys.argv[1:] if argv is None else argv))
     args = _parser().parse_args(argv)
+    if isinstance(getattr(args, "out", None), Path):
+        from cppr_fab.app.output import output_folder
+
+        args.out = output_folder(args.out)  # -o missing/../o is o: make only the folder asked for
     solves_fea = args.command == "fea" or bool(getattr(args, "fea", False))
     with cyclic_gc_paused(not solves_fea, then_exit):
         return outcome(args, _command)
@@ -468,19 +455,28 @@ def _command(args) -> int:
 
 
 def run() -> None:  # pragma: no cover - exercised through subprocesses
-    """The ``cppr-fab`` executable: :func:`main`'s exit status."""
-    # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
-    # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
-    # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
-    # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    code = main(then_exit=True)
+    """The ``cppr-fab`` executable: :func:`main`'s exit status; SIGINT and SIGTERM handled from
+    the first line to the exit (:mod:`cppr_fab.app.signals`)."""
+    from cppr_fab.app import signals
+
+    try:
+        signals.install()  # (``python -m cppr_fab`` did, before importing this module)
+        # One BLAS thread unless the user asked otherwise: every array here is small, and numpy's and
+        # scipy's OpenBLAS each start a thread pool on import that costs ~0.1 s of a 0.6 s command and
+        # contends for the 2 cores; manifold3d's mesh booleans keep their own threads. Set here, before
+        # any command imports numpy, so importing the library (tests, notebooks) changes nothing.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        code = main(then_exit=True)
+    except BaseException as e:  # before the command began (the command's own are in outcome())
+        code = signals.ended_early(e)
+    signals.settled()  # from here a signal changes nothing and prints nothing
     try:
         sys.stdout.flush()
     except OSError:  # already reported by main(): let the interpreter's own last flush find
         # somewhere to write instead of printing an "Exception ignored" message
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    sys.exit(code)
+    sys.stderr.flush()
+    signals.leave(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

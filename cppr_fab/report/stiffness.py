@@ -1,0 +1,65 @@
+"""fig_stiffness.png: the tip's deflection against a tip force along each axis of the tip frame at
+q = 0, with the load at which the peak strain reaches ε_FS marked (report.json ``stiffness``;
+:mod:`cppr_fab.checks.stiffness`). Drawn with the report's own rendering (DPI, PNG settings)."""
+
+from __future__ import annotations
+
+from cppr_fab.report.figures import _png
+
+FIGURE = "fig_stiffness.png"
+
+
+def stiffness_png(summary: dict) -> bytes:
+    """The figure of ``summary["deflection"]`` (mm against N, one panel per tip-frame axis)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    curves = summary["deflection"]
+    k0 = summary["at"][0]
+    fig = Figure(figsize=(12.0, 3.6))
+    FigureCanvasAgg(fig)
+    for i, (axis, c) in enumerate(curves["axes"].items()):
+        ax = fig.add_subplot(1, 3, i + 1)
+        ax.plot(c["load_N"], c["deflection_mm"], "o-", color="C0", ms=3, lw=1.5, label="tip deflection along the load")
+        f = c["strain_design_N"]
+        if f is not None:
+            ax.axvline(f, color="C3", ls="--", lw=1.2, label=f"peak strain at ε_FS = {100 * curves['strain_design']:g} %: {f:.3g} N")
+        else:
+            ax.text(0.02, 0.95, "ε_FS not reached in this range", transform=ax.transAxes, va="top", fontsize=8)
+        lin = c["deflection_mm"][1] / c["load_N"][1] if len(c["load_N"]) > 1 and c["load_N"][1] > 0 else None
+        title = f"tip-frame {axis}" + (f": {1 / lin:.3g} N/mm at small load" if lin else "")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("tip force along the axis, N")
+        ax.set_ylabel("deflection along it, mm")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"Tip stiffness at q = {curves['q_mm']:g} mm (base frame; principal stiffnesses "
+                 + ", ".join(f"{v:.3g}" for v in k0["principal_stiffness_N_mm"]) + " N/mm)", fontsize=10)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def stiffness_markdown(summary: dict, figure: str | None) -> list[str]:
+    """report.md's stiffness section: the principal tip stiffnesses at q = 0 and at the design
+    point, the load along each tip-frame axis that brings the peak strain to ε_FS, and the figure."""
+    L = ["## Stiffness", "", f"Tip stiffness of the unloaded pair ({summary['elements_per_notch']} elements per notch; "
+         f"{summary['frame']}). Principal stiffnesses are those of the translational compliance block, softest "
+         "first, with their directions.", ""]
+    L += ["| q (mm) | principal stiffness (N/mm) | directions |", "|---|---|---|"]
+    for a in summary["at"]:
+        ks = ", ".join(f"{v:.4g}" for v in a["principal_stiffness_N_mm"])
+        dirs = "; ".join("[" + ", ".join(f"{c:.3f}" for c in v) + "]" for v in a["principal_directions"])
+        L.append(f"| {a['q_mm']:.4g} | {ks} | {dirs} |")
+    L.append("")
+    defl = summary.get("deflection")
+    if defl:
+        L += [f"A tip force along each axis of the tip frame at q = {defl['q_mm']:g} mm brings the peak strain to "
+              f"ε_FS = {100 * defl['strain_design']:g} % at:", ""]
+        for axis, c in defl["axes"].items():
+            f = c["strain_design_N"]
+            L.append(f"- {axis}: " + (f"{f:.4g} N" if f is not None else "not within the curve's range"))
+        L.append("")
+    L += [f"{summary['capacity']}, to every limit (ε_max, buckling, closure, equilibrium).", ""]
+    if figure:
+        L += [f"![tip deflection against load]({figure})", ""]
+    return L
