@@ -44,7 +44,7 @@ def _qs(r, k=9):
 def test_nominal_terms_give_todays_tracking_points(path):
     r = _resolved(path)
     d, q = r.design, _qs(r)
-    today = tracking_points(d, q)
+    today = tracking_points(d, q, "notch1")  # as_built.tracking's frame: eq 13's
     zeros = ab.AsBuilt(clearance=0.0, friction=0.0, depth_offset_outer=0.0, depth_offset_inner=0.0,
                        modulus_ratio=d.inner.E / d.outer.E, first_notch_release=0.0)
     for terms in (ab.AsBuilt(), zeros):
@@ -127,7 +127,7 @@ def _shifted(path, dg_o, dg_i, E_i=None):
 def test_depth_offset_is_a_design_with_deeper_cuts():
     d = load_design(TABLE1)
     q = np.linspace(-2.5, 2.5, 7)
-    want = tracking_points(_shifted(TABLE1, 0.03, -0.02), q)
+    want = tracking_points(_shifted(TABLE1, 0.03, -0.02), q, "notch1")
     got = ab.tracking(d, q, ab.AsBuilt(depth_offset_outer=0.03, depth_offset_inner=-0.02))
     assert np.max(np.abs(got.x - want.x)) <= 1e-12 and np.max(np.abs(got.z - want.z)) <= 1e-12
 
@@ -152,7 +152,7 @@ def test_modulus_ratio_is_a_design_with_that_inner_modulus():
     d = load_design(TABLE1)
     q = np.linspace(-2.5, 2.5, 7)
     ratio = 0.8
-    want = tracking_points(_shifted(TABLE1, 0.0, 0.0, E_i=ratio * d.outer.E), q)
+    want = tracking_points(_shifted(TABLE1, 0.0, 0.0, E_i=ratio * d.outer.E), q, "notch1")
     got = ab.tracking(d, q, ab.AsBuilt(modulus_ratio=ratio))
     assert np.max(np.abs(got.x - want.x)) <= 1e-12 and np.max(np.abs(got.z - want.z)) <= 1e-12
 

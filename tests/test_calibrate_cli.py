@@ -31,7 +31,8 @@ def _csv(design, q, terms=TRUTH, noise=0.05, passes=(1, 2), pass_column=True, se
         tr = ab.tracking(design, q, terms, ab.OUT if p == 1 else ab.BACK)
         for i, qi in enumerate(q):
             for k in range(tr.n):
-                x, z = tr.x[i, k] + rng.normal(0, noise), tr.z[i, k] + rng.normal(0, noise)
+                # written in the robot base frame, as tracking.csv and compare (docs/frames.md)
+                x, z = tr.x[i, k] + rng.normal(0, noise), tr.z[i, k] + design.base_length + rng.normal(0, noise)
                 lines.append(f"{float(qi)!r},{k + 1},{x:.6f},{z:.6f}" + (f",{p}" if pass_column else ""))
     return "\n".join(lines) + "\n"
 

@@ -65,7 +65,8 @@ def test_the_range_is_flagged_in_text_and_json(capsys):
     # inside within 1 µm of an end (the tolerance), outside beyond it
     assert [r["in_range"] for r in out["results"]] == [True, True, False, True, True, False]
     assert main(["simulate", str(TABLE1), "--q=0,4"]) == 0
-    text = capsys.readouterr().out.splitlines()
+    frame, *text = capsys.readouterr().out.splitlines()
+    assert frame.startswith("positions in the robot base frame")
     assert "strain %" in text[0] and "laser-cut %" in text[0]
     row0, row4 = text[1], text[2]
     assert "outside" not in row0 and row4.endswith("> eps_FS  outside the checked q range")

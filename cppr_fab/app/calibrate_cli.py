@@ -129,6 +129,8 @@ def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tu
     if "depth_offset" in names and ({"depth_offset_outer", "depth_offset_inner"} & set(names)):
         raise _problem("--fit", "depth_offset sets both tubes' offsets: give it or depth_offset_outer/inner, not both")
     q, direction, bases, lines = read_passes(csv_text, n, source)
+    # measured in the robot base frame, as compare reads them (docs/frames.md); the fit works in eq 13's
+    bases = bases - [0.0, d.base_length]
     start = ab.from_block(d.extras.get("calibration"))
     try:
         for k in range(q.size):  # every configuration solvable, each error by its line

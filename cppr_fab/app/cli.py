@@ -77,24 +77,33 @@ def _parser() -> argparse.ArgumentParser:
     loads_cli.add_load_options(s)
     s.add_argument("--direction", choices=("out", "back"), default="out", help="with a calibration block's friction: "
                    "moving outward (|q| growing, Pass 1, default) or coming back (Pass 2)")
+    _frame_option(s, "the positions printed")
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
-                       description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], the "
-                       "model frame of 'simulate --shape'), and give per q the paper's RMS shape error (Sec. "
-                       "IV-C: RMS notch-base position error over the notches, divided by the robot length); "
+                       description="Read measured tracking points (CSV q_mm,notch,x_mm,z_mm[,angle_deg], in the "
+                       "frame of 'simulate --shape' and tracking.csv: the base frame unless --frame notch1), and give "
+                       "per q the paper's RMS shape error (Sec. IV-C: RMS notch-base position error over the notches, "
+                       "divided by the robot length); "
                        "write DIR/<name>_compare/compare.json and fig_compare.png.")
     cm.add_argument("design", type=Path, help="design file (a target is designed first)")
     cm.add_argument("measured", type=Path, help="CSV of measured points")
     cm.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
     cm.add_argument("--json", action="store_true", help="print compare.json instead of the table")
+    _frame_option(cm, "the measured CSV's x_mm, z_mm")
 
     k = sub.add_parser("ik", help="inverse kinematics: joints that reach a tip position",
                        description="Joints within their limits (q over the checks' range, theta over a full turn, "
                        "z0 over actuation.z0_range) that put the robot tip at --tip (and its axis along --direction). "
-                       "Exit 1 when the target is out of reach (the nearest reachable point is printed).")
+                       "Exit 1 when the target is out of reach (the nearest reachable point is printed). The residual "
+                       "|tip - target| is always printed.")
     k.add_argument("design", type=Path, help="design file (one or several segments)")
-    k.add_argument("--tip", required=True, help="target tip position x,y,z in mm (base frame)")
-    k.add_argument("--direction", help="target tip direction dx,dy,dz (normalised)")
+    k.add_argument("--tip", required=True, help="target tip position x,y,z in mm (in --frame; each |coordinate| "
+                   "at most 1e6 mm)")
+    k.add_argument("--direction", help="target tip direction dx,dy,dz: finite, not zero (each |component| at most "
+                   "1e6), normalised")
+    k.add_argument("--tol", type=float, default=1e-3, help="distance that counts as reached, mm, in [1e-9, 1] "
+                   "(default 1e-3; with --direction also the direction error times the robot length)")
+    _frame_option(k, "--tip and the positions printed")
     k.add_argument("--json", action="store_true", help="machine-readable output")
 
     c = sub.add_parser("check", help="run the design checks only (no files)",
@@ -107,6 +116,17 @@ def _parser() -> argparse.ArgumentParser:
     add_calibrate_parser(sub)
     add_explore_parser(sub)
     return ap
+
+
+#: the frames of :mod:`cppr_fab.model.frames` (not imported here: it loads numpy; a test keeps them equal)
+FRAMES = ("base", "notch1")
+
+
+def _frame_option(parser, what: str) -> None:
+    parser.add_argument("--frame", choices=FRAMES, default="base",
+                        help=f"frame of {what}: base (default; origin at the outer tube's proximal end, z along the "
+                        "unactuated axis, x the bending direction at theta = 0) or notch1 (the paper's: origin at "
+                        "notch 1's base); docs/frames.md")
 
 
 def _fix_negative_q(argv: list[str]) -> list[str]:
@@ -216,11 +236,13 @@ def cmd_simulate(args) -> int:
     except ValueError as e:
         return _fail(f"--q: {e}")
     from cppr_fab.checks.at_actuations import flags, judge_actuations, notes
+    from cppr_fab.model import frames
 
     sh = mech.shape(p, state, d.tip_length)
     peak = mech.peak_strain(p, state)
     judged = judge_actuations(resolved, qs, peak)  # in the checked range? the made part's strain, strain_ok
-    out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1]),
+    dz = d.base_length - frames.origin_z(args.frame, d.base_length)  # eq 13's origin is notch 1's base
+    out = [{"q_mm": q, "tip_x_mm": float(sh.x[k, -1]), "tip_z_mm": float(sh.z[k, -1] + dz),
             "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
             "peak_strain": float(peak[k]), **judged["rows"][k]}
            for k, q in enumerate(qs)]
@@ -228,17 +250,19 @@ def cmd_simulate(args) -> int:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
         from cppr_fab.model.tracking import tracking_points
 
-        tr = tracking_points(d, qs, args.direction)
+        tr = tracking_points(d, qs, args.frame, direction=args.direction)
         if not args.json:
             sys.stdout.write(tracking_csv(tr))
             return EXIT_OK
         for r, conf in zip(out, tracking_json(tr)["configurations"]):
             r["points"] = conf["points"]
     if args.json:
-        print(json.dumps({"name": d.name, "strain_design": d.strain_design, "q_range_mm": judged["q_range_mm"],
+        print(json.dumps({"name": d.name, "frame": args.frame, "strain_design": d.strain_design,
+                          "q_range_mm": judged["q_range_mm"],
                           "strain_reading": judged["strain_reading"], "results": out}, indent=2))
     else:
         laser = out[0]["peak_strain_laser_cut"] is not None
+        print(f"positions in the {frames.DESCRIPTIONS[args.frame]}")
         print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'strain %':>9}"
               + (f" {'laser-cut %':>11}" if laser else ""))
         for r in out:
@@ -250,43 +274,15 @@ def cmd_simulate(args) -> int:
 
 
 def _simulate_joints(args) -> int:
-    from cppr_fab.app import robot_cli
-    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.app.robot_cli import cmd_simulate_joints
 
-    rr = resolve_robot(_load_robot(args.design))
-    if robot_cli.is_batch(args.joints):  # many sets: a CSV (or JSON-lines) stream, one line per set
-        robot_cli.simulate_batch(rr, args.joints, sys.stdout, args.json)
-        return EXIT_OK
-    out = robot_cli.simulate_joints(rr, args.joints)
-    if args.json:
-        print(robot_cli.dumps(out))
-    else:
-        print(f"{'set':>4} {'tip x mm':>10} {'tip y mm':>10} {'tip z mm':>10}  tip direction            limits")
-        for i, r in enumerate(out["results"]):
-            x, y, z = r["tip_mm"]
-            d = ", ".join(f"{v:.4f}" for v in r["tip_direction"])
-            print(f"{i:>4} {x:10.4f} {y:10.4f} {z:10.4f}  [{d}]  {'ok' if r['within_limits'] else 'OUTSIDE'}")
-    return EXIT_OK
+    return cmd_simulate_joints(args, _load_robot(args.design))
 
 
 def cmd_ik(args) -> int:
-    from cppr_fab.app import robot_cli
-    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.app.robot_cli import cmd_ik as run
 
-    rr = resolve_robot(_load_robot(args.design))
-    out = robot_cli.inverse(rr, args.tip, args.direction)
-    if args.json:
-        print(robot_cli.dumps(out))
-    else:
-        j = out["joints"]
-        print(f"z0 = {j['z0_mm']:.6f} mm; " + "; ".join(
-            f"segment {k + 1}: q = {s['q_mm']:.6f} mm, theta = {s['theta_deg']:.4f} deg" for k, s in enumerate(j["segments"])))
-        print(f"tip = [{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm, residual = {out['residual_mm']:.3g} mm")
-    if not out["reachable"]:
-        print(f"cppr-fab: target out of reach; nearest reachable point "
-              f"[{', '.join(f'{v:.6f}' for v in out['tip_mm'])}] mm ({out['residual_mm']:.6g} mm away)", file=sys.stderr)
-        return EXIT_CHECK_FAILED
-    return EXIT_OK
+    return run(args, _load_robot(args.design))
 
 
 def cmd_build(args) -> int:
@@ -384,7 +380,7 @@ def cmd_compare(args) -> int:
     from cppr_fab.model.design import resolve
 
     resolved = resolve(_load(args.design))
-    result = compare(resolved, args.measured)
+    result = compare(resolved, args.measured, args.frame)
     folder = write_compare(resolved, result, args.out)
     if args.json:
         sys.stdout.write(dumps_compare(result))

@@ -28,15 +28,16 @@ DEFINITION = ("err = sqrt(sum_j |P_j - P^_j|^2 / n) / L over the n notch bases (
               "P^_j the model at the same q, L = centreline length from notch 1's base to the tip")
 
 
-def compare(resolved: Resolved, path: Path) -> dict:
-    """compare.json's content for the measurement file at ``path``; MeasurementError naming the file,
-    line and column of bad input (OSError when it cannot be opened)."""
+def compare(resolved: Resolved, path: Path, frame: str = "base") -> dict:
+    """compare.json's content for the measurement file at ``path``, its x_mm, z_mm in ``frame``
+    (docs/frames.md); MeasurementError naming the file, line and column of bad input (OSError when
+    it cannot be opened)."""
     d = resolved.design
     source = str(path)
     m = read_measured_file(path, d.notches.n)
     _check_reach(d, m, source)
     try:
-        model = tracking_points(d, m.q)
+        model = tracking_points(d, m.q, frame)
     except ValueError as e:  # _check_reach lets through only what the model solves
         raise MeasurementError(Problem(f"{source}: column q_mm", f"the model cannot be solved: {e}")) from None
     n = d.notches.n
@@ -50,7 +51,7 @@ def compare(resolved: Resolved, path: Path) -> dict:
                 "max_notch_error_mm": mx, "notch_error_mm": ds, "tip_error_mm": t if math.isfinite(t) else None}
                for q, line, r, s, mx, ds, t in zip(m.q.tolist(), m.rows, rms, share.tolist(), dist.max(axis=1).tolist(),
                                                    dist.tolist(), tip_err.tolist())]
-    return {"name": d.name, "source": source, "definition": DEFINITION, "length_mm": model.length,
+    return {"name": d.name, "source": source, "frame": frame, "definition": DEFINITION, "length_mm": model.length,
             "notches": n, "results": results,
             "_measured": {"q": m.q, "bases": m.bases, "tips": m.tips, "share": share}}
 
@@ -78,7 +79,7 @@ def table(result: dict) -> str:
     """The printed table: per measured q (up to :data:`TABLE_ROWS`, else the largest errors) the RMS
     error in mm and as a share of L, the largest notch distance and the tip's, mm."""
     lines = [f"RMS shape error over the {result['notches']} notch bases / L = {result['length_mm']:.4g} mm "
-             "(paper Sec. IV-C)", f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}"]
+             f"(paper Sec. IV-C); measured points read in the {result['frame']} frame", f"{'q mm':>9} {'RMS mm':>9} {'RMS / L':>9} {'max notch mm':>13} {'tip mm':>9}"]
     rows = result["results"]
     if len(rows) > TABLE_ROWS:
         worst = sorted(range(len(rows)), key=lambda i: -rows[i]["rms_error_mm"])[:TABLE_ROWS]
@@ -107,7 +108,8 @@ def write_compare(resolved: Resolved, result: dict, out_dir: Path) -> Path:
 
     meas = result["_measured"]
     share = meas["share"]
-    png = figure_compare(resolved, meas["q"], meas["bases"], meas["tips"], share * result["length_mm"], share)
+    png = figure_compare(resolved, meas["q"], meas["bases"], meas["tips"], share * result["length_mm"], share,
+                         result["frame"])
     dest = out_dir / f"{resolved.design.name}_compare"
     with StagingFolder(dest) as stage:
         stage.write("compare.json", dumps_compare(result).encode())
