@@ -151,13 +151,12 @@ def test_robot_page_within_5_mb(robot_build):
 def test_pair_slider_tip_matches_simulate(browser, pair_build):
     page, messages, blocked = open_page(browser, pair_build / "report.html")
     stops = len(page_data(pair_build / "report.html")["kinematics"]["segments"][0]["q"])
-    base = json.loads((pair_build / "report.json").read_text())["lengths"]["base_length"]  # notch 1's z, mm
     shown = []
     for index in (0, stops // 3, stops - 1):
         set_slider(page, "q1", index)
         shown.append((page.inner_text("#value-q1").split()[0],
                       [number(page, f"#tip-{a}") for a in ("x", "z", "angle")]))
-        drawn_tip_agrees(page, [shown[-1][1][0], 0.0, shown[-1][1][1] + base])
+        drawn_tip_agrees(page, [shown[-1][1][0], 0.0, shown[-1][1][1]])  # both in the base frame
     # simulate given the q texts the page shows, once for all of them
     code, out = _cli("simulate", str(ROOT / "templates" / "table1_nitinol.json"), "--q",
                      ",".join(q for q, _ in shown), "--json")

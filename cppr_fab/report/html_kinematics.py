@@ -61,7 +61,8 @@ def segment_geometry(design, pairs: mech.NotchPairs) -> dict:
 
 
 def pair_grid(resolved: Resolved, q_min: float, q_max: float, steps: int = PAIR_STEPS) -> dict:
-    """The single pair's slider table: q (mm), tip x, z (mm, notch 1's base frame, as ``simulate``),
+    """The single pair's slider table: q (mm), tip x, z (mm, notch 1's base frame; the page adds
+    base_length to show them in the base frame, as ``simulate`` prints them),
     tip angle (rad), and the drawing arrays (float32)."""
     d = resolved.design
     p = mech.notch_pairs(d)

@@ -86,7 +86,8 @@
       const F = transZ(s.geometry.base_length); // design frame: notch 1's base at z = base_length
       knots.push({ zm: 0, M: transZ(0) });
       chain(0, r, F, knots);
-      return { knots, q: s.q[r], tip: [s.tip_x[r], s.tip_z[r], s.tip_theta[r] * 180 / Math.PI] };
+      // shown in the robot base frame, as simulate prints it: notch 1's base at z = base_length
+      return { knots, q: s.q[r], tip: [s.tip_x[r], s.tip_z[r] + s.geometry.base_length, s.tip_theta[r] * 180 / Math.PI] };
     }
     const z0 = data.kinematics.z0[J.z0], th = J.t.map((t) => data.kinematics.theta_deg[t] * DEG);
     let F = mul(transZ(z0), rotZ(th[0]));
@@ -155,7 +156,7 @@
   $("readout").innerHTML = rows.map(([l, id, u]) => `<tr><th>${l}</th><td><span id="${id}"></span> ${u}</td></tr>`).join("");
   $("frame-note").textContent = robot
     ? "Robot base frame, as cppr-fab simulate --joints prints tip_mm: z along the base axis, θ about it."
-    : "Bending plane x–z from notch 1's base, as cppr-fab simulate --q prints tip x, z and angle.";
+    : "Robot base frame (origin at the outer tube's proximal end), bending plane x–z, as cppr-fab simulate --q prints tip x, z and angle.";
   const fmt6 = (v) => v.toFixed(6);
   function showTip(p) {
     if (robot) {
