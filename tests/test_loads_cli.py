@@ -19,11 +19,12 @@ def test_simulate_under_a_tip_load_json(capsys):
     out = json.loads(capsys.readouterr().out)
     r = out["results"][0]
     assert out["frame"].startswith("base")
-    # the unloaded tip plus the deflection is the loaded tip; today's simulate gives the unloaded tip
-    # in notch 1's frame, base_length (10 mm) below the base frame
+    # the unloaded tip plus the deflection is the loaded tip; plain simulate gives the unloaded tip
+    # in the same base frame
     assert main(["simulate", T1, "--q", "1.5", "--json"]) == 0
-    un = json.loads(capsys.readouterr().out)["results"][0]
-    tip0 = np.array([un["tip_x_mm"], 0.0, un["tip_z_mm"] + 10.0])
+    un = json.loads(capsys.readouterr().out)
+    assert un["frame"] == "base"
+    tip0 = np.array([un["results"][0]["tip_x_mm"], 0.0, un["results"][0]["tip_z_mm"]])
     assert np.allclose(np.array(r["tip_mm"]) - r["deflection_mm"], tip0, atol=1e-9)
     assert r["deflection_mm"][0] > 0  # pushed toward +x
     assert r["base_reaction"]["force_N"] == [-0.1, -0.0, -0.0]

@@ -12,7 +12,6 @@ from cppr_fab.model import loads as ld
 from cppr_fab.model import robot_statics as rs
 from cppr_fab.model import statics as stx
 from cppr_fab.model import torsion
-from cppr_fab.model import transmission as tx
 from cppr_fab.model.design import resolve
 from cppr_fab.model.robot import resolve_robot, robot_from_resolved
 from cppr_fab.model.sections import notch_section
@@ -47,13 +46,14 @@ def _EI_sym(d):
 def test_two_segment_out_of_plane_through_the_transmission(sec5):
     """Straight robot, out-of-plane tip force: F Σ_j [(L − s_j)³ − (L − s_j − h_j)³] / (3 EI'_j) over
     both segments' notches (docs/loads.md), EI'_j of segment 1 including segment 2's transmission
-    tubes bending across its plane (their EI_eff at ψ = 90°, transmission.tube_response)."""
+    tubes bending across its plane (each notch's own EI at ψ = 90°, the coupling's per-notch mean)."""
     s1, s2 = sec5.segments
     d1, d2 = s1.design, s2.design
     pat = s2.pattern
-    EI_t = sum(tx.tube_response(t, pat.cut, g, pat.h, pat.gap, pat.step).EI_eff
-               for t, g in ((d2.outer, pat.g_outer), (d2.inner, pat.g_inner)))
-    EI_t90 = float(np.interp(np.pi / 2, tx.DIRECTIONS, EI_t))
+    # the transmission's stiffness in each of segment 1's notches across its plane (ψ = 90°): the
+    # per-notch harmonic mean over the notch's own span (model.robot.Coupling, held to a quadrature
+    # of 1/EI over the cut positions in test_robot_coupling)
+    EI_t90 = sum(c.EI(np.pi / 2) for c in s1.couplings)[0]
     z1 = np.array(d1.notches.z_bases(d1.base_length))
     h1 = np.array([r.h for r in d1.notches.rows])
     covered = (z1 >= pat.s_start) & (z1 + h1 <= pat.s_end)
@@ -99,15 +99,13 @@ def _in_plane_rotation_per_moment(d, EI_t):
 
 def test_two_segment_in_plane_through_the_transmission(sec5):
     """Straight robot, tip moment My in both pairs' plane: the rotations of the two pairs add, pair 1's
-    with segment 2's transmission stiffness (its EI_eff at ψ = 0, in the bending plane) in every notch
+    with segment 2's transmission stiffness (each notch's own, at ψ = 0, in the bending plane) in every notch
     it covers — the coupling the robot model keeps; leaving it out changes the answer 100× beyond
     the tolerance."""
     s1, s2 = sec5.segments
     d1, d2 = s1.design, s2.design
-    pat = s2.pattern
-    EI_t = sum(tx.tube_response(t, pat.cut, g, pat.h, pat.gap, pat.step).EI_eff
-               for t, g in ((d2.outer, pat.g_outer), (d2.inner, pat.g_inner)))
-    EI_t0 = float(EI_t[0])
+    # per notch, in the bending plane (ψ = 0; see the out-of-plane test)
+    EI_t0 = sum(c.EI(0.0) for c in s1.couplings)[0]
     C = rs.robot_compliance(sec5, 0.0, [0.0, 0.0], [0.0, 0.0], k=1)
     expect = _in_plane_rotation_per_moment(d1, EI_t0) + _in_plane_rotation_per_moment(d2, 0.0)
     without = _in_plane_rotation_per_moment(d1, 0.0) + _in_plane_rotation_per_moment(d2, 0.0)

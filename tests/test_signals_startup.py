@@ -129,22 +129,37 @@ def wait():  # a thread the interpreter waits for at shutdown (threading._shutdo
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     time.sleep(60)
 threading.Thread(target=wait).start()
-sys.argv = ["cppr-fab", *sys.argv[1:]]
+from cppr_fab.app import signals
+_leave, _marker = signals.leave, sys.argv[1]
+def leave(code):  # the command is over and settled: mark it (a file, so stdout and stderr stay the command's)
+    open(_marker, "w").close()
+    _leave(code)
+signals.leave = leave
+sys.argv = ["cppr-fab", *sys.argv[2:]]
 cli.run()
 """
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_a_signal_during_the_interpreters_shutdown_ends_it_with_the_commands_status(sig):
+def test_a_signal_during_the_interpreters_shutdown_ends_it_with_the_commands_status(sig, tmp_path):
     """After the command has printed its result, the interpreter waits for threads: a signal
-    there ends the process at once with the command's own status, and prints nothing."""
-    proc = _start(["check", str(TABLE1)], script=SHUTDOWN)
+    there ends the process at once with the command's own status, and prints nothing.
+
+    The command is over when the script's marker file appears (written as the executable leaves,
+    after it has settled): its summary line alone is no sign, since a long listing flushes the
+    pipe's buffer, summary and all, while the command is still returning."""
+    marker = tmp_path / "leaving"
+    proc = _start([str(marker), "check", str(TABLE1)], script=SHUTDOWN)
     try:
         lines = []
-        while not (lines and lines[-1].endswith(" fail\n")):  # the check's summary: the command is over
+        while not (lines and lines[-1].endswith(" fail\n")):  # the check's summary
             line = proc.stdout.readline()
             assert line, proc.stderr.read()
             lines.append(line)
+        deadline = time.monotonic() + 60
+        while not marker.exists():
+            assert proc.poll() is None and time.monotonic() < deadline, "the command never left"
+            time.sleep(0.001)
         assert proc.poll() is None  # still waiting for the thread
         started = time.monotonic()
         proc.send_signal(sig)
