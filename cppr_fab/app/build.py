@@ -150,7 +150,8 @@ def want_step(step: bool | None) -> bool:
 
 
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,
-                fea: list[int] | None = None, folder=StagingFolder, step: bool = False) -> tuple[dict, list, object]:
+                fea: list[int] | None = None, folder=StagingFolder, step: bool = False,
+                stiffness_curves: bool = True) -> tuple[dict, list, object]:
     """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder
     (``folder=PlainFolder``: written in place, inside a robot's staging folder). ``fea``: the 0-based
     notches to solve by FEA, if any. Returns the report, the check results and the tube meshes (a
@@ -204,8 +205,9 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     from cppr_fab.checks.stiffness import stiffness_summary
 
     # the pair's own tip stiffness (a robot segment's of that pair alone); the deflection curves only
-    # for the figure that draws them (about 30 loaded solves)
-    report["stiffness"] = stiffness_summary(resolved, curves=figures)
+    # for the figure that draws them (about 30 loaded solves), and not for a robot's segments, whose
+    # robot report gives the robot's stiffness instead
+    report["stiffness"] = stiffness_summary(resolved, curves=figures and stiffness_curves)
     tracking = tracking_points(d, tracking_qs(resolved, report["q_range"]))
     report["tracking"] = tracking_json(tracking)
 

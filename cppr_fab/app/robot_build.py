@@ -153,7 +153,7 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         for k, s in enumerate(rr.segments):
             progress(f"segment {k + 1}: meshes, laser files and report")
             rep, results, m = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder,
-                                          step=step)
+                                          step=step, stiffness_curves=False)
             seg_reports.append(rep)
             rows += [(k + 1, c.to_dict()) for c in results]
             meshes += [(f"seg{k + 1}_{t}", getattr(m, t)) for t in TUBES]

@@ -105,8 +105,8 @@ def stiffness_summary(resolved: Resolved, curves: bool) -> dict:
 
 
 #: workspace samples at which a robot's tip stiffness is evaluated in its build (evenly through the
-#: workspace's own quasi-random sequence: 32 linear solves, ~0.5 s)
-ROBOT_SAMPLES = 32
+#: workspace's own quasi-random sequence: 16 linear solves, ~0.2 s)
+ROBOT_SAMPLES = 16
 
 
 def robot_stiffness_summary(rr, joints) -> dict:

@@ -4,39 +4,45 @@ q = 0, with the load at which the peak strain reaches ε_FS marked (report.json 
 
 from __future__ import annotations
 
-from cppr_fab.report.figures import _png
+from cppr_fab.report.figures import _RC, _png, _sparser_ticks
 
 FIGURE = "fig_stiffness.png"
 
 
 def stiffness_png(summary: dict) -> bytes:
-    """The figure of ``summary["deflection"]`` (mm against N, one panel per tip-frame axis)."""
+    """The figure of ``summary["deflection"]`` (mm against N, one panel per tip-frame axis), drawn
+    with the report's style and tick density and a fixed layout (tight_layout alone took a third of
+    its time)."""
+    import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     curves = summary["deflection"]
     k0 = summary["at"][0]
-    fig = Figure(figsize=(12.0, 3.6))
-    FigureCanvasAgg(fig)
-    for i, (axis, c) in enumerate(curves["axes"].items()):
-        ax = fig.add_subplot(1, 3, i + 1)
-        ax.plot(c["load_N"], c["deflection_mm"], "o-", color="C0", ms=3, lw=1.5, label="tip deflection along the load")
-        f = c["strain_design_N"]
-        if f is not None:
-            ax.axvline(f, color="C3", ls="--", lw=1.2, label=f"peak strain at ε_FS = {100 * curves['strain_design']:g} %: {f:.3g} N")
-        else:
-            ax.text(0.02, 0.95, "ε_FS not reached in this range", transform=ax.transAxes, va="top", fontsize=8)
-        lin = c["deflection_mm"][1] / c["load_N"][1] if len(c["load_N"]) > 1 and c["load_N"][1] > 0 else None
-        title = f"tip-frame {axis}" + (f": {1 / lin:.3g} N/mm at small load" if lin else "")
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("tip force along the axis, N")
-        ax.set_ylabel("deflection along it, mm")
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"Tip stiffness at q = {curves['q_mm']:g} mm (base frame; principal stiffnesses "
-                 + ", ".join(f"{v:.3g}" for v in k0["principal_stiffness_N_mm"]) + " N/mm)", fontsize=10)
-    fig.tight_layout()
-    return _png(fig)
+    with matplotlib.rc_context(_RC):
+        fig = Figure(figsize=(12.0, 3.6))
+        FigureCanvasAgg(fig)
+        fig.subplots_adjust(left=0.06, right=0.99, bottom=0.15, top=0.84, wspace=0.28)
+        for i, (axis, c) in enumerate(curves["axes"].items()):
+            ax = fig.add_subplot(1, 3, i + 1)
+            ax.plot(c["load_N"], c["deflection_mm"], "o-", color="C0", ms=3, lw=1.5,
+                    label="tip deflection along the load")
+            f = c["strain_design_N"]
+            if f is not None:
+                ax.axvline(f, color="C3", ls="--", lw=1.2,
+                           label=f"peak strain at ε_FS = {100 * curves['strain_design']:g} %: {f:.3g} N")
+            else:
+                ax.text(0.02, 0.95, "ε_FS not reached in this range", transform=ax.transAxes, va="top")
+            lin = c["deflection_mm"][1] / c["load_N"][1] if len(c["load_N"]) > 1 and c["load_N"][1] > 0 else None
+            ax.set_title(f"tip-frame {axis}" + (f": {1 / lin:.3g} N/mm at small load" if lin else ""))
+            ax.set_xlabel("tip force along the axis, N")
+            ax.set_ylabel("deflection along it, mm")
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=7, loc="lower right")
+        fig.suptitle(f"Tip stiffness at q = {curves['q_mm']:g} mm (base frame; principal stiffnesses "
+                     + ", ".join(f"{v:.3g}" for v in k0["principal_stiffness_N_mm"]) + " N/mm)")
+        _sparser_ticks(fig)
+        return _png(fig)
 
 
 def stiffness_markdown(summary: dict, figure: str | None) -> list[str]:
