@@ -23,16 +23,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def caught(pid: int, sig: int) -> bool:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("SigCgt:"):
-                return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
-    except OSError:
-        pass
-    return False
+sys.path.insert(0, str(ROOT / "tests"))
+from helpers import catches  # noqa: E402 (the startup tests' own /proc reader)
 
 
 def one() -> tuple[float, float]:
@@ -42,9 +34,9 @@ def one() -> tuple[float, float]:
     python = ours = None
     while p.poll() is None and ours is None:
         now = time.perf_counter()
-        if python is None and caught(p.pid, 2):
+        if python is None and catches(p.pid, 2):
             python = now
-        if caught(p.pid, 15):
+        if catches(p.pid, 15):
             ours = now
     p.wait()
     return 1e3 * ((python or ours) - t0), 1e3 * (ours - t0)

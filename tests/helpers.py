@@ -110,3 +110,14 @@ def printed_robot(shape: str) -> dict:
              "transmission": {"h": 3.0, "gap": 1.0, "step_deg": 90, "share_max": 0.1}},
         ],
     }
+
+
+def catches(pid: int, sig: int) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` now (False once it is gone)."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("SigCgt:"):
+                return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    except OSError:
+        pass
+    return False
