@@ -270,3 +270,14 @@ def test_a_failed_build_leaves_no_figure_process_behind(tmp_path, monkeypatch):
     bad["ridges"] = {"length": 50.0}
     assert main(["build", str(_write(tmp_path, bad)), "-o", str(tmp_path), "-q"]) == 2
     assert no_children_left()
+
+
+def test_progress_counts_every_stage_of_a_laser_build(tmp_path, capsys):
+    """A laser build reads its files back (C611): one stage more than a print build, and the counter
+    ends at its total ([7/6] was printed once)."""
+    import re
+
+    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "--no-figures"]) == 0
+    stages = re.findall(r"^\[(\d+)/(\d+)\]", capsys.readouterr().err, re.M)
+    assert stages and all(t == stages[0][1] for _, t in stages)
+    assert [int(k) for k, _ in stages] == list(range(1, int(stages[0][1]) + 1))

@@ -309,7 +309,8 @@ def cmd_build(args) -> int:
         result = build_robot(robot, args.out, progress=progress, r12=args.r12, figures=not args.no_figures,
                              step=args.step)
     else:
-        progress = _Progress(args.quiet, total=6 + bool(fea))
+        laser = robot.segments[0].design.fabrication.method == "laser"  # its files are read back: a stage more
+        progress = _Progress(args.quiet, total=6 + bool(fea) + laser)
         result = build(robot.segments[0].design, args.out, progress=progress, r12=args.r12,
                        figures=not args.no_figures, fea=fea, step=args.step)
     from cppr_fab.report.check_lines import build_summary, problem_lines
