@@ -267,6 +267,7 @@ def stiffness_command(args, load_robot) -> int:
 def robot_stiffness(args, robot) -> int:
     """The robot's tip compliance (:func:`robot_statics.robot_compliance`) at every joint set."""
     from cppr_fab.app.joints_file import check_bounds, read_joints
+    from cppr_fab.model import compliance as cp
     from cppr_fab.model import robot_statics as rs
     from cppr_fab.model import statics as stx
     from cppr_fab.model.robot import resolve_robot
@@ -277,8 +278,6 @@ def robot_stiffness(args, robot) -> int:
             raise BadOption("--gravity/--actuator-stiffness: not modelled for robots (--joints) yet")
     except BadOption as e:
         return _bad(str(e))
-    import numpy as np
-
     rr = resolve_robot(robot)
     sets = read_joints(args.joints, rr.m)  # JSON, CSV or .npy, each joint within its bound, named
     check_bounds(rr, sets)
@@ -289,11 +288,10 @@ def robot_stiffness(args, robot) -> int:
             C = rs.robot_compliance(rr, float(z0[i]), q[i], th[i], k=k)
         except ValueError as e:
             return _bad(f"--joints: joint set {i}: {e}")
-        w, v = np.linalg.eigh(0.5 * (C[:3, :3] + C[:3, :3].T))
-        order = np.argsort(1.0 / w)
+        K = cp.principal(C)
         results.append({"z0_mm": float(z0[i]), "q_mm": q[i].tolist(), "theta_rad": th[i].tolist(),
-                        "compliance": C.tolist(), "principal_stiffness_N_mm": (1.0 / w[order]).tolist(),
-                        "principal_directions": v[:, order].T.tolist()})
+                        "compliance": C.tolist(), "principal_stiffness_N_mm": K.k_principal.tolist(),
+                        "principal_directions": K.directions.T.tolist()})
     out = {"name": robot.name, "frame": FRAME, "elements_per_notch": k,
            "compliance_order": ["x", "y", "z", "rx", "ry", "rz"], "results": results}
     if args.json:
@@ -332,9 +330,7 @@ def stiffness(args, design) -> int:
     import numpy as np
 
     K = cp.compliance(st, design, base)
-    th = st.tip[2]
-    axes = {"x": np.array([np.cos(th), 0.0, -np.sin(th)]), "y": np.array([0.0, 1.0, 0.0]),
-            "z": np.array([np.sin(th), 0.0, np.cos(th)])}
+    axes = cp.tip_axes(float(st.tip[2]))
     caps = []
     for name, a in axes.items():
         for sign in (1, -1):

@@ -28,12 +28,6 @@ STEPS = 6
 AXES = ("x", "y", "z")
 
 
-def _tip_axes(theta: float) -> dict[str, np.ndarray]:
-    """The tip frame's axes in the base frame for a tip heading ``theta`` (rad, in the x–z plane)."""
-    return {"x": np.array([np.cos(theta), 0.0, -np.sin(theta)]), "y": np.array([0.0, 1.0, 0.0]),
-            "z": np.array([np.sin(theta), 0.0, np.cos(theta)])}
-
-
 def stiffness_at(resolved: Resolved, q: float) -> dict:
     """Compliance and principal stiffnesses of the unloaded pair at actuation ``q`` (mm)."""
     d = resolved.design
@@ -64,7 +58,7 @@ def deflection_curves(resolved: Resolved, q: float = 0.0) -> dict:
         return r, ratios(d, ch, r)["strain_design"] * eps
 
     out = {}
-    for name, u in _tip_axes(float(st0.tip[2])).items():
+    for name, u in cp.tip_axes(float(st0.tip[2])).items():
         probe = 1e-3 / max(float(np.abs(C[:3, :3] @ u).max()), 1e-12)  # a load moving the tip ~1 µm
         base = solve(0.0, u)[1]
         rise = solve(probe, u)[1] - base
@@ -120,11 +114,10 @@ def robot_stiffness_summary(rr, joints) -> dict:
     rows = []
     for i in idx:
         C = rs.robot_compliance(rr, float(joints.z0[i]), joints.q[i], joints.theta[i])
-        w, v = np.linalg.eigh(0.5 * (C[:3, :3] + C[:3, :3].T))
-        order = np.argsort(1.0 / w)
+        K = cp.principal(C)
         rows.append({"z0_mm": float(joints.z0[i]), "q_mm": joints.q[i].tolist(), "theta_rad": joints.theta[i].tolist(),
-                     "principal_stiffness_N_mm": [float(1.0 / w[j]) for j in order],
-                     "softest_direction": v[:, order[0]].tolist()})
+                     "principal_stiffness_N_mm": [float(v) for v in K.k_principal],
+                     "softest_direction": K.directions[:, 0].tolist()})
     soft = np.array([r["principal_stiffness_N_mm"][0] for r in rows])
     return {"of": f"{len(rows)} of the workspace's joint sets, evenly through its sample sequence",
             "frame": "base: origin at the outer tube's proximal end of segment 1 at z0 = 0",

@@ -82,7 +82,6 @@ def element_frames(state: stx.Loaded):
 def out_of_plane(state: stx.Loaded, design) -> np.ndarray:
     """6 × 6 out-of-plane part (virtual work, module docstring): only its (y, θx, θz) block is non-zero."""
     ch = state.chain
-    p = ch.pairs
     r, ex, t, _ = element_frames(state)
     tip = np.array([state.tip[0], 0.0, state.tip[1]])
     EIx = torsion.out_of_plane_EI(design)[ch.notch]
@@ -109,13 +108,27 @@ class Stiffness:
     directions: np.ndarray
 
 
-def compliance(state: stx.Loaded, design, case: ld.LoadCase = ld.LoadCase()) -> Stiffness:
-    """The 6 × 6 tip compliance at ``state`` (module docstring) and its principal translational
-    stiffnesses: the eigenvalues of the inverse of the symmetric part of its 3 × 3 translational block."""
-    C = out_of_plane(state, design)
-    C[np.ix_(_IN, _IN)] = planar(state, case)
+def principal(C: np.ndarray) -> Stiffness:
+    """A 6 × 6 tip compliance with its principal translational stiffnesses: the eigenvalues of the
+    inverse of the symmetric part of its 3 × 3 translational block (N/mm, softest first), and their
+    unit directions (columns)."""
     Ct = C[:3, :3]
     w, v = np.linalg.eigh(0.5 * (Ct + Ct.T))
     k = 1.0 / w
     order = np.argsort(k)
     return Stiffness(C=C, k_principal=k[order], directions=v[:, order])
+
+
+def tip_axes(theta: float) -> dict[str, np.ndarray]:
+    """The tip frame's x, y, z axes in the base frame for a planar tip heading ``theta`` (rad, in
+    the x–z plane, from +z toward +x)."""
+    return {"x": np.array([np.cos(theta), 0.0, -np.sin(theta)]), "y": np.array([0.0, 1.0, 0.0]),
+            "z": np.array([np.sin(theta), 0.0, np.cos(theta)])}
+
+
+def compliance(state: stx.Loaded, design, case: ld.LoadCase = ld.LoadCase()) -> Stiffness:
+    """The 6 × 6 tip compliance at ``state`` (module docstring) and its principal translational
+    stiffnesses (:func:`principal`)."""
+    C = out_of_plane(state, design)
+    C[np.ix_(_IN, _IN)] = planar(state, case)
+    return principal(C)
