@@ -26,7 +26,7 @@ from cppr_fab.model.transmission import TransmissionSpec
 
 SHARED = ("section", "hexagon_od", "material", "fabrication", "ridges", "resolution", "description")
 OWN = ("outer_tube", "inner_tube", "material", "notches", "target", "desired_curve", "base_length",
-       "tip_length", "inner_extension", "actuation")
+       "tip_length", "inner_extension", "actuation", "calibration")
 
 
 @lru_cache(maxsize=1)

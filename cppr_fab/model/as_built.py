@@ -53,7 +53,7 @@ from cppr_fab.model.sections import cut_limits, notch_section
 from cppr_fab.model.values import Design
 
 __all__ = ["AsBuilt", "FIELDS", "OUT", "BACK", "pairs", "solve", "tracking", "limits", "radial_clearance",
-           "from_block", "to_block", "check", "terms", "model"]
+           "from_block", "to_block", "check", "terms", "block_terms", "model", "segment_state"]
 
 OUT, BACK = +1, -1  # direction of travel: |q| growing (Pass 1), |q| shrinking (Pass 2)
 
@@ -154,13 +154,14 @@ def pairs(design: Design, ab: AsBuilt, base: mech.NotchPairs | None = None) -> m
     return p
 
 
-def _column(p: mech.NotchPairs, j: int) -> mech.NotchPairs:
-    """Notch j alone, as one-notch pairs."""
-    if p.EI_t is not None and np.ndim(p.EI_t) == 2:
-        raise ValueError("friction and a released first notch need one transmission stiffness per notch, "
-                         "not one per q")
+def _column(p: mech.NotchPairs, j: int, rows=None) -> mech.NotchPairs:
+    """Notch j alone, as one-notch pairs; a per-q transmission stiffness (EI_t (m, n), a robot's
+    coupling for m joint sets) keeps the ``rows`` (indices into m; None: all) of its column j."""
     change = {f.name: getattr(p, f.name)[j:j + 1] for f in dataclasses.fields(p)
-              if isinstance(getattr(p, f.name), np.ndarray)}
+              if isinstance(getattr(p, f.name), np.ndarray) and np.ndim(getattr(p, f.name)) == 1}
+    if p.EI_t is not None and np.ndim(p.EI_t) == 2:
+        e = p.EI_t if rows is None else p.EI_t[np.asarray(rows).astype(int)]
+        change["EI_t"] = e[:, j:j + 1]
     return dataclasses.replace(p, **change)
 
 
@@ -182,6 +183,13 @@ def _kappa_sequential(cols, tau1: np.ndarray, mu_s: np.ndarray, release: float):
         dt = f * (dt - t * mu_s * np.sign(k) * c.h[0] * dk)
         t = t * f
     return ko, dko
+
+
+def _frictionless_tau(p: mech.NotchPairs, q: np.ndarray, rows) -> np.ndarray:
+    """τ of the paper's model at q[rows] (its own rows of a per-q EI_t), N."""
+    if p.EI_t is not None and np.ndim(p.EI_t) == 2:
+        p = dataclasses.replace(p, EI_t=p.EI_t[rows])
+    return mech.solve_q(p, q[rows]).tau
 
 
 def _state(p: mech.NotchPairs, tau1: np.ndarray, ko: np.ndarray) -> mech.State:
@@ -206,37 +214,47 @@ def solve(p: mech.NotchPairs, q, ab: AsBuilt = AsBuilt(), direction=OUT, tau0=No
         raise ValueError(f"q = {q.max():.6g} mm is beyond the pull limit Σh = {np.sum(p.h):.6g} mm")
     if p.n == 1 and ab.first_notch_release == 0 and np.any(q < 0):
         raise ValueError("a one-notch segment cannot be pushed: notch 1 is blocked for q < 0")
-    cols = [_column(p, j) for j in range(p.n)]
+    per_q = p.EI_t is not None and np.ndim(p.EI_t) == 2
+    if per_q and p.EI_t.shape[0] != q.size:
+        raise ValueError(f"per-q transmission stiffness has {p.EI_t.shape[0]} rows for {q.size} q")
+
+    def columns(rows=None):
+        return [_column(p, j, rows if per_q else None) for j in range(p.n)]
+
+    cols = columns()
     mu_s = ab.friction * np.broadcast_to(np.asarray(direction, float), q.shape)
     w = p.d * p.h
 
-    def excess(tau, q, mu_s):
-        return _kappa_sequential(cols, tau, mu_s, ab.first_notch_release)[0] @ w - q
+    def excess(tau, q, mu_s, rows):  # scipy's elementwise solvers pass the unconverged rows only
+        return _kappa_sequential(columns(rows), tau, mu_s, ab.first_notch_release)[0] @ w - q
 
     tau = np.zeros_like(q)
     live = q != 0
     if live.any():
         ql, ml = q[live], mu_s[live]
+        idx = np.flatnonzero(live).astype(float)
+        cl = columns(idx)
         if tau0 is not None and np.all(np.sign(tau0[live]) == np.sign(ql)):
             t = np.array(tau0[live], float)
         else:
-            t = mech.solve_q(p, ql).tau if p.n > 1 else ql / np.sum(w)  # Newton from the frictionless root
+            t = _frictionless_tau(p, q, live) if p.n > 1 else ql / np.sum(w)  # Newton from the frictionless root
         tol = 1e-12 * np.maximum(np.abs(ql), 1e-3)
         for _ in range(40):
-            ko, dko = _kappa_sequential(cols, t, ml, ab.first_notch_release)
+            ko, dko = _kappa_sequential(cl, t, ml, ab.first_notch_release)
             r, slope = ko @ w - ql, dko @ w
             done = np.abs(r) <= tol
             if done.all():
                 break
             t = np.where(done | (slope <= 0), t, t - r / np.where(slope > 0, slope, 1.0))
-        bad = ~(np.isfinite(t) & (np.abs(excess(t, ql, ml)) <= tol))
+        bad = ~(np.isfinite(t) & (np.abs(excess(t, ql, ml, idx)) <= tol))
         if bad.any():  # not converged: bracket from the frictionless root and solve there
-            t0 = mech.solve_q(p, ql[bad]).tau if p.n > 1 else ql[bad] / np.sum(w)
+            t0 = _frictionless_tau(p, q, idx[bad].astype(int)) if p.n > 1 else ql[bad] / np.sum(w)
             t0 = np.where(t0 == 0, np.sign(ql[bad]) * 1e-9, t0)
             lo, hi = np.minimum(0.5 * t0, 2 * t0), np.maximum(0.5 * t0, 2 * t0)
             xmin, xmax = np.where(ql[bad] > 0, 0.0, -np.inf), np.where(ql[bad] > 0, np.inf, 0.0)
-            lo, hi = bracket_roots(excess, lo, hi, xmin=xmin, xmax=xmax, args=(ql[bad], ml[bad]))
-            t[bad] = find_roots(excess, lo, hi, args=(ql[bad], ml[bad]))
+            args = (ql[bad], ml[bad], idx[bad])
+            lo, hi = bracket_roots(excess, lo, hi, xmin=xmin, xmax=xmax, args=args)
+            t[bad] = find_roots(excess, lo, hi, args=args)
         tau[live] = t
     return _state(p, tau, _kappa_sequential(cols, tau, mu_s, ab.first_notch_release)[0])
 
@@ -277,3 +295,16 @@ def model(design: Design, direction="out"):
     s = {"out": OUT, "back": BACK}.get(direction, direction)
     p = pairs(design, t)
     return p, lambda q: solve(p, q, t, s)
+
+
+def block_terms(design: Design) -> AsBuilt | None:
+    """:func:`terms` of a design with a ``calibration`` block, None without one (a robot segment's
+    kinematics then take the paper's code path unchanged)."""
+    return terms(design) if design.extras.get("calibration") else None
+
+
+def segment_state(design: Design, terms_: AsBuilt, p: mech.NotchPairs, q, direction=OUT):
+    """(pairs, state) of a robot segment as built at its joint values q (m,), mm: ``p`` the
+    segment's (coupled) pairs for those joint sets (:func:`cppr_fab.model.robot.pairs_at`)."""
+    pa = pairs(design, terms_, p)
+    return pa, solve(pa, q, terms_, direction)

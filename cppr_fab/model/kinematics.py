@@ -99,9 +99,11 @@ class Pose:
         return self.tip[:, :3, 2]
 
 
-def forward(rr: ResolvedRobot, j: Joints) -> Pose:
+def forward(rr: ResolvedRobot, j: Joints, direction: int = +1) -> Pose:
     """Frames of every segment for m joint sets (module docstring). Raises ValueError for a q the
-    model cannot reach (see :func:`mechanics.solve_q`) or a wrong number of segments."""
+    model cannot reach (see :func:`mechanics.solve_q`) or a wrong number of segments. A segment
+    with a calibration block is solved as built (:mod:`cppr_fab.model.as_built`), moving
+    ``direction`` (+1 outward, −1 back)."""
     K = rr.m
     if j.q.shape[1] != K:
         raise ValueError(f"the robot has {K} segment(s); joint sets give {j.q.shape[1]}")
@@ -120,7 +122,12 @@ def forward(rr: ResolvedRobot, j: Joints) -> Pose:
         else:
             F = tips[:, k - 1] @ rot_z(j.theta[:, k] - prev_theta) @ trans_z(d.base_length - arc[:, k - 1])
             prev_theta = j.theta[:, k]
-        st = mech.solve_q(p, j.q[:, k])
+        if seg.as_built is None:
+            st = mech.solve_q(p, j.q[:, k])
+        else:  # the segment as built (docs/as-built.md); the paper's path above stays untouched
+            from cppr_fab.model.as_built import segment_state
+
+            p, st = segment_state(d, seg.as_built, p, j.q[:, k], direction)
         sh = mech.shape(p, st, d.tip_length)
         bases[:, k] = F
         tip = mech.Shape(x=sh.x[:, -1:], z=sh.z[:, -1:], theta=sh.theta[:, -1:])  # the tip's frame only

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cppr_fab.model import as_built
 from cppr_fab.model import mechanics as mech
 from cppr_fab.model import transmission as tx
 from cppr_fab.model.design import Resolved, resolve
@@ -74,6 +75,7 @@ class ResolvedSegment:
     pattern: tx.Pattern | None = None
     pattern_rule: tuple[str, str] = ("", "")  # what decided the outer / inner cut
     couplings: tuple["Coupling", ...] = ()
+    as_built: "as_built.AsBuilt | None" = None  # the design's calibration block (None: none, the paper's model)
 
     @property
     def design(self) -> Design:
@@ -180,7 +182,8 @@ class ResolvedRobot:
 def robot_from_resolved(resolved: Resolved) -> ResolvedRobot:
     """The one-segment resolved robot of an already resolved single-segment design."""
     p = mech.notch_pairs(resolved.design)
-    seg = ResolvedSegment(resolved=resolved, pairs=p, pairs_free=p, q_range=actuation_range(resolved))
+    seg = ResolvedSegment(resolved=resolved, pairs=p, pairs_free=p, q_range=actuation_range(resolved),
+                          as_built=as_built.block_terms(resolved.design))
     return ResolvedRobot(robot=robot_of(resolved.design), segments=(seg,))
 
 
@@ -316,7 +319,8 @@ def resolve_robot(robot: Robot, iterations: int = 2) -> ResolvedRobot:
     res = [resolve(s.design) for s in robot.segments]
     qr = [actuation_range(r) for r in res]
     free = [mech.notch_pairs(r.design) for r in res]
-    segs = [ResolvedSegment(resolved=r, pairs=p, pairs_free=p, q_range=q) for r, p, q in zip(res, free, qr)]
+    segs = [ResolvedSegment(resolved=r, pairs=p, pairs_free=p, q_range=q, as_built=as_built.block_terms(r.design))
+            for r, p, q in zip(res, free, qr)]
     for _ in range(iterations if robot.m > 1 else 0):
         out = [segs[0]]
         for k in range(1, robot.m):
