@@ -196,6 +196,10 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     report["tubes"] = {t: geometry.mesh_figures(getattr(meshes, t)) for t in TUBES}
     report["checks"] = [c.to_dict() for c in results]
     report["q_range"] = checks.q_range_to_json(resolved, sw)
+    if d.extras.get("calibration"):  # the robot as built (docs/as-built.md)
+        from cppr_fab.report.calibration import report_block
+
+        report["calibration"] = report_block(d)
     from cppr_fab.model.robot import robot_from_resolved
     from cppr_fab.model.workspace import workspace
 

@@ -40,6 +40,9 @@ def add_calibrate_parser(sub) -> None:
     p.add_argument("measured", type=Path, help="CSV of measured points, with an optional pass column")
     p.add_argument("--fit", default=DEFAULT_FIT, help=f"comma-separated terms to fit (default {DEFAULT_FIT}); "
                    "known: " + ", ".join(KNOWN))
+    p.add_argument("--segment", type=int, metavar="K", help="a multi-segment file: calibrate segment K (1 = "
+                   "proximal), measured with every other segment at q = 0 and theta = 0, in the robot base frame; "
+                   "writes the robot file with segments[K-1].calibration")
     p.add_argument("-o", "--out", type=Path, default=Path("out"), help="output folder (default: out/)")
     p.add_argument("--json", action="store_true", help="print calibration.json instead of the summary")
 
@@ -110,9 +113,11 @@ def _plain(x):
     return x if math.isfinite(x) else None
 
 
-def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tuple[str, ...]) -> dict:
+def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tuple[str, ...], base=None,
+              segment: int | None = None) -> dict:
     """calibration.json's content, the calibrated design file's data and the figure's arrays; raises
-    DesignError (exit 2) for bad input."""
+    DesignError (exit 2) for bad input. ``base``: a robot segment's coupled pairs (the others held,
+    :func:`cppr_fab.app.calibrate_robot.held_pairs`), ``segment`` its 0-based index in ``design_data``."""
     import numpy as np
 
     from cppr_fab.app.tracking_io import MeasurementError
@@ -134,7 +139,7 @@ def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tu
     start = ab.from_block(d.extras.get("calibration"))
     try:
         for k in range(q.size):  # every configuration solvable, each error by its line
-            ab.tracking(d, q[k:k + 1], start, direction[k])
+            ab.tracking(d, q[k:k + 1], start, direction[k], base)
     except ValueError as e:
         raise MeasurementError(Problem(f"{source}: line {lines[k]}, column q_mm", str(e), float(q[k]))) from None
     data = cal.Data(q=q, direction=direction, bases=bases)
@@ -145,8 +150,8 @@ def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tu
     train = np.isin(q, qs[0::2])
     hold = None
     if qs.size >= 2 and bases[train].size > len(names):
-        hold = cal.holdout(d, data, names, start)
-    f = cal.fit(d, data, names, start)
+        hold = cal.holdout(d, data, names, start, base)
+    f = cal.fit(d, data, names, start, base)
     L = float(d.notches.segment_length() + d.tip_length)
     params = []
     lo, hi = cal.bounds(d, names)
@@ -172,15 +177,22 @@ def calibrate(resolved, design_data: dict, csv_text: str, source: str, names: tu
                    "mean_after_share_of_length": float(np.mean(hold["rms_after"]))}
     block = {**{k: v for k, v in ab.to_block(f.as_built).items()},
              "source": f"cppr-fab calibrate {Path(source).name} --fit {','.join(names)}"}
-    calibrated = {**design_data, "calibration": block}
-    before = ab.tracking(d, q, start, direction)
-    after = ab.tracking(d, q, f.as_built, direction)
+    if segment is None:
+        calibrated = {**design_data, "calibration": block}
+    else:  # the robot file with this segment's block
+        segs = [dict(x) for x in design_data["segments"]]
+        segs[segment]["calibration"] = block
+        calibrated = {**design_data, "segments": segs}
+    before = ab.tracking(d, q, start, direction, base)
+    after = ab.tracking(d, q, f.as_built, direction, base)
     pts = lambda tr: np.stack([tr.x, tr.z], axis=-1)  # noqa: E731 - (m, n + 1, 2) bases and tip
     corr = [[_plain(v) for v in row] for row in f.corr]
     # the hysteresis band of the calibrated robot: how far its tip lies apart moving out and back
-    out_tip, back_tip = (ab.tracking(d, qs, f.as_built, s_) for s_ in (ab.OUT, ab.BACK))
+    out_tip, back_tip = (ab.tracking(d, qs, f.as_built, s_, base) for s_ in (ab.OUT, ab.BACK))
     band = np.hypot(out_tip.x[:, -1] - back_tip.x[:, -1], out_tip.z[:, -1] - back_tip.z[:, -1])
     return {"name": d.name, "source": source, "length_mm": L, "notches": n, "fit": list(names),
+            **({} if segment is None else {"segment": segment + 1,
+                                           "held": "every other segment at q = 0, theta = 0 (straight)"}),
             "definition": "RMS = sqrt(sum_j |P_j - P^_j|^2 / n) / L over the n notch bases (paper Sec. IV-C)",
             "parameters": params, "correlation": {"names": list(names), "matrix": corr},
             "warnings": list(f.warnings), "residual_rms_mm": f.residual_rms_mm, "degrees_of_freedom": f.dof,
@@ -241,20 +253,21 @@ def markdown(result: dict) -> str:
 def cmd_calibrate(args) -> int:
     from cppr_fab.app.cli_common import load as _load
     from cppr_fab.app.output import StagingFolder, write_file_atomic
-    from cppr_fab.model.design import resolve
     from cppr_fab.report.calibration import figure_calibration
 
-    resolved = resolve(_load(args.design))
+    from cppr_fab.app.calibrate_robot import segment_to_fit
+
+    resolved, base, segment, name = segment_to_fit(args.design, args.segment, _load)
     if not args.measured.is_file():
         raise FileNotFoundError(f"no such measurement file: {args.measured}")
     names = tuple(x.strip() for x in args.fit.split(",") if x.strip())
     design_data = json.loads(args.design.read_text(encoding="utf-8-sig"))
-    result = calibrate(resolved, design_data, args.measured.read_text(encoding="utf-8-sig"), str(args.measured), names)
+    result = calibrate(resolved, design_data, args.measured.read_text(encoding="utf-8-sig"), str(args.measured), names,
+                       base, segment)
     png = figure_calibration(resolved.design.name, *result["_figure"])
     shown = {k: v for k, v in result.items() if not k.startswith("_")}
-    name = resolved.design.name
     text = json.dumps(shown, indent=2, allow_nan=False) + "\n"
-    dest = args.out / f"{name}_calibration"
+    dest = args.out / f"{resolved.design.name}_calibration"
     with StagingFolder(dest) as stage:
         stage.write("calibration.json", text.encode())
         stage.write("calibration.md", markdown(shown).encode())

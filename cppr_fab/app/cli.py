@@ -22,6 +22,7 @@ from cppr_fab.app.cli_common import Progress as _Progress
 from cppr_fab.app.cli_common import fail as _fail
 from cppr_fab.app.cli_common import load as _load
 from cppr_fab.app.cli_common import load_robot_file as _load_robot
+from cppr_fab.app import as_built_output
 from cppr_fab.app.calibrate_cli import add_calibrate_parser, cmd_calibrate
 from cppr_fab.app.fea_cli import add_build_options, add_fea_parser, build_request, cmd_fea
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, outcome
@@ -77,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     loads_cli.add_load_options(s)
     s.add_argument("--direction", choices=("out", "back"), default="out", help="with a calibration block's friction: "
                    "moving outward (|q| growing, Pass 1, default) or coming back (Pass 2)")
+    s.add_argument("--figure", type=Path, metavar="PNG", help="with --q: draw the shapes at each q moving out and "
+                   "back (the hysteresis band of a calibration block's friction) into this PNG file")
     _frame_option(s, "the positions printed")
 
     cm = sub.add_parser("compare", help="measured notch-base positions against the model (RMS shape error)",
@@ -246,23 +249,27 @@ def cmd_simulate(args) -> int:
             "tip_angle_deg": float(np.degrees(sh.theta[k, -1])), "tau_N": float(state.tau[k]),
             "peak_strain": float(peak[k]), **judged["rows"][k]}
            for k, q in enumerate(qs)]
+    band = as_built_output.band(args, d, qs)  # friction: both shapes (--shape), and --figure's PNG
     if args.shape:
         from cppr_fab.app.tracking_io import tracking_csv, tracking_json
         from cppr_fab.model.tracking import tracking_points
 
         tr = tracking_points(d, qs, args.frame, direction=args.direction)
         if not args.json:
-            sys.stdout.write(tracking_csv(tr))
+            sys.stdout.write(tracking_csv(tr) if band is None else as_built_output.band_csv(*band))
             return EXIT_OK
         for r, conf in zip(out, tracking_json(tr)["configurations"]):
             r["points"] = conf["points"]
+        for r, b in zip(out, as_built_output.band_json(*band) if band else ()):
+            r["hysteresis"] = b
     if args.json:
         print(json.dumps({"name": d.name, "frame": args.frame, "strain_design": d.strain_design,
-                          "q_range_mm": judged["q_range_mm"],
+                          "q_range_mm": judged["q_range_mm"], **as_built_output.json_block(d, args.direction),
                           "strain_reading": judged["strain_reading"], "results": out}, indent=2))
     else:
         laser = out[0]["peak_strain_laser_cut"] is not None
         print(f"positions in the {frames.DESCRIPTIONS[args.frame]}")
+        as_built_output.say(as_built_output.note(d, f"moving {args.direction}"), False)
         print(f"{'q mm':>9} {'tip x mm':>10} {'tip z mm':>10} {'angle deg':>10} {'tau N':>10} {'strain %':>9}"
               + (f" {'laser-cut %':>11}" if laser else ""))
         for r in out:
@@ -340,6 +347,7 @@ def cmd_check(args) -> int:
     validate_resolved(resolved)
     results = checks.run_checks(resolved)
     shown = [c for c in results if c.status != "pass"] if args.problems else results
+    as_built_output.say(as_built_output.note(resolved.design, "kinematic checks"), args.json)
     if args.json:
         print(json.dumps([c.to_dict() for c in shown], indent=2))
     else:
@@ -362,6 +370,7 @@ def _check_robot(args, robot) -> int:
     for s in rr.segments:
         validate_resolved(s.resolved)
     per, cross = run_robot_checks(rr)
+    as_built_output.say(as_built_output.robot_note([s.design for s in rr.segments], "kinematic checks"), args.json)
     rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [("robot", c) for c in cross]
     results = [c for _, c in rows]
     shown = [(k, c) for k, c in rows if c.status != "pass"] if args.problems else rows

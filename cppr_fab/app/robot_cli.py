@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cppr_fab.app.as_built_output import robot_json, robot_note, say
 from cppr_fab.app.exits import EXIT_CHECK_FAILED, EXIT_OK
 from cppr_fab.app.joints_file import JointsError
 from cppr_fab.model.errors import OptionError, Problem
@@ -33,7 +34,7 @@ def _frame(T, dz: float = 0.0) -> list:
     return [[float(v) for v in row] for row in T]
 
 
-def simulate_joints(rr, joints_path: Path, frame: str = "base") -> dict:
+def simulate_joints(rr, joints_path: Path, frame: str = "base", direction: str = "out") -> dict:
     """The ``simulate --joints`` result for a resolved robot and a JSON joints file (a .csv or .npy
     file: :func:`simulate_batch`), positions in ``frame`` (:mod:`cppr_fab.model.frames`)."""
     from cppr_fab.app.joint_batch import limits, refuse_non_finite
@@ -46,11 +47,12 @@ def simulate_joints(rr, joints_path: Path, frame: str = "base") -> dict:
     z0, q, th = sets.arrays()
     j = kin.joints(z0, q, th)
     try:
-        pose = kin.forward(rr, j)
+        pose = kin.forward(rr, j, +1 if direction == "out" else -1)
     except ValueError as e:
         raise JointsError(Problem(f"{sets.source}", f"the model cannot be solved: {e}")) from None
     line = kin.centreline(rr, pose)
-    peaks = [mech.peak_strain(pairs_at(s, k, j.theta, j.q), st) for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
+    peaks = [mech.peak_strain(_pairs(s, pairs_at(s, k, j.theta, j.q)), st)
+             for k, (s, st) in enumerate(zip(rr.segments, pose.states))]
     refuse_non_finite(sets, [pose.tip, pose.tips, line, *peaks, *(st.tau for st in pose.states)])
     within = limits(rr, z0, q)
     b1 = rr.segments[0].design.base_length
@@ -68,10 +70,20 @@ def simulate_joints(rr, joints_path: Path, frame: str = "base") -> dict:
             "centreline_mm": [[float(v) for v in p] for p in frames.from_base(line[i], frame, b1)],
         })
     return {"name": rr.robot.name, "frame": frame, "frame_definition": frames.DESCRIPTIONS[frame],
+            **robot_json([s.design for s in rr.segments], direction),
             "units": {"length": "mm", "force": "N", "angle": "deg"},
             "joint_limits": {"q_mm": [list(s.q_range) for s in rr.segments],
                              "z0_mm": None if rr.robot.z0_range is None else list(rr.robot.z0_range)},
             "results": results}
+
+
+def _pairs(seg, p):
+    """A segment's pairs as built (its calibration block) from its coupled pairs ``p``."""
+    if seg.as_built is None:
+        return p
+    from cppr_fab.model.as_built import pairs
+
+    return pairs(seg.design, seg.as_built, p)
 
 
 def is_batch(joints_path: Path) -> bool:
@@ -144,7 +156,7 @@ def inverse(rr, tip: str, direction: str | None, tol: float | None = None, frame
            "target_mm": [float(v) for v in given], "joints": joints_dict(sol.z0, sol.q, sol.theta),
            "reachable": sol.reachable, "residual_mm": sol.residual_mm, "tolerance_mm": tol, "tip_mm": tip_out,
            "tip_direction": [float(v) for v in sol.direction], "beyond_reach": sol.beyond_reach,
-           "reach_mm": ik.atlas_of(rr).reach_mm}
+           "reach_mm": ik.atlas_of(rr).reach_mm, **robot_json([s.design for s in rr.segments], "out")}
     if d is not None:
         out["target_direction"] = [float(v) for v in d]
         out["direction_error_deg"] = math.degrees(sol.direction_error_rad)
@@ -162,11 +174,12 @@ def cmd_simulate_joints(args, robot) -> int:
     if is_batch(args.joints):  # many sets: a CSV (or JSON-lines) stream, one line per set
         simulate_batch(rr, args.joints, sys.stdout, args.json, args.frame)
         return EXIT_OK
-    out = simulate_joints(rr, args.joints, args.frame)
+    out = simulate_joints(rr, args.joints, args.frame, args.direction)
     if args.json:
         print(dumps(out))
         return EXIT_OK
     print(f"positions in the {out['frame_definition']}")
+    say(robot_note([s.design for s in rr.segments], f"moving {args.direction}"), False)
     print(f"{'set':>4} {'tip x mm':>10} {'tip y mm':>10} {'tip z mm':>10}  tip direction            limits")
     for i, r in enumerate(out["results"]):
         x, y, z = r["tip_mm"]
@@ -180,7 +193,9 @@ def cmd_ik(args, robot) -> int:
     when out of reach."""
     from cppr_fab.model.robot import resolve_robot
 
-    out = inverse(resolve_robot(robot), args.tip, args.direction, args.tol, args.frame)
+    rr = resolve_robot(robot)
+    out = inverse(rr, args.tip, args.direction, args.tol, args.frame)
+    say(robot_note([s.design for s in rr.segments], "moving out"), args.json)
     tip = ", ".join(f"{v:.6f}" for v in out["tip_mm"])
     if args.json:
         print(dumps(out))

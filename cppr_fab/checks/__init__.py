@@ -61,6 +61,9 @@ __all__ = [
 
 #: the rule groups in code order; each returns its own results in code order (notch order within a code)
 GROUPS = (clearance.run, buckling.run, strain.run, closure.run, validity.run, fabrication.run, loads.run)
+#: the groups that judge the design as cut even when a calibration block describes it as built
+#: (docs/as-built.md): the fit of the tubes, what can be made, the loaded solve (the paper's model)
+AS_CUT = (clearance.run, fabrication.run, loads.run)
 
 
 def run_checks(resolved: Resolved, settings: CheckSettings = DEFAULT_SETTINGS,
@@ -70,4 +73,5 @@ def run_checks(resolved: Resolved, settings: CheckSettings = DEFAULT_SETTINGS,
     ``sw``: the sweep of ``resolved`` with these settings, when the caller already has it.
     """
     sw = sweep(resolved, settings.q_samples, settings) if sw is None else sw
-    return [c for group in GROUPS for c in group(resolved, sw, settings)]
+    cut = sw if sw.nominal is None else sw.nominal  # a calibrated design: fit and fabrication as cut
+    return [c for group in GROUPS for c in group(resolved, cut if group in AS_CUT else sw, settings)]

@@ -36,6 +36,9 @@ class Sweep:
     state: mech.State
     strain: np.ndarray
     shape: mech.Shape
+    #: with a calibration block: the sweep of the design as cut (the fabrication and fit checks'),
+    #: this one being the robot as built (:func:`as_built_sweep`); None without a block
+    nominal: "Sweep | None" = None
 
     def at(self, q: float) -> int:
         """Index of the sample nearest ``q``."""
@@ -69,8 +72,29 @@ def sweep(resolved: Resolved, samples: int = DEFAULT_SETTINGS.q_samples,
         grid = np.append(grid, 0.0)
     q = np.unique(grid)
     state = mech.solve_q(p, q)
-    return Sweep(q_min=q_min, q_max=q_max, q_lo=float(lo), q_hi=float(hi), notes=tuple(notes), pairs=p, q=q,
-                 state=state, strain=mech.edge_strains(p, state), shape=mech.shape(p, state, d.tip_length))
+    sw = Sweep(q_min=q_min, q_max=q_max, q_lo=float(lo), q_hi=float(hi), notes=tuple(notes), pairs=p, q=q,
+               state=state, strain=mech.edge_strains(p, state), shape=mech.shape(p, state, d.tip_length))
+    return sw if not d.extras.get("calibration") else as_built_sweep(d, sw)
+
+
+def as_built_sweep(d, sw: Sweep) -> Sweep:
+    """The sweep of the robot as built (the design's calibration block, docs/as-built.md) over the
+    same q, moving outward (Pass 1: from rest out to each end of the range); with friction the
+    strain is, per notch and edge, the larger of the outward and return branches (the return
+    bends the distal notches more). ``nominal``: ``sw``, the design as cut."""
+    from cppr_fab.model import as_built as ab
+
+    t = ab.terms(d)
+    p = ab.pairs(d, t, sw.pairs)
+    st = ab.solve(p, sw.q, t, ab.OUT)
+    strain = mech.edge_strains(p, st)
+    if t.friction:
+        strain = np.maximum(strain, mech.edge_strains(p, ab.solve(p, sw.q, t, ab.BACK)))
+    note = ("as built: " + ab.describe(t) + "; strain, buckling, closure and validity evaluate it moving out"
+            + (" (strain: the larger of moving out and back)" if t.friction else "")
+            + ", fit and fabrication checks the design as cut")
+    return Sweep(q_min=sw.q_min, q_max=sw.q_max, q_lo=sw.q_lo, q_hi=sw.q_hi, notes=sw.notes + (note,), pairs=p,
+                 q=sw.q, state=st, strain=strain, shape=mech.shape(p, st, d.tip_length), nominal=sw)
 
 
 def q_range_to_json(resolved: Resolved, sw: Sweep | None = None) -> dict:

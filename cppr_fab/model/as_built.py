@@ -53,7 +53,7 @@ from cppr_fab.model.sections import cut_limits, notch_section
 from cppr_fab.model.values import Design
 
 __all__ = ["AsBuilt", "FIELDS", "OUT", "BACK", "pairs", "solve", "tracking", "limits", "radial_clearance",
-           "from_block", "to_block", "check", "terms", "block_terms", "model", "segment_state"]
+           "from_block", "to_block", "check", "terms", "block_terms", "model", "segment_state", "describe"]
 
 OUT, BACK = +1, -1  # direction of travel: |q| growing (Pass 1), |q| shrinking (Pass 2)
 
@@ -308,3 +308,14 @@ def segment_state(design: Design, terms_: AsBuilt, p: mech.NotchPairs, q, direct
     segment's (coupled) pairs for those joint sets (:func:`cppr_fab.model.robot.pairs_at`)."""
     pa = pairs(design, terms_, p)
     return pa, solve(pa, q, terms_, direction)
+
+
+def describe(t: AsBuilt) -> str:
+    """One line naming the terms that are on, with units, e.g. "δ_eff = 0.3 mm, μ = 0.1"; "every
+    term off (the paper's model)" when none is."""
+    sym = {"clearance": ("δ_eff", " mm"), "friction": ("μ", ""), "depth_offset_outer": ("Δg_outer", " mm"),
+           "depth_offset_inner": ("Δg_inner", " mm"), "modulus_ratio": ("E_i/E_o", ""),
+           "first_notch_release": ("ρ (pushed notch 1)", "")}
+    on = [f"{sym[f][0]} = {getattr(t, f):.6g}{sym[f][1]}" for _, f, _ in FIELDS
+          if getattr(t, f) is not None and getattr(t, f) != 0.0]
+    return ", ".join(on) if on else "every term off (the paper's model)"

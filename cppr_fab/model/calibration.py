@@ -22,7 +22,7 @@ from cppr_fab.model import mechanics as mech
 from cppr_fab.model.tracking import rms_shape_error, robot_length
 from cppr_fab.model.values import Design
 
-__all__ = ["PARAMETERS", "Data", "Fit", "model_bases", "fit", "holdout", "CORRELATION_LIMIT"]
+__all__ = ["PARAMETERS", "Data", "Fit", "model_bases", "fit", "holdout", "held_pairs", "CORRELATION_LIMIT"]
 
 #: fit name → the AsBuilt fields it sets (depth_offset: the same Δg for both tubes, one kerf)
 PARAMETERS = {
@@ -226,3 +226,18 @@ def holdout(design: Design, data: Data, names, start: ab.AsBuilt = ab.AsBuilt(),
     after = rms_shape_error(d_test.bases, model_bases(design, f.as_built, d_test.q, d_test.direction, base), L)
     return {"train_q": train_q, "test_index": np.flatnonzero(test), "fit": f, "rms_before": before,
             "rms_after": after}
+
+
+def held_pairs(rr, k: int) -> mech.NotchPairs:
+    """Segment k's (0-based) coupled notch pairs with every other segment held at q = 0, θ = 0, as a
+    lab measures one segment of a robot: the later segments' transmission stiffness in this
+    segment's bending plane (:func:`cppr_fab.model.robot.pairs_at`), one value per notch. The drift
+    of the notch spans along the transmission with this segment's own q is left out (under 0.003 mm
+    in the Sec. V template; :class:`cppr_fab.model.robot.Coupling`)."""
+    from cppr_fab.model.robot import pairs_at
+
+    zero = np.zeros((1, rr.m))
+    p = pairs_at(rr.segments[k], k, zero, zero)
+    if p.EI_t is not None and np.ndim(p.EI_t) == 2:
+        p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t[0], float))
+    return p

@@ -97,7 +97,11 @@ def q_for_tip_angle(rr: ResolvedRobot, angle: float) -> float:
     p = seg.pairs
 
     def tip_angle(q: float) -> float:
-        return float(mech.shape(p, mech.solve_q(p, [q]), seg.design.tip_length).theta[0, -1])
+        if seg.as_built is None:
+            return float(mech.shape(p, mech.solve_q(p, [q]), seg.design.tip_length).theta[0, -1])
+        from cppr_fab.model.as_built import segment_state  # the segment as built, moving out
+
+        return float(mech.shape(*segment_state(seg.design, seg.as_built, p, [q]), seg.design.tip_length).theta[0, -1])
 
     lo, hi = seg.q_range
     a_lo, a_hi = tip_angle(lo), tip_angle(hi)

@@ -20,7 +20,7 @@ import itertools
 
 import numpy as np
 
-from cppr_fab.model import mechanics as mech
+from cppr_fab.model import as_built, mechanics as mech
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.robot import ResolvedRobot, pairs_at
 
@@ -65,9 +65,9 @@ def pair_grid(resolved: Resolved, q_min: float, q_max: float, steps: int = PAIR_
     base_length to show them in the base frame, as ``simulate`` prints them),
     tip angle (rad), and the drawing arrays (float32)."""
     d = resolved.design
-    p = mech.notch_pairs(d)
+    p, solve = as_built.model(d)  # the calibration block's robot as built, moving out (none: the paper's)
     qs = q_grid(q_min, q_max, steps, (0.0, resolved.q))
-    st = mech.solve_q(p, np.array(qs))
+    st = solve(np.array(qs))
     sh = mech.shape(p, st, d.tip_length)
     return {"q": qs, "tip_x": sh.x[:, -1].tolist(), "tip_z": sh.z[:, -1].tolist(),
             "tip_theta": sh.theta[:, -1].tolist(), "geometry": segment_geometry(d, p), **_display(st)}
@@ -109,7 +109,10 @@ def robot_grid(rr: ResolvedRobot) -> dict:
             q[:, k] = rows[:, 1 + 2 * a]
             theta[:, k] = -np.radians(rows[:, 2 + 2 * a])  # θ_i = 0, so ψ = θ_i − θ_k
         p = pairs_at(seg, i, theta, q)
-        st = mech.solve_q(p, q[:, i])
+        if seg.as_built is None:
+            st = mech.solve_q(p, q[:, i])
+        else:  # the segment as built, moving out (docs/as-built.md)
+            p, st = as_built.segment_state(d, seg.as_built, p, q[:, i])
         sh = mech.shape(p, st, d.tip_length)
         arc = d.base_length + st.l.sum(axis=1) + p.n * p.c + d.tip_length
         out.append({"dims": dims, "axes": axes, "tip_x": sh.x[:, -1].tolist(), "tip_z": sh.z[:, -1].tolist(),

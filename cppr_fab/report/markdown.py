@@ -159,6 +159,10 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
                      + ("cuts as the laser removes them" if "laser" in st.get("model", {}).values() else
                         "the print model's cuts and ridges") if st.get("written") else
                      "not written (build --step writes them; extra 'step': pip install -e '.[step]')"))
+    cal = report.get("calibration")
+    if cal:
+        rows.append(("as built (calibration block)", f"{cal['terms']}" + (f" — {cal['block']['source']}"
+                                                                         if cal["block"].get("source") else "")))
     L += ["## Summary", ""] + _table(("", ""), rows) + [""]
     for note in qr.get("notes", []):
         L += [f"> Note: {note}", ""]
