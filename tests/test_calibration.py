@@ -13,6 +13,8 @@ claims — its coverage over 16 noise seeds.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.stats import t as student_t
@@ -45,8 +47,8 @@ def _synthetic(design, q_design, terms, seed, noise=NOISE, base=None):
 
 
 def _robots():
-    """(id, design, design q, coupled pairs or None): every single-segment template and the
-    two-segment robot's segments (with their transmission stiffness)."""
+    """(id, design path, segment or None): every single-segment template and the two-segment
+    robot's segments (with the other segment's transmission stiffness, held straight)."""
     out = [(p.stem, p, None) for p in TEMPLATES]
     out += [(f"{p.stem}-seg{k + 1}", p, k) for p in ROBOT_TEMPLATES for k in range(2)]
     return out
@@ -59,8 +61,9 @@ def _load(path, segment):
     from cppr_fab.app.robot_file import load_robot
     from cppr_fab.model.robot import resolve_robot
 
-    seg = resolve_robot(load_robot(path)).segments[segment]
-    return seg.design, seg.resolved.q, seg.pairs
+    rr = resolve_robot(load_robot(path))
+    seg = rr.segments[segment]
+    return seg.design, seg.resolved.q, cal.held_pairs(rr, segment)  # as calibrate --segment fits it
 
 
 @pytest.mark.parametrize("rid,path,segment", _robots(), ids=[r[0] for r in _robots()])
@@ -128,3 +131,31 @@ def test_too_few_residuals_and_unknown_names_are_refused():
     one = cal.Data(q=data.q[:1], direction=data.direction[:1], bases=data.bases[:1, :1])
     with pytest.raises(ValueError, match="cannot fit 3"):
         cal.fit(d, one, NAMES)
+
+
+@pytest.mark.parametrize("name", ["table1_nitinol", "design6_square_s_shape"])
+def test_a_released_first_notch_is_recovered(name):
+    # ρ = 0.5: pushed, notch 1 takes half its free curvature; pushes are in the data (q < 0), so
+    # the four terms are told apart (the depth offset may still trade against the clearance)
+    d, q, _ = _load(ROOT / "templates" / f"{name}.json", None)
+    truth = dataclasses.replace(_truth(d), first_notch_release=0.5)
+    names = NAMES + ("first_notch_release",)
+    f = cal.fit(d, _synthetic(d, q, truth, seed=1), names)
+    want = np.r_[_values(truth), 0.5]
+    half = f.stderr * student_t.ppf(0.9995, f.dof)  # the 99.9 % interval (module docstring)
+    assert np.all(np.abs(f.values - want) <= half), (f.values, want, f.ci95)
+    k = names.index("first_notch_release")
+    assert f.ci95[k] < 0.05  # pinned down, not merely inside a wide interval
+    assert not any("first_notch_release" in w for w in f.warnings)
+
+
+def test_a_first_notch_release_without_pushes_is_named_unidentifiable():
+    # only pulls: notch 1 is never pushed, the data do not depend on ρ at all and the fit says so
+    d, q, _ = _load(ROOT / "templates" / "table1_nitinol.json", None)
+    data = _synthetic(d, q, _truth(d), seed=1)
+    pull = data.subset(data.q > 0)
+    f = cal.fit(d, pull, ("clearance", "friction", "first_notch_release"))
+    # its column of J is finite-difference round-off, not exactly zero: named by its interval
+    assert any("do not determine first_notch_release" in w for w in f.warnings), f.warnings
+    assert f.ci95[2] > 1.0  # wider than ρ's whole range [0, 1]
+    assert not any("clearance" in w or "friction" in w for w in f.warnings)  # the pulls still fix those

@@ -197,11 +197,17 @@ def fit(design: Design, data: Data, names, start: ab.AsBuilt = ab.AsBuilt(),
             if np.isfinite(corr[k, m]) and abs(corr[k, m]) > CORRELATION_LIMIT:
                 warnings.append(f"{names[k]} and {names[m]} are correlated (corr = {corr[k, m]:+.3f}): the data "
                                 "cannot tell them apart")
+    ci95 = stdtrit(dof, 0.975) * se
+    lo, hi = bounds(design, names)
+    for k, name in enumerate(names):  # e.g. ρ from data without a push: its column of J is round-off
+        if norms[k] > 0 and not ci95[k] < hi[k] - lo[k]:
+            warnings.append(f"the data do not determine {name}: its 95 % interval (± {ci95[k]:.3g}) is wider than "
+                            f"its whole range [{lo[k]:.4g}, {hi[k]:.4g}]")
     terms = _apply(start, names, x)
     L = robot_length(design)
     before = rms_shape_error(data.bases, model_bases(design, given, data.q, data.direction, base), L)
     after = rms_shape_error(data.bases, (r + meas).reshape(data.bases.shape), L)
-    return Fit(names=names, values=x, stderr=se, ci95=stdtrit(dof, 0.975) * se, corr=corr,
+    return Fit(names=names, values=x, stderr=se, ci95=ci95, corr=corr,
                warnings=tuple(warnings), as_built=terms, rms_before=before, rms_after=after,
                residual_rms_mm=float(np.sqrt(np.mean(r * r))), dof=dof, message=str(res.message))
 
