@@ -45,6 +45,30 @@ def main() -> None:
     f = cal.fit(d, data, NAMES)
     for name, v, h in zip(f.names, f.values, f.ci95):
         print(f"  {name:>15} = {v:.4g} ± {h:.2g}")
+    robot_segment()
+
+
+def robot_segment() -> None:
+    """calibrate --segment 1 of the Sec. V robot: its coupled pairs (segment 2 held straight)."""
+    from cppr_fab.app.robot_file import load_robot
+    from cppr_fab.model.robot import resolve_robot
+
+    rr = resolve_robot(load_robot(ROOT / "templates" / "sec5_two_segment_nitinol.json"))
+    seg, base = rr.segments[0], cal.held_pairs(rr, 0)
+    d = seg.design
+    truth = ab.AsBuilt(clearance=0.05, friction=0.1, depth_offset_outer=0.02, depth_offset_inner=0.02)
+    q = np.linspace(-0.8 * seg.resolved.q, 0.8 * seg.resolved.q, 10)
+    qq, s = np.r_[q, q], np.r_[np.full(10, ab.OUT), np.full(10, ab.BACK)]
+    b = cal.model_bases(d, truth, qq, s, base)
+    data = cal.Data(q=qq, direction=s, bases=b + np.random.default_rng(0).normal(0, 0.05, b.shape))
+    names = NAMES[:3]
+    times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        cal.fit(d, data, names, base=base)
+        times.append(time.perf_counter() - t)
+    print(f"{d.name} (robot segment 1, coupled): {d.notches.n} notches, {q.size} q x 2 passes, fit {', '.join(names)}")
+    print(f"  {'fit':>15}: {min(times) * 1e3:8.1f} ms best of 3")
 
 
 if __name__ == "__main__":
