@@ -316,3 +316,23 @@ def test_calibrate_segment_writes_the_calibrated_robot(capsys, tmp_path):
     assert (out / "sec5_two_segment_nitinol_seg2_calibration" / "calibration.json").is_file()
     again = _robot(out / "sec5_two_segment_nitinol_calibrated.json")  # valid input everywhere
     assert again.segments[0].as_built is None and again.segments[1].as_built.friction > 0
+
+
+def test_the_robot_report_names_each_calibrated_segment(robot):
+    import jsonschema
+
+    from cppr_fab.app.robot_build import robot_report
+
+    rows = robot_report(robot, {}, [])["segments"]
+    schema = json.loads((ROOT / "cppr_fab" / "schema" / "robot_report.schema.json").read_text())
+    for row, seg in zip(rows, robot.segments):
+        jsonschema.validate(row, schema["properties"]["segments"]["items"])
+        assert row["calibration"] == {"block": seg.design.extras["calibration"], "terms": ab.describe(seg.as_built)}
+    assert all("calibration" not in r for r in robot_report(_robot(SEC5), {}, [])["segments"])
+
+
+def test_figure_is_refused_where_there_is_no_band_to_draw(files, capsys, tmp_path):
+    png = tmp_path / "x.png"
+    rc, _, err = _run(capsys, "simulate", files["robot"], "--joints", _joints(files["tmp"], [[0.0, 1.0]]),
+                      "--figure", png)
+    assert rc == 2 and "--figure" in err and not png.exists()

@@ -207,6 +207,8 @@ def _design_robot(args, robot) -> int:
 
 
 def cmd_simulate(args) -> int:
+    if args.figure and (args.joints is not None or args.load or args.gravity is not None):
+        return _fail("--figure: draws one tube pair's shapes at --q (not with --joints, --load or --gravity)")
     if args.load or args.gravity is not None:
         if args.joints is not None:
             return _fail("--load/--gravity: loads on a multi-segment robot (--joints) are not modelled yet; "

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from cppr_fab.app.as_built_output import json_block
 from cppr_fab.app.build import BuildResult, _build_into, _jsonable, want_step
 from cppr_fab.app.output import PlainFolder, StagingFolder
 from cppr_fab.app.prepare import validate_resolved
@@ -52,6 +53,7 @@ def robot_report(rr: ResolvedRobot, workspace: dict, cross: list, seg_checks: li
                "coupling": coupling[k]}
         if seg_checks is not None:
             row["check_counts"] = counts(c["status"] for c in seg_checks[k])
+        row.update(json_block(s.design))  # the segment as built (docs/as-built.md), when it has a block
         p = s.pattern
         if p is not None:
             eo, ei = transmission_strain(rr, k)
@@ -79,6 +81,8 @@ def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
     lines += [f"Checks of every segment and across them: {build_summary(c for _, c in every)}"
               + (":" if found else "."), ""]
     lines += [f"- {_md(ln)}" for ln in sorted(found, key=lambda ln: not ln.startswith("FAIL"))] + ([""] if found else [])
+    lines += [f"As built (calibration block, docs/as-built.md): segment {s['index']}: {s['calibration']['terms']}."
+              for s in rep["segments"] if "calibration" in s] + [""] * any("calibration" in s for s in rep["segments"])
     lines += [f"Open lumen {rep['lumen_mm']:.4g} mm" + (f" (required ≥ {rep['lumen_min_mm']:.4g} mm)"
                                                         if rep["lumen_min_mm"] is not None else "") + ".", ""]
     lines += ["| segment | folder | bend region mm | q range mm | τ at design N | transmission | share of stiffness |",
