@@ -1,0 +1,444 @@
+"""Nonlinear statics of a multi-segment robot under load at fixed joints (docs/loads.md, "Robots").
+
+Every pair k is the planar chain of :mod:`statics` (k elements per notch, rigid parts rigid) with
+its coupled notch pairs at the joint set (``robot.pairs_at``: the later segments' transmission
+tubes in its notches, ``EI_t``), placed in space by the frames of :mod:`kinematics`:
+
+    G_1 = Tz(z₀) Rz(θ₁),   G_k = F_tip,k−1 Rz(θ_k − θ_k−1) Tz(−S_k−1(q_k−1)),   F_tip,k = G_k · P_k
+
+with P_k the chain's loaded tip (x, z, heading) in its own x–z plane (G_k Tz(b_k) is kinematics' F_k;
+S_k−1 the unloaded centreline arc, the q's are held). Unknowns: each chain's free κ_o and Δτ_k,
+stacked. Each chain's moment balance and length constraint are :func:`statics.residual` with every
+load distal to it in its frame: the loads riding on the chain itself, and one point at its tip
+carrying the resultant of everything beyond (its force, and its moment about that tip in the
+deformed robot) — the later segments bear on pair k through the tubes in its bore. Solved with
+``scipy.optimize.root`` (hybr) from the unloaded state, complex-step Jacobian, load continuation.
+
+Out of each pair's bending plane the response is linear about that equilibrium (as
+:mod:`robot_statics`, generalised from a tip wrench to every load): each element bends about its
+local x with E I_sym of the pair plus the transmission's EI across its plane; a torque is carried by
+the tubes of the segment the load rides on — their own notches (G J of the pair) and their
+transmission cells (:func:`robot_statics.pattern_GJ`); uncut stretches are rigid.
+
+Loads: a point at robot arc length s (mm, along the unactuated robot, 0 ≤ s ≤ L_m) rides on the
+outermost tube there: segment k for L_k−1 < s ≤ L_k (L_k the segment's straight length from the
+robot base), at its own arc s − L_k−1 + S_k−1(q). Gravity acts on every segment's tubes: where a
+segment runs inside an earlier one its weight is carried by that one's pieces (same arc length;
+the transmission cuts' missing mass is ignored). Base frame, mm, N, N·mm, rad.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from cppr_fab.model import kinematics as kin
+from cppr_fab.model import loads as ld
+from cppr_fab.model import robot_statics as rs
+from cppr_fab.model import statics as stx
+from cppr_fab.model import torsion
+from cppr_fab.model.robot import ResolvedRobot, pairs_at
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A robot at one joint set, discretised: ``chains`` per segment, ``arc`` (K,) S_k(q) mm,
+    ``L`` (K,) each segment's straight length from the robot base (its tip's robot arc), mm."""
+
+    rr: ResolvedRobot
+    z0: float
+    q: np.ndarray
+    theta: np.ndarray
+    chains: tuple[stx.Chain, ...]
+    arc: np.ndarray
+    L: np.ndarray
+
+    @property
+    def length(self) -> float:
+        return float(self.L[-1])
+
+
+def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K) -> Setup:
+    """Chains of every segment at joints (z0 mm, q (K,) mm, θ (K,) rad). ValueError for a q the
+    model cannot reach."""
+    j = kin.joints(z0, q, theta)
+    pose = kin.forward(rr, j)
+    chains = []
+    for i, seg in enumerate(rr.segments):
+        p = pairs_at(seg, i, j.theta, j.q)
+        if p.EI_t is not None:
+            p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[0])
+        chains.append(stx.chain(seg.design, float(j.q[0, i]), k=k, pairs=p))
+    L = np.array([c.length for c in chains])
+    if np.any(np.diff(L) <= 0):
+        raise ValueError("every segment must reach beyond the one before it")
+    return Setup(rr=rr, z0=float(j.z0[0]), q=j.q[0].copy(), theta=j.theta[0].copy(), chains=tuple(chains),
+                 arc=pose.arc[0].copy(), L=L)
+
+
+# --------------------------------------------------------------------------- loads on the chains
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Every load of a case: ``ride`` (P,) segment, ``s`` (P,) its chain's arc, F, M (P, 3) base frame;
+    ``lays`` per chain: its own loads (sorted by s, ``index`` into the P loads, −1 for the tip
+    transfer point of chains before the last)."""
+
+    ride: np.ndarray
+    s: np.ndarray
+    F: np.ndarray
+    M: np.ndarray
+    lays: tuple[ld.Layout, ...]
+    index: tuple[np.ndarray, ...]
+
+
+def _gravity(su: Setup, g) -> tuple[list, list, list]:
+    """Gravity lumps (ride, chain s, force) of every segment's tubes (module docstring)."""
+    ride, s, F = [], [], []
+    K = len(su.chains)
+    for i, ch in enumerate(su.chains):
+        if ch.wpm is None:
+            raise ValueError(f"segment {i + 1}: {ch.density_problem}")
+    for i, ch in enumerate(su.chains):
+        w = ch.wpm + sum(float(c.wpm[0]) for c in su.chains[i + 1:])  # the later segments' uncut tubes inside
+        e0 = 0.0 if i == 0 else float(su.arc[i - 1])
+        start, length = ch.starts, ch.lengths
+        inside = start >= e0
+        part = np.where(inside, length, np.clip(start + length - e0, 0.0, None))
+        mid = np.where(inside, start + 0.5 * length, e0 + 0.5 * part)
+        keep = part > 0
+        mass = w * part
+        ride += [i] * int(keep.sum())
+        s += list(mid[keep])
+        F += list(mass[keep][:, None] * np.asarray(g, float)[None, :])
+    return ride, s, F
+
+
+def loads(su: Setup, case: ld.LoadCase) -> Loads:
+    """The case on the robot's chains. ValueError for an arc length outside the robot, non-finite
+    loads, or gravity on a tube without density (naming ``density_g_cm3``)."""
+    K = len(su.chains)
+    ride, s, F, M = [], [], [], []
+    for i, p in enumerate(case.points):
+        si = su.length if p.s is None else float(p.s)
+        if not 0.0 <= si <= su.length * (1 + 1e-12):
+            raise ValueError(f"load {i + 1}: arc length s = {si:.6g} mm is outside the robot: 0 ≤ s ≤ "
+                             f"{su.length:.6g} mm")
+        si = min(si, su.length)
+        r = int(min(np.searchsorted(su.L, si, side="left"), K - 1))
+        ride.append(r)
+        s.append(si if r == 0 else si - float(su.L[r - 1]) + float(su.arc[r - 1]))
+        F.append(p.force)
+        M.append(p.moment)
+    if case.gravity is not None and any(case.gravity):
+        gr, gs, gF = _gravity(su, case.gravity)
+        ride += gr
+        s += gs
+        F += gF
+        M += [(0.0, 0.0, 0.0)] * len(gs)
+    ride = np.array(ride, int)
+    s = np.array(s, float)
+    F = np.array(F, float).reshape(-1, 3)
+    M = np.array(M, float).reshape(-1, 3)
+    if not (np.all(np.isfinite(F)) and np.all(np.isfinite(M))):
+        raise ValueError("loads must be finite (forces in N, moments in N·mm, gravity in m/s²)")
+    lays, index = [], []
+    for i, ch in enumerate(su.chains):
+        own = np.flatnonzero(ride == i)
+        own = own[np.argsort(s[own], kind="stable")]
+        ps, pF, pM = s[own], F[own], M[own]
+        if i < K - 1:  # the resultant of every later load, at this chain's tip (set per geometry)
+            own = np.append(own, -1)
+            ps, pF, pM = np.append(ps, ch.length), np.vstack([pF, F[ride > i].sum(axis=0)]), np.vstack([pM, np.zeros(3)])
+        piece, frac = ld.attach(ps, ch.starts, ch.lengths)
+        lays.append(ld.Layout(piece=piece, frac=frac, s=ps, F=pF, M=pM))
+        index.append(own)
+    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index))
+
+
+# --------------------------------------------------------------------------- frames and residual
+
+
+def _rz(a, B):
+    R = np.zeros((B, 3, 3), np.result_type(a, float))
+    c, s = np.cos(a), np.sin(a)
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def _ry(a):
+    """(B, 3, 3) rotation about y by a (B,): columns the tip's x (cos a, 0, −sin a), y, z (sin a, 0, cos a)."""
+    R = np.zeros(a.shape + (3, 3), a.dtype)
+    c, s = np.cos(a), np.sin(a)
+    R[:, 0, 0], R[:, 0, 2], R[:, 2, 0], R[:, 2, 2], R[:, 1, 1] = c, s, -s, c, 1.0
+    return R
+
+
+@dataclass(frozen=True)
+class Frames:
+    """Per chain (lists over K): rotation R (B, 3, 3) and origin o (B, 3) of G_k, tip rotation and
+    origin, own load positions (B, P_k, 3) base frame, the forces F_loc (B, P_k, 3) in G_k."""
+
+    R: list
+    o: list
+    R_tip: list
+    o_tip: list
+    r: list
+    F_loc: list
+
+
+def _split(su: Setup, X):
+    sizes = [int(c.free.sum()) + 1 for c in su.chains]
+    return np.split(X, np.cumsum(sizes)[:-1], axis=-1)
+
+
+def frames(su: Setup, lo: Loads, X) -> Frames:
+    """Pass 1, proximal to distal: every chain's frame, its deformed geometry, its loads' positions."""
+    X = np.atleast_2d(X)
+    B = X.shape[0]
+    dt = X.dtype
+    R = np.broadcast_to(_rz(np.array([su.theta[0]]), 1), (B, 3, 3)).astype(dt)
+    o = np.zeros((B, 3), dt)
+    o[:, 2] = su.z0
+    out = Frames([], [], [], [], [], [])
+    for i, (ch, Xi) in enumerate(zip(su.chains, _split(su, X))):
+        lay = lo.lays[i]
+        F_loc = np.einsum("pk,bkl->bpl", lay.F, R)
+        ko = np.zeros((B, ch.E), dt)
+        ko[:, ch.free] = Xi[:, :-1]
+        geo = stx.geometry(ch, ko, Xi[:, -1], stx.place(ch, lay), F_loc)
+        loc = np.stack([geo.xp, np.zeros_like(geo.xp), geo.zp], axis=-1)
+        tip = np.stack([geo.x[:, -1], np.zeros_like(geo.x[:, -1]), geo.z[:, -1]], axis=-1)
+        R_tip = R @ _ry(geo.th[:, -1])
+        o_tip = o + np.einsum("bkl,bl->bk", R, tip)
+        for name, v in (("R", R), ("o", o), ("R_tip", R_tip), ("o_tip", o_tip), ("F_loc", F_loc)):
+            getattr(out, name).append(v)
+        out.r.append(o[:, None, :] + np.einsum("bkl,bpl->bpk", R, loc))
+        if i + 1 < len(su.chains):
+            R = R_tip @ _rz(np.array([su.theta[i + 1] - su.theta[i]]), 1)
+            o = o_tip - float(su.arc[i]) * R[:, :, 2]
+    return out
+
+
+def _moments(su: Setup, lo: Loads, fr: Frames):
+    """Pass 2, distal to proximal: each chain's loads' moments M_loc (B, P_k, 3) in its frame, the
+    tip transfer point's moment taken about that tip in the deformed robot."""
+    K = len(su.chains)
+    out = [None] * K
+    M0 = 0.0  # Σ r × F + M of the loads beyond the current chain, about the base origin
+    for i in range(K - 1, -1, -1):
+        lay, idx = lo.lays[i], lo.index[i]
+        own = idx >= 0
+        Mb = np.broadcast_to(lay.M, fr.r[i].shape).astype(fr.r[i].dtype)
+        if i < K - 1:
+            Ft = lay.F[-1]
+            Mb = Mb.copy()
+            Mb[:, -1] = M0 - np.cross(fr.o_tip[i], Ft)
+        out[i] = np.einsum("bpk,bkl->bpl", Mb, fr.R[i])
+        M0 = M0 + np.sum(np.cross(fr.r[i][:, own], lay.F[own]) + lay.M[own], axis=1)
+    return out
+
+
+def residual(su: Setup, lo: Loads, X):
+    """Stacked scaled residuals (B, N) of every chain (:func:`statics.residual`) at unknowns X (B, N)."""
+    X = np.atleast_2d(X)
+    fr = frames(su, lo, X)
+    Ms = _moments(su, lo, fr)
+    parts = [stx.residual(ch, Xi, stx.place(ch, lo.lays[i]), fr.F_loc[i], Ms[i])
+             for i, (ch, Xi) in enumerate(zip(su.chains, _split(su, X)))]
+    return np.concatenate(parts, axis=-1)
+
+
+def unloaded_x(su: Setup) -> np.ndarray:
+    return np.concatenate([stx.unloaded_x(c) for c in su.chains])
+
+
+def _root(su, lo, x0, tol):
+    from scipy.optimize import root
+
+    def fun(y):
+        return residual(su, lo, (x0 + y)[None])[0]
+
+    def jac(y):
+        return stx.jacobian(lambda X: residual(su, lo, X), x0 + y)
+
+    with np.errstate(all="ignore"):
+        res = root(fun, np.zeros_like(x0), jac=jac, method="hybr", options={"xtol": 1e-14})
+        x = x0 + res.x
+        ok = bool(np.all(np.isfinite(x))) and float(np.max(np.abs(fun(res.x)))) <= tol
+    return x, ok
+
+
+def _scaled(lo: Loads, t: float) -> Loads:
+    lays = tuple(dataclasses.replace(l, F=l.F * t, M=l.M * t) for l in lo.lays)
+    return dataclasses.replace(lo, F=lo.F * t, M=lo.M * t, lays=lays)
+
+
+def solve_x(su: Setup, lo: Loads, tol: float = 1e-11, min_step: float = 1e-3, start=None) -> np.ndarray:
+    """The stacked unknowns at equilibrium (``start``: unknowns of a nearby solve tried first).
+    Raises :class:`statics.EquilibriumLost` (its ``state`` None) below ``min_step`` of the load."""
+    x = unloaded_x(su)
+    if not (np.any(lo.F) or np.any(lo.M)):
+        return x
+    if start is not None and np.shape(start) == x.shape:
+        xs, ok = _root(su, lo, np.asarray(start, float), tol)
+        if ok:
+            return xs
+    xs, ok = _root(su, lo, x, tol)
+    if ok:
+        return xs
+    done, step = 0.0, 0.25
+    while done < 1.0:
+        target = min(1.0, done + step)
+        xs, ok = _root(su, _scaled(lo, target), x, tol)
+        if ok:
+            x, done = xs, target
+            step *= 1.5
+        else:
+            step /= 2
+            if step < min_step:
+                raise stx.EquilibriumLost(done, None)
+    return x
+
+
+# --------------------------------------------------------------------------- the robot's response
+
+
+@dataclass(frozen=True)
+class Response:
+    """A robot's loaded equilibrium, base frame. ``tip`` (3,) mm and ``direction`` (3,) of the loaded
+    tip, ``deflection`` (3,) against the unloaded tip (mm), ``rotation`` (3,) of the tip frame (rad);
+    per segment: ``states`` (:class:`statics.Loaded`, in its own frame G_k), ``tau`` (K,) N,
+    ``twist`` (K,) rad (its tubes' torsion, from their rotation input to their tip), ``strain`` (K,)
+    arrays (n_k,) peak strain per notch (in plane + out of plane, as :mod:`response`);
+    ``reaction`` (6,) N, N·mm that the base exerts, about the base origin."""
+
+    setup: Setup
+    x: np.ndarray
+    tip: np.ndarray
+    direction: np.ndarray
+    unloaded_tip: np.ndarray
+    unloaded_direction: np.ndarray
+    deflection: np.ndarray
+    rotation: np.ndarray
+    states: tuple
+    tau: np.ndarray
+    twist: np.ndarray
+    strain: tuple
+    reaction: np.ndarray
+
+
+def _points(ch, xi, piece, frac, R, o):
+    """Base-frame positions and local x axes, tangents of points on chain pieces (no stretch from N,
+    as :func:`compliance.element_frames`)."""
+    n = np.size(piece)
+    lay = ld.Layout(piece=np.asarray(piece), frac=np.asarray(frac, float), s=np.zeros(n), F=np.zeros((n, 3)),
+                    M=np.zeros((n, 3)))
+    ko = np.zeros(ch.E)
+    ko[ch.free] = xi[:-1]
+    g = stx.geometry(ch, ko[None], xi[-1:], stx.place(ch, lay))
+    th = g.thp[0]
+    z = np.zeros(n)
+    loc = np.stack([g.xp[0], z, g.zp[0]], axis=-1)
+    ex = np.stack([np.cos(th), z, -np.sin(th)], axis=-1) @ R.T
+    t = np.stack([np.sin(th), z, np.cos(th)], axis=-1) @ R.T
+    return loc @ R.T + o, ex, t
+
+
+def _springs(su: Setup, xs, Rs, os):
+    """The linear out-of-plane and torsion springs (module docstring): per spring its position r,
+    axis a, compliance w (rad per N·mm), chain, chain arc s, the segment whose loads it carries
+    (−1: bending, every load distal to it) and, for bending, the strain per N·mm of each element."""
+    out = []
+    pats = [(j, s.pattern, rs.pattern_GJ(s.design, s.pattern)) for j, s in enumerate(su.rr.segments)
+            if s.pattern is not None]
+    for i, (ch, xi, seg) in enumerate(zip(su.chains, xs, su.rr.segments)):
+        d = seg.design
+        R, o = Rs[i], os[i]
+        r, ex, t = _points(ch, xi, ch.elem, np.full(ch.E, 0.5), R, o)
+        s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
+        l = ch.lengths[ch.elem]
+        EIx = torsion.out_of_plane_EI(d)[ch.notch]
+        for c in seg.couplings:
+            EIx = EIx + c.EI(su.theta[i] - su.theta[c.k] + np.pi / 2, su.q[c.k:c.k + 1], su.q[i:i + 1])[0][ch.notch]
+        EIp = torsion.out_of_plane_EI(d)[ch.notch]
+        spm = torsion.out_of_plane_strain_per_moment(d)[ch.notch] * EIp / EIx
+        out.append((r, ex, l / EIx, i, s_mid, -1, spm))
+        out.append((r, t, l / torsion.pair_GJ(d)[ch.notch], i, s_mid, i, None))
+        for j, pat, GJ in pats:
+            if j < i:
+                continue
+            if j > i:
+                cov = ((s_mid >= pat.s_start) & (s_mid <= pat.s_end)).astype(float)
+                out.append((r, t, l * cov / GJ, i, s_mid, j, None))
+            rig = np.flatnonzero(~ch.is_elem)
+            start, end = ch.starts[rig].copy(), ch.starts[rig] + ch.lengths[rig]
+            if i > 0:
+                start[0] = min(max(start[0], float(su.arc[i - 1])), end[0])
+            if j == i:
+                rig, start, end = rig[:1], start[:1], end[:1]
+            over = np.clip(np.minimum(end, pat.s_end) - np.maximum(start, pat.s_start), 0.0, None)
+            mid = np.where(over > 0, 0.5 * (np.maximum(start, pat.s_start) + np.minimum(end, pat.s_end)), start)
+            frac = np.clip((mid - ch.starts[rig]) / np.maximum(ch.lengths[rig], 1e-300), 0, 1)
+            rr_, _, tr = _points(ch, xi, rig, frac, R, o)
+            out.append((rr_, tr, over / GJ, i, mid, j, None))
+    return out
+
+
+
+def respond(su: Setup, case: ld.LoadCase, start=None) -> Response:
+    """Solve ``case`` on the robot at ``su`` (module docstring; ``start`` unknowns of a nearby solve).
+    Raises :class:`statics.EquilibriumLost` or ValueError as :func:`solve_x` / :func:`loads`."""
+    from scipy.spatial.transform import Rotation
+
+    lo = loads(su, case)
+    x = solve_x(su, lo, start=start)
+    fr = frames(su, lo, x[None])
+    fr0 = frames(su, _scaled(lo, 0.0), unloaded_x(su)[None])
+    Ms = _moments(su, lo, fr)
+    xs = _split(su, x)
+    Rs, os = [R[0] for R in fr.R], [o[0] for o in fr.o]
+    K = len(su.chains)
+    states = []
+    for i, ch in enumerate(su.chains):
+        lay = dataclasses.replace(lo.lays[i], F=fr.F_loc[i][0], M=Ms[i][0])
+        states.append(stx._state(ch, lay, xs[i], 1.0))
+    P = lo.s.size
+    rp = np.zeros((P, 3))
+    for i in range(K):
+        own = lo.index[i] >= 0
+        rp[lo.index[i][own]] = fr.r[i][0][own]
+    tip_p, Rt = fr.o_tip[-1][0], fr.R_tip[-1][0]
+    d_tip, rot = np.zeros(3), np.zeros(3)
+    twist = np.zeros(K)
+    eps_out = [np.zeros(c.pairs.n) for c in su.chains]
+    for r, a, w, i, s, carries, spm in _springs(su, xs, Rs, os):
+        if carries < 0:
+            mask = (lo.ride[None, :] > i) | ((lo.ride[None, :] == i) & (lo.s[None, :] > s[:, None]))
+        else:
+            mask = (lo.ride[None, :] == carries) & ((i < carries) | (lo.s[None, :] > s[:, None]))
+        m = np.einsum("np,npk->nk", mask, np.cross(rp[None] - r[:, None], lo.F[None]) + lo.M[None])
+        ma = np.sum(m * a, axis=-1)
+        phi = w * ma
+        dphi = phi[:, None] * a
+        d_tip += np.sum(np.cross(dphi, tip_p[None] - r), axis=0)
+        rot += dphi.sum(axis=0)
+        if spm is None:
+            twist[carries] += phi.sum()
+        else:
+            np.maximum.at(eps_out[i], su.chains[i].notch, np.abs(ma) * spm)
+    d0 = Rt[:, 2]
+    direction = d0 + np.cross(rot, d0)
+    tip = tip_p + d_tip
+    tip0 = fr0.o_tip[-1][0]
+    rotation = Rotation.from_matrix(Rt @ fr0.R_tip[-1][0].T).as_rotvec() + rot
+    force = lo.F.sum(axis=0)
+    moment = (np.cross(rp, lo.F) + lo.M).sum(axis=0)
+    return Response(setup=su, x=x, tip=tip, direction=direction / np.linalg.norm(direction), unloaded_tip=tip0,
+                    unloaded_direction=fr0.R_tip[-1][0][:, 2], deflection=tip - tip0, rotation=rotation,
+                    states=tuple(states), tau=np.array([s.tau for s in states]), twist=twist,
+                    strain=tuple(s.strain + e for s, e in zip(states, eps_out)),
+                    reaction=-np.concatenate([force, moment]))
