@@ -22,7 +22,8 @@ transmission cells (:func:`robot_statics.pattern_GJ`); uncut stretches are rigid
 
 Loads: a point at robot arc length s (mm, along the unactuated robot, 0 ≤ s ≤ L_m) rides on the
 outermost tube there: segment k for L_k−1 < s ≤ L_k (L_k the segment's straight length from the
-robot base), at its own arc s − L_k−1 + S_k−1(q). Gravity acts on every segment's tubes: where a
+robot base), at the point dividing its exposed part [S_k−1(q), L_k] (own arc) in the same ratio as s
+divides [L_k−1, L_k] (exactly s at q = 0; the tip is the tip). Gravity acts on every segment's tubes: where a
 segment runs inside an earlier one its weight is carried by that one's pieces (same arc length;
 the transmission cuts' missing mass is ignored). Base frame, mm, N, N·mm, rad.
 """
@@ -117,6 +118,13 @@ def _gravity(su: Setup, g) -> tuple[list, list, list]:
     return ride, s, F
 
 
+def _exposed(su: Setup, r: int, s: float) -> float:
+    """Segment r's own arc (mm) of robot arc s in (L_r−1, L_r]: its exposed length [S_r−1(q), L_r]
+    divided in the same ratio (the identity at q = 0, where S = L; the tip is its tip)."""
+    a, L0, L1 = float(su.arc[r - 1]), float(su.L[r - 1]), float(su.L[r])
+    return a + (s - L0) * (L1 - a) / (L1 - L0)
+
+
 def loads(su: Setup, case: ld.LoadCase) -> Loads:
     """The case on the robot's chains. ValueError for an arc length outside the robot, non-finite
     loads, or gravity on a tube without density (naming ``density_g_cm3``)."""
@@ -130,7 +138,7 @@ def loads(su: Setup, case: ld.LoadCase) -> Loads:
         si = min(si, su.length)
         r = int(min(np.searchsorted(su.L, si, side="left"), K - 1))
         ride.append(r)
-        s.append(si if r == 0 else si - float(su.L[r - 1]) + float(su.arc[r - 1]))
+        s.append(si if r == 0 else _exposed(su, r, si))
         F.append(p.force)
         M.append(p.moment)
     if case.gravity is not None and any(case.gravity):

@@ -119,7 +119,7 @@ def robot_compliance(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAUL
     GJ_t = pattern_GJ(last.design, pat) if pat is not None else None
     for i, seg in enumerate(rr.segments):
         d = seg.design
-        p = pairs_at(seg, i, theta[None, :])
+        p = pairs_at(seg, i, theta[None, :], q[None, :])  # as kinematics.forward: the cuts where q puts them
         if p.EI_t is not None:
             p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[0])
         ch = stx.chain(d, float(q[i]), k=k, pairs=p)
@@ -145,7 +145,7 @@ def robot_compliance(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAUL
         l = ch.lengths[ch.elem]
         EIx = torsion.out_of_plane_EI(d)[ch.notch]
         for c in seg.couplings:
-            EIx = EIx + c.EI(theta[i] - theta[c.k] + np.pi / 2)[0][ch.notch]
+            EIx = EIx + c.EI(theta[i] - theta[c.k] + np.pi / 2, q[c.k:c.k + 1], q[i:i + 1])[0][ch.notch]
         comp = [(r, ex, l / EIx)]
         if i == m - 1:
             comp.append((r, t, l / torsion.pair_GJ(d)[ch.notch]))
