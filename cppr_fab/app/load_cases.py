@@ -1,4 +1,5 @@
-"""The design file's ``loads`` and ``requirements`` blocks (docs/design-file.md, docs/loads.md).
+"""Loads as input: the ``--load``/``--gravity`` options and the design file's ``loads`` and
+``requirements`` blocks (docs/design-file.md, docs/loads.md).
 
 The schema bounds every number (design.schema.json); this module checks what it cannot express
 (unique names, a payload needs gravity, gravity needs both materials' density) and turns the cases
@@ -7,7 +8,79 @@ into :class:`cppr_fab.model.loads.LoadCase` values for the C8xx checks.
 
 from __future__ import annotations
 
+import math
+
 from cppr_fab.model.errors import DesignError, Problem
+
+#: bounds of a --load: each force component (N) and moment component (N·mm)
+F_MAX, M_MAX = 1e4, 1e6
+
+
+class BadOption(ValueError):
+    """An option's value is out of its documented range (message names the option)."""
+
+
+# --------------------------------------------------------------------------- command-line loads
+
+
+def numbers(text: str, option: str, counts: tuple[int, ...]) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise BadOption(f"{option}: expected {' or '.join(map(str, counts))} comma-separated numbers, "
+                        f"got {text!r}") from None
+    if len(vals) not in counts:
+        raise BadOption(f"{option}: expected {' or '.join(map(str, counts))} numbers, got {len(vals)} in {text!r}")
+    if not all(math.isfinite(v) for v in vals):
+        raise BadOption(f"{option}: expected finite numbers, got {text!r}")
+    return vals
+
+
+def parse_load(spec: str, length: float):
+    """A ``--load`` spec as a :class:`loads.PointLoad` (s None for the tip)."""
+    from cppr_fab.model import loads as ld
+
+    opt = f"--load {spec}"
+    kind, _, rest = spec.partition(":")
+    s = None
+    if kind == "at":
+        s_text, _, rest = rest.partition(":")
+        try:
+            s = float(s_text)
+        except ValueError:
+            raise BadOption(f"{opt}: at:S:... needs an arc length S in mm, got {s_text!r}") from None
+        if not (math.isfinite(s) and 0.0 <= s <= length):
+            raise BadOption(f"{opt}: arc length S = {s_text} mm is outside the robot: 0 ≤ S ≤ {length:.6g} mm")
+    elif kind != "tip":
+        raise BadOption(f"{opt}: expected tip:FX,FY,FZ[,MX,MY,MZ] or at:S:FX,FY,FZ[,MX,MY,MZ]")
+    v = numbers(rest, opt, (3, 6))
+    if max(map(abs, v[:3])) > F_MAX or max(map(abs, v[3:]), default=0.0) > M_MAX:
+        raise BadOption(f"{opt}: force components within ±{F_MAX:g} N and moments within ±{M_MAX:g} N·mm")
+    return ld.PointLoad(force=tuple(v[:3]), moment=tuple(v[3:]) if len(v) == 6 else (0.0, 0.0, 0.0), s=s)
+
+
+def parse_gravity(text: str | None):
+    if text is None:
+        return None
+    v = numbers(text, "--gravity", (3,))
+    if math.hypot(*v) > 1000.0:
+        raise BadOption(f"--gravity: |g| must be ≤ 1000 m/s², got {math.hypot(*v):.6g}")
+    return tuple(v)
+
+
+def int_option(text, option, lo, hi, default):
+    if text is None:
+        return default
+    try:
+        v = int(text)
+    except ValueError:
+        raise BadOption(f"{option}: expected a whole number {lo}-{hi}, got {text!r}") from None
+    if not lo <= v <= hi:
+        raise BadOption(f"{option}: expected a whole number {lo}-{hi}, got {v}")
+    return v
+
+
+# --------------------------------------------------------------------------- design-file loads
 
 
 def load_cases(data: dict, materials) -> dict:

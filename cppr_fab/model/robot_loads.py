@@ -61,9 +61,10 @@ class Setup:
         return float(self.L[-1])
 
 
-def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K) -> Setup:
-    """Chains of every segment at joints (z0 mm, q (K,) mm, θ (K,) rad). ValueError for a q the
-    model cannot reach."""
+def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K,
+          actuator_stiffness: float | None = None) -> Setup:
+    """Chains of every segment at joints (z0 mm, q (K,) mm, θ (K,) rad), every actuator of
+    ``actuator_stiffness`` (N/mm, None: rigid). ValueError for a q the model cannot reach."""
     j = kin.joints(z0, q, theta)
     pose = kin.forward(rr, j)
     chains = []
@@ -71,7 +72,7 @@ def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K) -> Set
         p = pairs_at(seg, i, j.theta, j.q)
         if p.EI_t is not None:
             p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[0])
-        chains.append(stx.chain(seg.design, float(j.q[0, i]), k=k, pairs=p))
+        chains.append(stx.chain(seg.design, float(j.q[0, i]), k=k, pairs=p, actuator_stiffness=actuator_stiffness))
     L = np.array([c.length for c in chains])
     if np.any(np.diff(L) <= 0):
         raise ValueError("every segment must reach beyond the one before it")
