@@ -105,6 +105,7 @@ def _parser() -> argparse.ArgumentParser:
                    "(default 1e-3; with --direction also the direction error times the robot length)")
     _frame_option(k, "--tip and the positions printed")
     k.add_argument("--json", action="store_true", help="machine-readable output")
+    loads_cli.add_load_options(k)  # the joints that put the loaded tip on the target
 
     c = sub.add_parser("check", help="run the design checks only (no files)",
                        description="Run every check; exit 0 when nothing fails, 1 when a check fails.")
@@ -206,8 +207,9 @@ def _design_robot(args, robot) -> int:
 def cmd_simulate(args) -> int:
     if args.load or args.gravity is not None:
         if args.joints is not None:
-            return _fail("--load/--gravity: loads on a multi-segment robot (--joints) are not modelled yet; "
-                         "give one segment with --q")
+            from cppr_fab.app import robot_loads_cli
+
+            return robot_loads_cli.simulate(args, _load_robot(args.design))
         from cppr_fab.model.design import resolve
 
         return loads_cli.simulate(args, resolve(_load(args.design)).design)
@@ -282,6 +284,10 @@ def _simulate_joints(args) -> int:
 def cmd_ik(args) -> int:
     from cppr_fab.app.robot_cli import cmd_ik as run
 
+    if args.load or args.gravity is not None:
+        from cppr_fab.app import robot_loads_cli
+
+        return robot_loads_cli.ik(args, _load_robot(args.design))
     return run(args, _load_robot(args.design))
 
 
