@@ -5,8 +5,8 @@ Starts from the unloaded answer (:func:`inverse.solve`, its starts, budget and b
 (:func:`robot_loads.respond`, each solve started from the previous one's unknowns) minus the target
 (and the weighted direction error, as :mod:`inverse`). The Jacobian is the unloaded kinematics'
 (central differences of one vectorised forward call): the load changes it by the load's share of
-the stiffness, so the iteration converges (linearly) without a loaded solve per joint. At most
-:data:`MAX_NFEV` loaded solves. Units: mm, rad.
+the stiffness, so the iteration converges (linearly) without a loaded solve per joint. It stops at
+the first point within the tolerance, after at most :data:`MAX_NFEV` loaded solves. Units: mm, rad.
 """
 
 from __future__ import annotations
@@ -24,6 +24,10 @@ from cppr_fab.model.robot import ResolvedRobot
 #: loaded solves per target at most (each ~0.1 s on the two-segment template)
 MAX_NFEV = 20
 _STEP = 1e-6  # central-difference step of the kinematics' Jacobian, mm or rad (as inverse)
+
+
+class _Reached(Exception):
+    """Raised inside the least-squares callback once the loaded tip is within the tolerance."""
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,8 @@ def solve(rr: ResolvedRobot, target, case: ld.LoadCase, direction=None, tol: flo
         if cost < memo["best"][0]:
             memo["best"] = (cost, x.copy(), r)
         last["r"] = res
+        if reached(res):
+            raise _Reached  # on target: no further loaded solves
         return res
 
     def jac(x):
@@ -93,8 +99,11 @@ def solve(rr: ResolvedRobot, target, case: ld.LoadCase, direction=None, tol: flo
         return bool(np.linalg.norm(res[:3]) <= tol and (pr.dir is None or np.linalg.norm(res[3:]) <= tol))
 
     if not reached(residual(r0)):
-        least_squares(fun, x0, jac=jac, bounds=(pr.lo, pr.hi), method="dogbox", xtol=1e-14, ftol=1e-12,
-                      gtol=1e-14, max_nfev=MAX_NFEV)
+        try:
+            least_squares(fun, x0, jac=jac, bounds=(pr.lo, pr.hi), method="dogbox", xtol=1e-14, ftol=1e-12,
+                          gtol=1e-14, max_nfev=MAX_NFEV)
+        except _Reached:
+            pass
     _, x, r = memo["best"]
     res = residual(r)
     j = pr.joints(x)
