@@ -8,7 +8,8 @@ Run: ``python bench/bench_loads.py [--repeat 7]``
 * the 6 × 6 tip compliance at that state (:func:`compliance.compliance`, budget 50 ms);
 * the same for Table I (10 notches);
 * the Sec. V two-segment robot's 6 × 6 tip compliance (:func:`robot_statics.robot_compliance`,
-  budget 100 ms: the issue's two-segment budget; the robot has no loaded nonlinear solve yet);
+  budget 100 ms) and its nonlinear loaded solve (:func:`robot_loads.respond` at q = (1, 1) mm,
+  θ = (0, 1) rad under a 0.02 N tip force, with and without gravity; budget 100 ms, issue 20);
 * ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×).
 Best and median wall-clock of ``--repeat`` runs with the process's CPU time beside them; the load
 average is printed (2 cores shared with other work make wall-clock noisy).
@@ -25,6 +26,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
 
 from cppr_fab.app.design_file import load_design  # noqa: E402
 from cppr_fab.model import compliance as cp  # noqa: E402
@@ -76,6 +79,17 @@ def main(argv=None) -> int:
     best, med, cpu = _time(lambda: rs.robot_compliance(rr, 0.0, [1.0, 1.0], [0.0, 1.0]), a.repeat)
     print(f"sec5 robot compliance 6x6   best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  cpu {cpu * 1e3:7.2f} ms  "
           f"budget 100 ms ({best / 0.1:.2f}×)")
+    from cppr_fab.model import robot_loads as rl
+
+    su = rl.setup(rr, 0.0, [1.0, 1.0], [0.0, 1.0])
+    for label, case in (("tip 0.02 N", ld.LoadCase(points=(ld.PointLoad(force=(0.02, 0.01, 0.0)),))),
+                        ("+ gravity", ld.LoadCase(points=(ld.PointLoad(force=(0.02, 0.01, 0.0)),),
+                                                  gravity=(0.0, 0.0, -9.81)))):
+        r = rl.respond(su, case)
+        best, med, cpu = _time(lambda: rl.respond(su, case), a.repeat)
+        print(f"sec5 robot loaded solve, {label:10s} best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  "
+              f"cpu {cpu * 1e3:7.2f} ms  budget 100 ms ({best / 0.1:.2f}×); {r.x.size} unknowns, |deflection| "
+              f"{float(np.linalg.norm(r.deflection)):.4g} mm")
     import json
 
     from cppr_fab.app.design_file import parse_design

@@ -59,7 +59,7 @@ def test_zero_load_is_the_kinematics(sec5, z0, q, th):
     assert np.all(r.deflection == 0.0)
 
 
-@pytest.mark.parametrize("z0,q,th", SETS[2:])
+@pytest.mark.parametrize("z0,q,th", SETS[1:])
 def test_small_loads_match_the_linear_robot_compliance(sec5, z0, q, th):
     """Central differences of the nonlinear solve at ±h against robot_statics.robot_compliance (the
     linearised serial-spring model, written separately): the difference is the O(h²) truncation,
@@ -161,7 +161,9 @@ def test_turning_load_and_robot_turns_the_answer(sec5):
 @pytest.mark.parametrize("q", [0.0, 1.5, -1.0])
 def test_one_segment_robot_is_the_single_pair_solve(q):
     """A one-segment robot file: the robot solve equals response.respond of the pair (the same
-    chain, the same loads: the robot frames are the identity), to round-off."""
+    chain, the same loads, identity frames). The two are solved by different root finders (Newton
+    here, hybr there), each to a scaled residual ≤ 1e-11 and in practice far below (Newton's last
+    step is quadratic): they agree to 1e-12 relative (measured: 2e-14 in the direction)."""
     rr = resolve_robot(load_robot(ROOT / "templates" / "table1_nitinol.json"))
     d = rr.segments[0].design
     case = ld.LoadCase(points=(ld.PointLoad(force=(0.1, 0.05, -0.02), moment=(0.3, 0.2, 0.1)),
@@ -169,12 +171,12 @@ def test_one_segment_robot_is_the_single_pair_solve(q):
     r = rl.respond(rl.setup(rr, 0.0, [q], [0.0]), case)
     one = rsp.respond(d, stx.chain(d, q), case)
     assert np.abs(r.tip - one.tip).max() <= 1e-12 * np.abs(one.tip).max()
-    assert np.abs(r.direction - one.direction).max() <= 1e-14
-    assert r.tau[0] == pytest.approx(one.tau, rel=1e-13, abs=1e-13)
-    assert np.abs(r.strain[0] - one.strain).max() <= 1e-14
+    assert np.abs(r.direction - one.direction).max() <= 1e-12
+    assert r.tau[0] == pytest.approx(one.tau, rel=1e-12, abs=1e-12)
+    assert np.abs(r.strain[0] - one.strain).max() <= 1e-12 * one.strain.max()
     assert r.twist[0] == pytest.approx(one.twist.sum(), rel=1e-12, abs=1e-16)
-    assert np.abs(r.reaction - one.reaction).max() <= 1e-13
-    assert np.abs(r.rotation - one.rotation).max() <= 1e-14
+    assert np.abs(r.reaction - one.reaction).max() <= 1e-12 * np.abs(one.reaction).max()
+    assert np.abs(r.rotation - one.rotation).max() <= 1e-12 * np.abs(one.rotation).max()
 
 
 def _failing_beyond(share, F0):

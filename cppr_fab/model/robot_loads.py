@@ -11,8 +11,9 @@ S_k−1 the unloaded centreline arc, the q's are held). Unknowns: each chain's f
 stacked. Each chain's moment balance and length constraint are :func:`statics.residual` with every
 load distal to it in its frame: the loads riding on the chain itself, and one point at its tip
 carrying the resultant of everything beyond (its force, and its moment about that tip in the
-deformed robot) — the later segments bear on pair k through the tubes in its bore. Solved with
-``scipy.optimize.root`` (hybr) from the unloaded state, complex-step Jacobian, load continuation.
+deformed robot) — the later segments bear on pair k through the tubes in its bore. Solved by
+Newton's method with the exact (complex-step) Jacobian from the unloaded state, ``scipy.optimize.root``
+(hybr) when it fails, and load continuation when both fail.
 
 Out of each pair's bending plane the response is linear about that equilibrium (as
 :mod:`robot_statics`, generalised from a tip wrench to every load): each element bends about its
@@ -265,8 +266,48 @@ def unloaded_x(su: Setup) -> np.ndarray:
     return np.concatenate([stx.unloaded_x(c) for c in su.chains])
 
 
+def _newton(su, lo, x0, tol, maxit: int = 12):
+    """Newton's method with the exact Jacobian: one batched complex-step call gives both R(x) (the
+    real part, exact to round-off for a step of 1e-30) and ∂R/∂x; the step is halved until |R|
+    falls. Returns (x, converged)."""
+    n = x0.size
+    eye = 1j * stx._H * np.eye(n)
+    x = x0.copy()
+    with np.errstate(all="ignore"):
+        for _ in range(maxit):
+            F = residual(su, lo, x[None, :] + eye)
+            R, J = F[0].real, np.imag(F).T / stx._H
+            err = float(np.max(np.abs(R)))
+            if not np.isfinite(err):
+                return x, False
+            if err <= tol:
+                return x, True
+            try:
+                dx = np.linalg.solve(J, -R)
+            except np.linalg.LinAlgError:
+                return x, False
+            t = 1.0
+            while t > 1e-3:
+                xt = x + t * dx
+                Rt = residual(su, lo, xt[None])[0]
+                if np.all(np.isfinite(Rt)) and float(np.max(np.abs(Rt))) < err:
+                    break
+                t *= 0.5
+            else:
+                return x, False
+            x = xt
+            if float(np.max(np.abs(Rt))) <= tol:
+                return x, True
+    return x, False
+
+
 def _root(su, lo, x0, tol):
+    """Newton (:func:`_newton`) from ``x0``, then MINPACK's hybr when it fails."""
     from scipy.optimize import root
+
+    x, ok = _newton(su, lo, x0, tol)
+    if ok:
+        return x, ok
 
     def fun(y):
         return residual(su, lo, (x0 + y)[None])[0]
