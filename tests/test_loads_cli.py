@@ -102,12 +102,14 @@ def test_stiffness_of_a_robot_needs_joints(capsys, tmp_path):
     assert C.shape == (6, 6) and np.allclose(C, C.T, rtol=0, atol=1e-6 * np.abs(C).max())
 
 
-def test_loads_on_a_robot_are_refused(capsys, tmp_path):
+def test_loads_on_a_robot_batch_are_refused(capsys, tmp_path):
+    """A robot under load takes a JSON joints file (tests/test_robot_loads.py); a .csv batch is
+    evaluated unloaded only: exit 2 naming --joints."""
     robot = str(ROOT / "templates" / "sec5_two_segment_nitinol.json")
-    j = tmp_path / "j.json"
-    j.write_text(json.dumps([{"z0_mm": 0, "segments": [{"q_mm": 0, "theta_deg": 0}, {"q_mm": 0, "theta_deg": 0}]}]))
+    j = tmp_path / "j.csv"
+    j.write_text("z0_mm,q1_mm,theta1_deg,q2_mm,theta2_deg\n0,0,0,0,0\n")
     assert main(["simulate", robot, "--joints", str(j), "--load", "tip:0.1,0,0"]) == 2
-    assert "--load" in capsys.readouterr().err
+    assert "--joints" in capsys.readouterr().err
 
 
 def test_stiffness_help_and_no_numpy_at_start_up():
