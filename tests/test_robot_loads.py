@@ -11,6 +11,7 @@ import pytest
 
 from cppr_fab.app.cli import main
 from cppr_fab.app.robot_file import load_robot
+from cppr_fab.model import compliance as cp
 from cppr_fab.model import kinematics as kin
 from cppr_fab.model import loads as ld
 from cppr_fab.model import response as rsp
@@ -97,10 +98,20 @@ def _coupling_check(sec5):
     expect_y = _in_plane_rotation_per_moment(d1, EI_t0) + _in_plane_rotation_per_moment(d2, 0.0)
     assert rx == pytest.approx(expect_x, rel=1e-9)  # the out-of-plane part is linear: round-off only
     assert ry == pytest.approx(expect_y, rel=1e-5)
-    # a tip force bends the bent proximal pair: its curvatures and tension change
-    su = rl.setup(sec5, 0.0, [1.0, 1.0], [0.0, 1.0])
-    r = rl.respond(su, _tip(F=(0.02, 0.01, 0.0)))
-    assert abs(r.tau[0] - su.chains[0].tau0) > 1e-3 * abs(su.chains[0].tau0)
+    # bent robot, a small tip force: pair 1's own tip turns by its planar compliance (compliance.planar
+    # of its chain alone) times the wrench carried by hand from the robot tip to pair 1's tip (the
+    # kinematics' frames); first order: at 1e-4 N the O(F) relative remainder is 6e-6 (1e-3 N: 6e-5)
+    z0, q, th = 0.0, [1.0, 1.0], [0.0, 1.0]
+    su = rl.setup(sec5, z0, q, th)
+    F = np.array([1e-4, 5e-5, 0.0])
+    r = rl.respond(su, _tip(F=F))
+    pose = kin.forward(sec5, kin.joints(z0, q, th))
+    R1, p1, tip = pose.bases[0, 0, :3, :3], pose.tips[0, 0, :3, 3], pose.tip_position[0]
+    f, m = R1.T @ F, R1.T @ np.cross(tip - p1, F)
+    st = stx.solve(su.chains[0], ld.LoadCase())
+    expect = cp.planar(st) @ np.array([f[0], f[2], m[1]])
+    got = np.array(r.states[0].tip) - np.array(st.tip)
+    assert np.abs(got - expect).max() <= 1e-4 * np.abs(expect).max()
 
 
 def test_a_tip_load_deflects_the_proximal_pair_through_the_transmission(sec5):
@@ -127,6 +138,13 @@ def test_the_coupling_test_fails_without_the_transmission(sec5, monkeypatch):
 
     monkeypatch.setattr(rl, "loads", no_transfer_loads)
     monkeypatch.setattr(rl, "_moments", no_transfer_moments)
+    with pytest.raises(AssertionError):
+        _coupling_check(sec5)
+
+
+def test_the_coupling_test_fails_without_the_transmission_stiffness(sec5, monkeypatch):
+    """Nor with pair 1's notches missing the transmission tubes' EI_t (the uncoupled pairs)."""
+    monkeypatch.setattr(rl, "pairs_at", lambda seg, i, theta, q=None: seg.pairs_free)
     with pytest.raises(AssertionError):
         _coupling_check(sec5)
 
@@ -263,3 +281,37 @@ def test_ik_under_load_hits_the_target_when_resimulated(capsys, sec5):
     target = np.array([float(f"{v:.12g}") for v in target])
     assert np.linalg.norm(r.tip - target) <= tol
     assert np.linalg.norm(r.deflection) > 100 * tol  # the load matters: the unloaded answer would miss
+
+
+def test_gravity_base_reaction_is_the_robots_weight(sec5):
+    """Gravity on a bent robot: the base carries the weight of every tube (ρ × volume, from the
+    uncut annulus and each notch's kept area, computed here from the sections), whatever the q."""
+    from cppr_fab.model.sections import notch_section
+
+    W = 0.0
+    for s in sec5.segments:
+        d = s.design
+        h = np.array([r.h for r in d.notches.rows])
+        for tube, gs in ((d.outer, [r.g_outer for r in d.notches.rows]), (d.inner, [r.g_inner for r in d.notches.rows])):
+            r1, r2 = tube.od / 2, tube.od / 2 - tube.wall
+            A = np.pi * (r1 * r1 - r2 * r2)
+            V = A * (d.outer_length - h.sum()) + np.sum(notch_section(tube.section, d.cut, np.array(gs)).area * h)
+            W += tube.material.density * 1e-6 * V * 9.81  # g/cm³ → kg/mm³; N
+    su = rl.setup(sec5, 0.0, [1.5, -1.0], [0.0, 0.8])
+    r = rl.respond(su, ld.LoadCase(gravity=(0.0, 0.0, -9.81)))
+    assert r.reaction[2] == pytest.approx(W, rel=1e-12)
+    assert np.abs(r.reaction[:2]).max() == 0.0
+
+
+def test_simulate_joints_under_load_in_the_notch1_frame(capsys, sec5, joints):
+    argv = ["simulate", SEC5, "--joints", joints, "--load", "tip:0.02,0,0", "--json"]
+    assert main(argv) == 0
+    base = json.loads(capsys.readouterr().out)["results"][0]
+    assert main(argv + ["--frame", "notch1"]) == 0
+    n1 = json.loads(capsys.readouterr().out)["results"][0]
+    b1 = sec5.segments[0].design.base_length
+    assert n1["tip_mm"][2] == pytest.approx(base["tip_mm"][2] - b1, abs=1e-12)
+    assert n1["deflection_mm"] == base["deflection_mm"]
+    F = np.array(base["base_reaction"]["force_N"])
+    M = np.array(base["base_reaction"]["moment_Nmm"]) - np.cross([0.0, 0.0, b1], F)
+    assert np.allclose(n1["base_reaction"]["moment_Nmm"], M, rtol=0, atol=1e-12)

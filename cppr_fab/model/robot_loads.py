@@ -24,9 +24,10 @@ transmission cells (:func:`robot_statics.pattern_GJ`); uncut stretches are rigid
 Loads: a point at robot arc length s (mm, along the unactuated robot, 0 ≤ s ≤ L_m) rides on the
 outermost tube there: segment k for L_k−1 < s ≤ L_k (L_k the segment's straight length from the
 robot base), at the point dividing its exposed part [S_k−1(q), L_k] (own arc) in the same ratio as s
-divides [L_k−1, L_k] (exactly s at q = 0; the tip is the tip). Gravity acts on every segment's tubes: where a
-segment runs inside an earlier one its weight is carried by that one's pieces (same arc length;
-the transmission cuts' missing mass is ignored). Base frame, mm, N, N·mm, rad.
+divides [L_k−1, L_k] (exactly s at q = 0; the tip is the tip). Gravity acts on every segment's tubes:
+where a segment runs inside an earlier one its weight is carried by that one's pieces, spread evenly
+over that pair's exposed part (its own length there, S_k − S_k−1, so every tube weighs exactly its
+length; the transmission cuts' missing mass is ignored). Base frame, mm, N, N·mm, rad.
 """
 
 from __future__ import annotations
@@ -106,8 +107,13 @@ def _gravity(su: Setup, g) -> tuple[list, list, list]:
         if ch.wpm is None:
             raise ValueError(f"segment {i + 1}: {ch.density_problem}")
     for i, ch in enumerate(su.chains):
-        w = ch.wpm + sum(float(c.wpm[0]) for c in su.chains[i + 1:])  # the later segments' uncut tubes inside
         e0 = 0.0 if i == 0 else float(su.arc[i - 1])
+        # the later segments' (uncut) tubes inside, spread over this chain's exposed part: their own
+        # length there is S_i − S_i−1 (centreline), the chain's L_i − S_i−1, so every tube weighs its length
+        inner = sum(float(c.wpm[0]) for c in su.chains[i + 1:])
+        if inner:
+            inner *= (float(su.arc[i]) - e0) / (ch.length - e0)
+        w = ch.wpm + inner
         start, length = ch.starts, ch.lengths
         inside = start >= e0
         part = np.where(inside, length, np.clip(start + length - e0, 0.0, None))
