@@ -80,13 +80,14 @@ def main(argv=None) -> int:
     print(f"sec5 robot compliance 6x6   best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  cpu {cpu * 1e3:7.2f} ms  "
           f"budget 100 ms ({best / 0.1:.2f}×)")
     from cppr_fab.model import robot_loads as rl
+    from cppr_fab.model import robot_response as rresp
 
     su = rl.setup(rr, 0.0, [1.0, 1.0], [0.0, 1.0])
     for label, case in (("tip 0.02 N", ld.LoadCase(points=(ld.PointLoad(force=(0.02, 0.01, 0.0)),))),
                         ("+ gravity", ld.LoadCase(points=(ld.PointLoad(force=(0.02, 0.01, 0.0)),),
                                                   gravity=(0.0, 0.0, -9.81)))):
-        r = rl.respond(su, case)
-        best, med, cpu = _time(lambda: rl.respond(su, case), a.repeat)
+        r = rresp.respond(su, case)
+        best, med, cpu = _time(lambda: rresp.respond(su, case), a.repeat)
         print(f"sec5 robot loaded solve, {label:10s} best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  "
               f"cpu {cpu * 1e3:7.2f} ms  budget 100 ms ({best / 0.1:.2f}×); {r.x.size} unknowns, |deflection| "
               f"{float(np.linalg.norm(r.deflection)):.4g} mm")

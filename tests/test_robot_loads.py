@@ -16,6 +16,7 @@ from cppr_fab.model import kinematics as kin
 from cppr_fab.model import loads as ld
 from cppr_fab.model import response as rsp
 from cppr_fab.model import robot_loads as rl
+from cppr_fab.model import robot_response as rresp
 from cppr_fab.model import robot_statics as rs
 from cppr_fab.model import statics as stx
 from cppr_fab.model.robot import resolve_robot
@@ -55,7 +56,7 @@ def test_zero_load_is_the_kinematics(sec5, z0, q, th):
     for k in range(sec5.m):
         assert np.abs(fr.o_tip[k][0] - pose.tips[0, k, :3, 3]).max() <= 1e-12 * scale
         assert np.abs(fr.R_tip[k][0] - pose.tips[0, k, :3, :3]).max() <= 1e-12
-    r = rl.respond(su, ld.LoadCase())
+    r = rresp.respond(su, ld.LoadCase())
     assert np.abs(r.tip - pose.tip_position[0]).max() <= 1e-12 * scale
     assert np.all(r.deflection == 0.0)
 
@@ -73,7 +74,7 @@ def test_small_loads_match_the_linear_robot_compliance(sec5, z0, q, th):
         h = 1e-4 if c < 3 else 1e-3
         w = np.zeros(6)
         w[c] = h
-        p, m = (rl.respond(su, _tip(sg * w[:3], sg * w[3:])) for sg in (1.0, -1.0))
+        p, m = (rresp.respond(su, _tip(sg * w[:3], sg * w[3:])) for sg in (1.0, -1.0))
         fd[:3, c] = (p.tip - m.tip) / (2 * h)
         fd[3:, c] = (p.rotation - m.rotation) / (2 * h)
     assert np.abs(fd - C).max() <= 1e-6 * np.abs(C).max()
@@ -92,8 +93,8 @@ def _coupling_check(sec5):
     EI_t0 = sum(c.EI(0.0) for c in s1.couplings)[0]
     su = rl.setup(sec5, 0.0, [0.0, 0.0], [0.0, 0.0])
     M = 1e-3  # N·mm: rotations ~1e-6 rad, so the nonlinear terms are ~1e-6 of the linear ones
-    rx = rl.respond(su, _tip(M=(M, 0.0, 0.0))).rotation[0] / M
-    ry = rl.respond(su, _tip(M=(0.0, M, 0.0))).rotation[1] / M
+    rx = rresp.respond(su, _tip(M=(M, 0.0, 0.0))).rotation[0] / M
+    ry = rresp.respond(su, _tip(M=(0.0, M, 0.0))).rotation[1] / M
     expect_x = np.sum(h1 / (_EI_sym(d1) + EI_t90)) + np.sum(h2 / _EI_sym(d2))
     expect_y = _in_plane_rotation_per_moment(d1, EI_t0) + _in_plane_rotation_per_moment(d2, 0.0)
     assert rx == pytest.approx(expect_x, rel=1e-9)  # the out-of-plane part is linear: round-off only
@@ -104,7 +105,7 @@ def _coupling_check(sec5):
     z0, q, th = 0.0, [1.0, 1.0], [0.0, 1.0]
     su = rl.setup(sec5, z0, q, th)
     F = np.array([1e-4, 5e-5, 0.0])
-    r = rl.respond(su, _tip(F=F))
+    r = rresp.respond(su, _tip(F=F))
     pose = kin.forward(sec5, kin.joints(z0, q, th))
     R1, p1, tip = pose.bases[0, 0, :3, :3], pose.tips[0, 0, :3, 3], pose.tip_position[0]
     f, m = R1.T @ F, R1.T @ np.cross(tip - p1, F)
@@ -121,7 +122,7 @@ def test_a_tip_load_deflects_the_proximal_pair_through_the_transmission(sec5):
 def test_the_coupling_test_fails_without_the_transmission(sec5, monkeypatch):
     """The check above is not vacuous: with the load beyond pair 1 no longer carried to it (the
     transfer point's force and moment zeroed) it fails."""
-    loads, moments = rl.loads, rl._moments
+    loads, moments = rl.loads, rl.moments
 
     def no_transfer_loads(su, case):
         lo = loads(su, case)
@@ -137,7 +138,7 @@ def test_the_coupling_test_fails_without_the_transmission(sec5, monkeypatch):
         return out
 
     monkeypatch.setattr(rl, "loads", no_transfer_loads)
-    monkeypatch.setattr(rl, "_moments", no_transfer_moments)
+    monkeypatch.setattr(rl, "moments", no_transfer_moments)
     with pytest.raises(AssertionError):
         _coupling_check(sec5)
 
@@ -166,8 +167,8 @@ def test_turning_load_and_robot_turns_the_answer(sec5):
 
     a = 0.7
     R = _rz(a)
-    r0 = rl.respond(rl.setup(sec5, z0, q, th), case(np.eye(3)))
-    ra = rl.respond(rl.setup(sec5, z0, q, np.array(th) + a), case(R))
+    r0 = rresp.respond(rl.setup(sec5, z0, q, th), case(np.eye(3)))
+    ra = rresp.respond(rl.setup(sec5, z0, q, np.array(th) + a), case(R))
     assert np.abs(ra.tip - R @ r0.tip).max() <= 1e-9
     assert np.abs(ra.deflection - R @ r0.deflection).max() <= 1e-9
     assert np.abs(ra.direction - R @ r0.direction).max() <= 1e-12
@@ -186,7 +187,7 @@ def test_one_segment_robot_is_the_single_pair_solve(q):
     d = rr.segments[0].design
     case = ld.LoadCase(points=(ld.PointLoad(force=(0.1, 0.05, -0.02), moment=(0.3, 0.2, 0.1)),
                                ld.PointLoad(force=(0.0, 0.1, 0.0), s=30.0)), gravity=(1.0, 2.0, -9.81))
-    r = rl.respond(rl.setup(rr, 0.0, [q], [0.0]), case)
+    r = rresp.respond(rl.setup(rr, 0.0, [q], [0.0]), case)
     one = rsp.respond(d, stx.chain(d, q), case)
     assert np.abs(r.tip - one.tip).max() <= 1e-12 * np.abs(one.tip).max()
     assert np.abs(r.direction - one.direction).max() <= 1e-12
@@ -216,7 +217,7 @@ def test_equilibrium_lost_is_a_result(sec5, monkeypatch, capsys, joints):
     monkeypatch.setattr(rl, "_root", _failing_beyond(0.4, 0.1))
     su = rl.setup(sec5, 0.0, [1.0, 1.0], [0.0, 0.0])
     with pytest.raises(stx.EquilibriumLost) as e:
-        rl.respond(su, _tip(F=(0.1, 0.0, 0.0)))
+        rresp.respond(su, _tip(F=(0.1, 0.0, 0.0)))
     assert 0.25 <= e.value.fraction <= 0.4
     assert main(["simulate", SEC5, "--joints", joints, "--load", "tip:0.1,0,0", "--json"]) == 1
     assert "no static state beyond" in capsys.readouterr().err
@@ -232,7 +233,7 @@ def test_simulate_joints_under_load_json(capsys, sec5, joints):
     r = out["results"][0]
     assert out["frame"] == "base" and len(r["segments"]) == 2
     case = ld.LoadCase(points=(ld.PointLoad(force=(0.02, 0.0, 0.0)),), gravity=(0.0, 0.0, -9.81))
-    ref = rl.respond(rl.setup(sec5, 2.0, [1.0, 1.0], [0.0, np.radians(60)]), case)
+    ref = rresp.respond(rl.setup(sec5, 2.0, [1.0, 1.0], [0.0, np.radians(60)]), case)
     assert np.allclose(r["tip_mm"], ref.tip, rtol=0, atol=1e-12)
     pose = kin.forward(sec5, kin.joints(2.0, [1.0, 1.0], [0.0, np.radians(60)]))
     assert np.allclose(r["unloaded_tip_mm"], pose.tip_position[0], rtol=0, atol=1e-10)
@@ -277,7 +278,7 @@ def test_ik_under_load_hits_the_target_when_resimulated(capsys, sec5):
     j = out["joints"]
     q = [s["q_mm"] for s in j["segments"]]
     th = [np.radians(s["theta_deg"]) for s in j["segments"]]
-    r = rl.respond(rl.setup(sec5, j["z0_mm"], q, th), _tip(F=(0.02, -0.01, 0.0)))
+    r = rresp.respond(rl.setup(sec5, j["z0_mm"], q, th), _tip(F=(0.02, -0.01, 0.0)))
     target = np.array([float(f"{v:.12g}") for v in target])
     assert np.linalg.norm(r.tip - target) <= tol
     assert np.linalg.norm(r.deflection) > 100 * tol  # the load matters: the unloaded answer would miss
@@ -298,7 +299,7 @@ def test_gravity_base_reaction_is_the_robots_weight(sec5):
             V = A * (d.outer_length - h.sum()) + np.sum(notch_section(tube.section, d.cut, np.array(gs)).area * h)
             W += tube.material.density * 1e-6 * V * 9.81  # g/cm³ → kg/mm³; N
     su = rl.setup(sec5, 0.0, [1.5, -1.0], [0.0, 0.8])
-    r = rl.respond(su, ld.LoadCase(gravity=(0.0, 0.0, -9.81)))
+    r = rresp.respond(su, ld.LoadCase(gravity=(0.0, 0.0, -9.81)))
     assert r.reaction[2] == pytest.approx(W, rel=1e-12)
     assert np.abs(r.reaction[:2]).max() == 0.0
 

@@ -97,6 +97,7 @@ def simulate(args, robot) -> int:
 
     from cppr_fab.app.joints_file import check_bounds, read_joints
     from cppr_fab.model import robot_loads as rl
+    from cppr_fab.model import robot_response as rresp
     from cppr_fab.model import statics as stx
     from cppr_fab.model.robot import resolve_robot
 
@@ -121,7 +122,7 @@ def simulate(args, robot) -> int:
     for i, su in enumerate(setups):
         head = {"joints": _joints(z0[i], q[i], th[i])}
         try:
-            r = rl.respond(su, case)
+            r = rresp.respond(su, case)
         except stx.EquilibriumLost as e:
             failed.append(f"joint set {i}: no static state beyond {100 * e.fraction:.3g} % of the load (equilibrium)")
             rows.append({**head, "equilibrium": False, "converged_share_of_load": e.fraction})

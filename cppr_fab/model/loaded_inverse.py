@@ -18,6 +18,7 @@ import numpy as np
 from cppr_fab.model import inverse as ik
 from cppr_fab.model import loads as ld
 from cppr_fab.model import robot_loads as rl
+from cppr_fab.model import robot_response as rresp
 from cppr_fab.model import statics as stx
 from cppr_fab.model.robot import ResolvedRobot
 
@@ -37,7 +38,7 @@ class LoadedSolution:
 
     solution: ik.Solution
     unloaded: ik.Solution
-    response: rl.Response
+    response: rresp.Response
     loaded_solves: int
 
 
@@ -62,7 +63,7 @@ def solve(rr: ResolvedRobot, target, case: ld.LoadCase, direction=None, tol: flo
     def respond(x):
         j = pr.joints(x)
         su = rl.setup(rr, float(j.z0[0]), j.q[0], j.theta[0], k=k, actuator_stiffness=actuator_stiffness)
-        r = rl.respond(su, case, start=memo["start"])
+        r = rresp.respond(su, case, start=memo["start"])
         memo["start"] = r.x
         memo["count"] += 1
         return r

@@ -15,11 +15,8 @@ deformed robot) — the later segments bear on pair k through the tubes in its b
 Newton's method with the exact (complex-step) Jacobian from the unloaded state, ``scipy.optimize.root``
 (hybr) when it fails, and load continuation when both fail.
 
-Out of each pair's bending plane the response is linear about that equilibrium (as
-:mod:`robot_statics`, generalised from a tip wrench to every load): each element bends about its
-local x with E I_sym of the pair plus the transmission's EI across its plane; a torque is carried by
-the tubes of the segment the load rides on — their own notches (G J of the pair) and their
-transmission cells (:func:`robot_statics.pattern_GJ`); uncut stretches are rigid.
+Out of each pair's bending plane the response is linear about that equilibrium
+(:mod:`robot_response`, which also assembles what the commands report).
 
 Loads: a point at robot arc length s (mm, along the unactuated robot, 0 ≤ s ≤ L_m) rides on the
 outermost tube there: segment k for L_k−1 < s ≤ L_k (L_k the segment's straight length from the
@@ -39,9 +36,7 @@ import numpy as np
 
 from cppr_fab.model import kinematics as kin
 from cppr_fab.model import loads as ld
-from cppr_fab.model import robot_statics as rs
 from cppr_fab.model import statics as stx
-from cppr_fab.model import torsion
 from cppr_fab.model.robot import ResolvedRobot, pairs_at
 
 
@@ -102,7 +97,6 @@ class Loads:
 def _gravity(su: Setup, g) -> tuple[list, list, list]:
     """Gravity lumps (ride, chain s, force) of every segment's tubes (module docstring)."""
     ride, s, F = [], [], []
-    K = len(su.chains)
     for i, ch in enumerate(su.chains):
         if ch.wpm is None:
             raise ValueError(f"segment {i + 1}: {ch.density_problem}")
@@ -206,7 +200,7 @@ class Frames:
     F_loc: list
 
 
-def _split(su: Setup, X):
+def split(su: Setup, X):
     sizes = [int(c.free.sum()) + 1 for c in su.chains]
     return np.split(X, np.cumsum(sizes)[:-1], axis=-1)
 
@@ -220,7 +214,7 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
     o = np.zeros((B, 3), dt)
     o[:, 2] = su.z0
     out = Frames([], [], [], [], [], [])
-    for i, (ch, Xi) in enumerate(zip(su.chains, _split(su, X))):
+    for i, (ch, Xi) in enumerate(zip(su.chains, split(su, X))):
         lay = lo.lays[i]
         F_loc = np.einsum("pk,bkl->bpl", lay.F, R)
         ko = np.zeros((B, ch.E), dt)
@@ -239,7 +233,7 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
     return out
 
 
-def _moments(su: Setup, lo: Loads, fr: Frames):
+def moments(su: Setup, lo: Loads, fr: Frames):
     """Pass 2, distal to proximal: each chain's loads' moments M_loc (B, P_k, 3) in its frame, the
     tip transfer point's moment taken about that tip in the deformed robot."""
     K = len(su.chains)
@@ -262,9 +256,9 @@ def residual(su: Setup, lo: Loads, X):
     """Stacked scaled residuals (B, N) of every chain (:func:`statics.residual`) at unknowns X (B, N)."""
     X = np.atleast_2d(X)
     fr = frames(su, lo, X)
-    Ms = _moments(su, lo, fr)
+    Ms = moments(su, lo, fr)
     parts = [stx.residual(ch, Xi, stx.place(ch, lo.lays[i]), fr.F_loc[i], Ms[i])
-             for i, (ch, Xi) in enumerate(zip(su.chains, _split(su, X)))]
+             for i, (ch, Xi) in enumerate(zip(su.chains, split(su, X)))]
     return np.concatenate(parts, axis=-1)
 
 
@@ -328,7 +322,7 @@ def _root(su, lo, x0, tol):
     return x, ok
 
 
-def _scaled(lo: Loads, t: float) -> Loads:
+def scaled(lo: Loads, t: float) -> Loads:
     lays = tuple(dataclasses.replace(l, F=l.F * t, M=l.M * t) for l in lo.lays)
     return dataclasses.replace(lo, F=lo.F * t, M=lo.M * t, lays=lays)
 
@@ -349,7 +343,7 @@ def solve_x(su: Setup, lo: Loads, tol: float = 1e-11, min_step: float = 1e-3, st
     done, step = 0.0, 0.25
     while done < 1.0:
         target = min(1.0, done + step)
-        xs, ok = _root(su, _scaled(lo, target), x, tol)
+        xs, ok = _root(su, scaled(lo, target), x, tol)
         if ok:
             x, done = xs, target
             step *= 1.5
@@ -358,143 +352,3 @@ def solve_x(su: Setup, lo: Loads, tol: float = 1e-11, min_step: float = 1e-3, st
             if step < min_step:
                 raise stx.EquilibriumLost(done, None)
     return x
-
-
-# --------------------------------------------------------------------------- the robot's response
-
-
-@dataclass(frozen=True)
-class Response:
-    """A robot's loaded equilibrium, base frame. ``tip`` (3,) mm and ``direction`` (3,) of the loaded
-    tip, ``deflection`` (3,) against the unloaded tip (mm), ``rotation`` (3,) of the tip frame (rad);
-    per segment: ``states`` (:class:`statics.Loaded`, in its own frame G_k), ``tau`` (K,) N,
-    ``twist`` (K,) rad (its tubes' torsion, from their rotation input to their tip), ``strain`` (K,)
-    arrays (n_k,) peak strain per notch (in plane + out of plane, as :mod:`response`);
-    ``reaction`` (6,) N, N·mm that the base exerts, about the base origin."""
-
-    setup: Setup
-    x: np.ndarray
-    tip: np.ndarray
-    direction: np.ndarray
-    unloaded_tip: np.ndarray
-    unloaded_direction: np.ndarray
-    deflection: np.ndarray
-    rotation: np.ndarray
-    states: tuple
-    tau: np.ndarray
-    twist: np.ndarray
-    strain: tuple
-    reaction: np.ndarray
-
-
-def _points(ch, xi, piece, frac, R, o):
-    """Base-frame positions and local x axes, tangents of points on chain pieces (no stretch from N,
-    as :func:`compliance.element_frames`)."""
-    n = np.size(piece)
-    lay = ld.Layout(piece=np.asarray(piece), frac=np.asarray(frac, float), s=np.zeros(n), F=np.zeros((n, 3)),
-                    M=np.zeros((n, 3)))
-    ko = np.zeros(ch.E)
-    ko[ch.free] = xi[:-1]
-    g = stx.geometry(ch, ko[None], xi[-1:], stx.place(ch, lay))
-    th = g.thp[0]
-    z = np.zeros(n)
-    loc = np.stack([g.xp[0], z, g.zp[0]], axis=-1)
-    ex = np.stack([np.cos(th), z, -np.sin(th)], axis=-1) @ R.T
-    t = np.stack([np.sin(th), z, np.cos(th)], axis=-1) @ R.T
-    return loc @ R.T + o, ex, t
-
-
-def _springs(su: Setup, xs, Rs, os):
-    """The linear out-of-plane and torsion springs (module docstring): per spring its position r,
-    axis a, compliance w (rad per N·mm), chain, chain arc s, the segment whose loads it carries
-    (−1: bending, every load distal to it) and, for bending, the strain per N·mm of each element."""
-    out = []
-    pats = [(j, s.pattern, rs.pattern_GJ(s.design, s.pattern)) for j, s in enumerate(su.rr.segments)
-            if s.pattern is not None]
-    for i, (ch, xi, seg) in enumerate(zip(su.chains, xs, su.rr.segments)):
-        d = seg.design
-        R, o = Rs[i], os[i]
-        r, ex, t = _points(ch, xi, ch.elem, np.full(ch.E, 0.5), R, o)
-        s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
-        l = ch.lengths[ch.elem]
-        EIx = torsion.out_of_plane_EI(d)[ch.notch]
-        for c in seg.couplings:
-            EIx = EIx + c.EI(su.theta[i] - su.theta[c.k] + np.pi / 2, su.q[c.k:c.k + 1], su.q[i:i + 1])[0][ch.notch]
-        EIp = torsion.out_of_plane_EI(d)[ch.notch]
-        spm = torsion.out_of_plane_strain_per_moment(d)[ch.notch] * EIp / EIx
-        out.append((r, ex, l / EIx, i, s_mid, -1, spm))
-        out.append((r, t, l / torsion.pair_GJ(d)[ch.notch], i, s_mid, i, None))
-        for j, pat, GJ in pats:
-            if j < i:
-                continue
-            if j > i:
-                cov = ((s_mid >= pat.s_start) & (s_mid <= pat.s_end)).astype(float)
-                out.append((r, t, l * cov / GJ, i, s_mid, j, None))
-            rig = np.flatnonzero(~ch.is_elem)
-            start, end = ch.starts[rig].copy(), ch.starts[rig] + ch.lengths[rig]
-            if i > 0:
-                start[0] = min(max(start[0], float(su.arc[i - 1])), end[0])
-            if j == i:
-                rig, start, end = rig[:1], start[:1], end[:1]
-            over = np.clip(np.minimum(end, pat.s_end) - np.maximum(start, pat.s_start), 0.0, None)
-            mid = np.where(over > 0, 0.5 * (np.maximum(start, pat.s_start) + np.minimum(end, pat.s_end)), start)
-            frac = np.clip((mid - ch.starts[rig]) / np.maximum(ch.lengths[rig], 1e-300), 0, 1)
-            rr_, _, tr = _points(ch, xi, rig, frac, R, o)
-            out.append((rr_, tr, over / GJ, i, mid, j, None))
-    return out
-
-
-
-def respond(su: Setup, case: ld.LoadCase, start=None) -> Response:
-    """Solve ``case`` on the robot at ``su`` (module docstring; ``start`` unknowns of a nearby solve).
-    Raises :class:`statics.EquilibriumLost` or ValueError as :func:`solve_x` / :func:`loads`."""
-    from scipy.spatial.transform import Rotation
-
-    lo = loads(su, case)
-    x = solve_x(su, lo, start=start)
-    fr = frames(su, lo, x[None])
-    fr0 = frames(su, _scaled(lo, 0.0), unloaded_x(su)[None])
-    Ms = _moments(su, lo, fr)
-    xs = _split(su, x)
-    Rs, os = [R[0] for R in fr.R], [o[0] for o in fr.o]
-    K = len(su.chains)
-    states = []
-    for i, ch in enumerate(su.chains):
-        lay = dataclasses.replace(lo.lays[i], F=fr.F_loc[i][0], M=Ms[i][0])
-        states.append(stx._state(ch, lay, xs[i], 1.0))
-    P = lo.s.size
-    rp = np.zeros((P, 3))
-    for i in range(K):
-        own = lo.index[i] >= 0
-        rp[lo.index[i][own]] = fr.r[i][0][own]
-    tip_p, Rt = fr.o_tip[-1][0], fr.R_tip[-1][0]
-    d_tip, rot = np.zeros(3), np.zeros(3)
-    twist = np.zeros(K)
-    eps_out = [np.zeros(c.pairs.n) for c in su.chains]
-    for r, a, w, i, s, carries, spm in _springs(su, xs, Rs, os):
-        if carries < 0:
-            mask = (lo.ride[None, :] > i) | ((lo.ride[None, :] == i) & (lo.s[None, :] > s[:, None]))
-        else:
-            mask = (lo.ride[None, :] == carries) & ((i < carries) | (lo.s[None, :] > s[:, None]))
-        m = np.einsum("np,npk->nk", mask, np.cross(rp[None] - r[:, None], lo.F[None]) + lo.M[None])
-        ma = np.sum(m * a, axis=-1)
-        phi = w * ma
-        dphi = phi[:, None] * a
-        d_tip += np.sum(np.cross(dphi, tip_p[None] - r), axis=0)
-        rot += dphi.sum(axis=0)
-        if spm is None:
-            twist[carries] += phi.sum()
-        else:
-            np.maximum.at(eps_out[i], su.chains[i].notch, np.abs(ma) * spm)
-    d0 = Rt[:, 2]
-    direction = d0 + np.cross(rot, d0)
-    tip = tip_p + d_tip
-    tip0 = fr0.o_tip[-1][0]
-    rotation = Rotation.from_matrix(Rt @ fr0.R_tip[-1][0].T).as_rotvec() + rot
-    force = lo.F.sum(axis=0)
-    moment = (np.cross(rp, lo.F) + lo.M).sum(axis=0)
-    return Response(setup=su, x=x, tip=tip, direction=direction / np.linalg.norm(direction), unloaded_tip=tip0,
-                    unloaded_direction=fr0.R_tip[-1][0][:, 2], deflection=tip - tip0, rotation=rotation,
-                    states=tuple(states), tau=np.array([s.tau for s in states]), twist=twist,
-                    strain=tuple(s.strain + e for s, e in zip(states, eps_out)),
-                    reaction=-np.concatenate([force, moment]))
