@@ -4,6 +4,7 @@ linear robot compliance, closed forms of the straight robot and the single-pair 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -129,7 +130,7 @@ def test_the_coupling_test_fails_without_the_transmission(sec5, monkeypatch):
         lays = tuple(l if i == len(lo.lays) - 1 else ld.Layout(piece=l.piece, frac=l.frac, s=l.s,
                                                                   F=np.vstack([l.F[:-1], np.zeros(3)]), M=l.M)
                      for i, l in enumerate(lo.lays))
-        return rl.Loads(ride=lo.ride, s=lo.s, F=lo.F, M=lo.M, lays=lays, index=lo.index)
+        return dataclasses.replace(lo, lays=lays)
 
     def no_transfer_moments(su, lo, fr):
         out = moments(su, lo, fr)

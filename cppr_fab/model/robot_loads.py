@@ -92,6 +92,7 @@ class Loads:
     M: np.ndarray
     lays: tuple[ld.Layout, ...]
     index: tuple[np.ndarray, ...]
+    placed: tuple[stx.Placed, ...]  # the lays placed on their chains (the forces are passed apart)
 
 
 def _gravity(su: Setup, g) -> tuple[list, list, list]:
@@ -166,7 +167,8 @@ def loads(su: Setup, case: ld.LoadCase) -> Loads:
         piece, frac = ld.attach(ps, ch.starts, ch.lengths)
         lays.append(ld.Layout(piece=piece, frac=frac, s=ps, F=pF, M=pM))
         index.append(own)
-    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index))
+    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index),
+                 placed=tuple(stx.place(ch, l) for ch, l in zip(su.chains, lays)))
 
 
 # --------------------------------------------------------------------------- frames and residual
@@ -198,6 +200,7 @@ class Frames:
     o_tip: list
     r: list
     F_loc: list
+    geo: list  # each chain's statics.Geometry (reused by its residual)
 
 
 def split(su: Setup, X):
@@ -213,13 +216,13 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
     R = np.broadcast_to(_rz(np.array([su.theta[0]]), 1), (B, 3, 3)).astype(dt)
     o = np.zeros((B, 3), dt)
     o[:, 2] = su.z0
-    out = Frames([], [], [], [], [], [])
+    out = Frames([], [], [], [], [], [], [])
     for i, (ch, Xi) in enumerate(zip(su.chains, split(su, X))):
         lay = lo.lays[i]
         F_loc = np.einsum("pk,bkl->bpl", lay.F, R)
         ko = np.zeros((B, ch.E), dt)
         ko[:, ch.free] = Xi[:, :-1]
-        geo = stx.geometry(ch, ko, Xi[:, -1], stx.place(ch, lay), F_loc)
+        geo = stx.geometry(ch, ko, Xi[:, -1], lo.placed[i], F_loc)
         loc = np.stack([geo.xp, np.zeros_like(geo.xp), geo.zp], axis=-1)
         tip = np.stack([geo.x[:, -1], np.zeros_like(geo.x[:, -1]), geo.z[:, -1]], axis=-1)
         R_tip = R @ _ry(geo.th[:, -1])
@@ -227,6 +230,7 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
         for name, v in (("R", R), ("o", o), ("R_tip", R_tip), ("o_tip", o_tip), ("F_loc", F_loc)):
             getattr(out, name).append(v)
         out.r.append(o[:, None, :] + np.einsum("bkl,bpl->bpk", R, loc))
+        out.geo.append(geo)
         if i + 1 < len(su.chains):
             R = R_tip @ _rz(np.array([su.theta[i + 1] - su.theta[i]]), 1)
             o = o_tip - float(su.arc[i]) * R[:, :, 2]
@@ -257,7 +261,7 @@ def residual(su: Setup, lo: Loads, X):
     X = np.atleast_2d(X)
     fr = frames(su, lo, X)
     Ms = moments(su, lo, fr)
-    parts = [stx.residual(ch, Xi, stx.place(ch, lo.lays[i]), fr.F_loc[i], Ms[i])
+    parts = [stx.residual(ch, Xi, lo.placed[i], fr.F_loc[i], Ms[i], geo=fr.geo[i])
              for i, (ch, Xi) in enumerate(zip(su.chains, split(su, X)))]
     return np.concatenate(parts, axis=-1)
 

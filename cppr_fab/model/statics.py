@@ -263,11 +263,12 @@ def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
                     zm=zq[:, P:], N=N, kappa=kap)
 
 
-def residual(ch: Chain, X, pl: Placed, F=None, M=None):
+def residual(ch: Chain, X, pl: Placed, F=None, M=None, geo: Geometry | None = None):
     """Scaled residuals (B, E_free + 1) for unknowns X (B, E_free + 1) = [κ_o of free elements, Δτ].
 
     Rows: moment balance / (E_o I_o + E_i I_i) (1/mm), then the length constraint (mm). ``F``/``M``
-    (B, P, 3) override the layout's loads (derivatives with respect to a load).
+    (B, P, 3) override the layout's loads (derivatives with respect to a load); ``geo``: the
+    :func:`geometry` of these X and F when the caller has it already.
     """
     p, lay = ch.pairs, pl.lay
     X = np.atleast_2d(X)
@@ -275,7 +276,8 @@ def residual(ch: Chain, X, pl: Placed, F=None, M=None):
     ko = np.zeros((B, ch.E), X.dtype)
     ko[:, ch.free] = X[:, :-1]
     dtau = X[:, -1]
-    geo = geometry(ch, ko, dtau, pl, F)
+    if geo is None:
+        geo = geometry(ch, ko, dtau, pl, F)
     Fl = lay.F if F is None else F
     Ml = lay.M if M is None else M
     Fx, Fz = (pl.SF[:, ch.elem] if F is None else (_rsum(Fl[..., 0], pl.idx[ch.elem]), _rsum(Fl[..., 2], pl.idx[ch.elem])))
