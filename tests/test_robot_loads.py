@@ -157,7 +157,8 @@ def _rz(a):
 
 def test_turning_load_and_robot_turns_the_answer(sec5):
     """Every θ_k + α and every load (and gravity) turned by Rz(α): the loaded tip, its deflection
-    and the base reaction turn by Rz(α) (the coupling depends on relative turns only), 1e-9 mm."""
+    and the base reaction turn by Rz(α) (the coupling depends on relative turns only), 1e-9 mm; z₀
+    translates it."""
     z0, q, th = 1.0, [1.0, 1.5], [0.2, 1.1]
     F, M, g = np.array([0.02, -0.01, 0.005]), np.array([0.3, 0.1, -0.2]), np.array([3.0, -2.0, -9.0])
     Fs = np.array([0.0, 0.01, 0.0])
@@ -176,6 +177,10 @@ def test_turning_load_and_robot_turns_the_answer(sec5):
     assert np.abs(ra.reaction[:3] - R @ r0.reaction[:3]).max() <= 1e-12
     assert np.abs(ra.reaction[3:] - R @ r0.reaction[3:]).max() <= 1e-9
     assert np.abs(ra.twist - r0.twist).max() <= 1e-12
+    # z0 shifts the whole robot along the base axis: the same deflection, the tip moved by Δz0
+    rz = rresp.respond(rl.setup(sec5, z0 + 5.0, q, th), case(np.eye(3)))
+    assert np.abs(rz.tip - r0.tip - np.array([0.0, 0.0, 5.0])).max() <= 1e-9
+    assert np.abs(rz.deflection - r0.deflection).max() <= 1e-9
 
 
 @pytest.mark.parametrize("q", [0.0, 1.5, -1.0])

@@ -59,11 +59,12 @@ def _joints(z0, q, theta) -> dict:
 
 def _result(rr, r, frame: str) -> dict:
     """One loaded joint set as JSON (positions in ``frame``, the reaction's moment about its origin)."""
+    from types import SimpleNamespace
+
     import numpy as np
 
     from cppr_fab.checks import load_capacity as lc
     from cppr_fab.model import frames
-    from types import SimpleNamespace
 
     b1 = rr.segments[0].design.base_length
     o = np.array([0.0, 0.0, frames.origin_z(frame, b1)])
