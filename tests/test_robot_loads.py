@@ -93,13 +93,15 @@ def _coupling_check(sec5):
     EI_t90 = sum(c.EI(np.pi / 2) for c in s1.couplings)[0]
     EI_t0 = sum(c.EI(0.0) for c in s1.couplings)[0]
     su = rl.setup(sec5, 0.0, [0.0, 0.0], [0.0, 0.0])
-    M = 1e-3  # N·mm: rotations ~1e-6 rad, so the nonlinear terms are ~1e-6 of the linear ones
+    M = 1e-3  # N·mm: rotations ~1e-6 rad, the linear range
     rx = rresp.respond(su, _tip(M=(M, 0.0, 0.0))).rotation[0] / M
     ry = rresp.respond(su, _tip(M=(0.0, M, 0.0))).rotation[1] / M
     expect_x = np.sum(h1 / (_EI_sym(d1) + EI_t90)) + np.sum(h2 / _EI_sym(d2))
     expect_y = _in_plane_rotation_per_moment(d1, EI_t0) + _in_plane_rotation_per_moment(d2, 0.0)
     assert rx == pytest.approx(expect_x, rel=1e-9)  # the out-of-plane part is linear: round-off only
-    assert ry == pytest.approx(expect_y, rel=1e-5)
+    # measured 2e-14: at q = 0 the nonlinear terms of a 1e-3 N·mm moment are far below 1e-9; leaving
+    # EI_t out moves it 1.1e-4, the transfer to pair 1 out 23 %
+    assert ry == pytest.approx(expect_y, rel=1e-9)
     # bent robot, a small tip force: pair 1's own tip turns by its planar compliance (compliance.planar
     # of its chain alone) times the wrench carried by hand from the robot tip to pair 1's tip (the
     # kinematics' frames); first order: at 1e-4 N the O(F) relative remainder is 6e-6 (1e-3 N: 6e-5)
