@@ -230,11 +230,13 @@ def test_eq7_tension_bracket_holds_the_root_also_when_coupled(table1, frac, shar
 
 
 def test_solve_q_falls_back_to_the_bracketed_solver(table1, monkeypatch):
-    # Newton from τ = 0 is the fast path; every τ it returns is checked against eq 8 and the eq 7
-    # bracket, and any that fail are solved again by scipy's bracketing find_root. Force that path.
+    # Newton on (κ_o, τ) from the linear solution is the fast path; every τ it returns is checked
+    # against the eq 7 bracket and its convergence, and any that fail are solved again by scipy's
+    # bracketing find_root. Force that path.
     q = np.linspace(-4.0, 4.0, 9)
     want = mech.solve_q(table1, q)
-    monkeypatch.setattr(mech, "newton_roots", lambda f, x0, **kw: (np.full(np.shape(x0), np.nan), False))
+    monkeypatch.setattr(mech, "_joint_newton", lambda p, q: (np.full(q.shape, np.nan), np.full((q.size, p.n), np.nan),
+                                                             np.zeros(q.size, bool)))
     got = mech.solve_q(table1, q)
     np.testing.assert_allclose(got.tau, want.tau, rtol=1e-13, atol=1e-15)
     q_back = np.einsum("j,mj->m", table1.d * table1.h, got.kappa_o)

@@ -62,7 +62,6 @@ def evaluate(rr, sets: JointSets) -> Batch:
     :func:`joints_file.check_bounds` first); JointsError naming the sets whose results are not finite."""
     from cppr_fab.model import kinematics as kin
     from cppr_fab.model import mechanics as mech
-    from cppr_fab.model.robot import pairs_at
 
     z0, q, th = sets.arrays()
     m, K = q.shape
@@ -78,7 +77,7 @@ def evaluate(rr, sets: JointSets) -> Batch:
         tip[a:b], direction[a:b] = pose.tip_position, pose.tip_direction
         for k, (s, st) in enumerate(zip(rr.segments, pose.states)):
             tau[a:b, k] = st.tau
-            peak[a:b, k] = mech.peak_strain(pairs_at(s, k, j.theta, j.q), st)  # the coupling moves with q
+            peak[a:b, k] = mech.peak_strain(s.pairs_free, st)  # edge strains take no transmission term
     refuse_non_finite(sets, [tip, direction, tau, peak])
     return Batch(tip=tip, direction=direction, tau=tau, peak=peak, within=limits(rr, z0, q))
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cppr_fab.model.roots import bracket_roots, find_roots, newton_roots
+from cppr_fab.model.roots import bracket_roots, find_roots
 from cppr_fab.model.sections import notch_section
 from cppr_fab.model.values import Design
 
@@ -174,7 +174,11 @@ def _active(p: NotchPairs, tau: np.ndarray) -> np.ndarray:
 def state_from_tension(p: NotchPairs, tau) -> State:
     """The equilibrium under inner-tube tension τ (N, shape (m,)); eq 7 at every notch."""
     tau = np.atleast_1d(np.asarray(tau, float))
-    ko = np.where(_active(p, tau), kappa_o_from_tension(p, tau), 0.0)
+    return _state(p, tau, np.where(_active(p, tau), kappa_o_from_tension(p, tau), 0.0))
+
+
+def _state(p: NotchPairs, tau: np.ndarray, ko: np.ndarray) -> State:
+    """The State of tensions τ (m,) N and their outer-tube curvatures κ_o (m, n) 1/mm (eqs 4, 8–10)."""
     k = centreline_kappa(p, ko)
     q = np.sum(p.d * p.h * ko, axis=-1)
     return State(q=q, tau=tau, kappa_o=ko, kappa_i=inner_kappa(p, ko), kappa=k, l=p.h / (1.0 - p.gamma_o * k))
@@ -213,15 +217,15 @@ def _tension_bracket(p: NotchPairs, q: np.ndarray) -> tuple[np.ndarray, np.ndarr
 def solve_q(p: NotchPairs, q) -> State:
     """Forward kinematics: the equilibrium at relative base displacement q (mm, shape (m,)).
 
-    A 1-D root find on τ for all q at once. Eq 7 is convex in x = d κ_o (see
-    :func:`_tension_bracket`), so each x_j(τ) and q(τ) = Σ h_j x_j are concave on either side of
-    τ = 0, where notch 1's blocking under push only steepens q. Newton steps from τ = 0
-    (``scipy.optimize.newton``, vectorised, with dq/dτ) therefore never pass the root once left of
-    it and converge monotonically, at a small fixed cost per call (inverse kinematics calls this for
-    a few q at a time; ``scipy.optimize.elementwise.find_root`` costs ~1 ms per call). Each τ is
-    then checked against eq 8 and the closed-form bracket; any that fail are solved again in the
-    bracket by ``find_root``. For q < 0 notch 1 is held straight (the first-notch rule). Raises
-    ValueError for q the model cannot reach (pulling beyond Σ h, or pushing a one-notch segment).
+    Eq 8 fixes Σ d_j h_j κ_oj = q and eq 7 ties every notch's κ_oj to the one tension τ: n + 1
+    equations, solved by Newton's method on all of them at once for all q (:func:`_joint_newton`),
+    vectorised with the sets last; each step costs one pass of eq 7 over the notches (a Newton
+    step on τ alone would solve eq 7 for every notch at every step). Eq 7 is convex in x = d κ_o
+    (see :func:`_tension_bracket`), the steps start from the linear solution and converge
+    quadratically to round-off; each τ is then checked against the closed-form bracket and
+    convergence, and any that fail are solved again in the bracket by ``find_root`` on q(τ) − q
+    (eq 7 solved exactly per notch). For q < 0 notch 1 is held straight (the first-notch rule).
+    Raises ValueError for q the model cannot reach (pulling beyond Σ h, or pushing a one-notch segment).
     """
     q = np.atleast_1d(np.asarray(q, float))
     q_sup = float(np.sum(p.h))  # d κ_o → 1 as τ → ∞, so q < Σ h
@@ -229,33 +233,64 @@ def solve_q(p: NotchPairs, q) -> State:
         raise ValueError(f"q = {q.max():.6g} mm is beyond the pull limit Σh = {q_sup:.6g} mm")
     if p.n == 1 and np.any(q < 0):
         raise ValueError("a one-notch segment cannot be pushed: notch 1 is blocked for q < 0")
-    per_q = p.EI_t is not None and np.ndim(p.EI_t) == 2  # transmission stiffness (m, n), one row per q
-
-    def at(row):  # the pairs of these q; Newton passes all of them in order, find_root a subset
-        if not per_q or row.size == q.size:
-            return p
-        return dataclasses.replace(p, EI_t=p.EI_t[row.astype(int)])
-
-    last = {}  # newton asks for f(τ) and then f′(τ) at the same τ: eq 7 gives both in one pass
-
-    def excess(tau, q, row):  # elementwise in (τ, q, row): scipy's solvers may pass a subset
-        value, last["slope"] = q_of_tension(at(row), tau)
-        last["tau"] = tau
-        return value - q
-
-    def slope(tau, q, row):
-        return last["slope"] if last.get("tau") is tau else q_of_tension(at(row), tau)[1]
-
-    rows = np.arange(q.size, dtype=float)
     lo, hi = _tension_bracket(p, q)
-    # steps below 1e-13 of the bracket end: Newton's last step then leaves an error of a few ulp
-    tol = 1e-13 * float(np.max(np.abs([lo, hi]), initial=np.finfo(float).tiny))
-    tau, _ = newton_roots(excess, np.zeros_like(q), fprime=slope, args=(q, rows), tol=tol, maxiter=100)
-    bad = ~(np.isfinite(tau) & (tau >= lo) & (tau <= hi))
-    bad[~bad] = np.abs(excess(tau[~bad], q[~bad], rows[~bad])) > 1e-12 * np.maximum(np.abs(q[~bad]), 1e-3)
+    tau, ko, ok = _joint_newton(p, q)
+    bad = ~(ok & (tau >= lo) & (tau <= hi))
     if bad.any():
-        tau[bad] = find_roots(excess, lo[bad], hi[bad], args=(q[bad], rows[bad]))
-    return state_from_tension(p, tau)
+        per_q = p.EI_t is not None and np.ndim(p.EI_t) == 2  # transmission stiffness (m, n), one row per q
+
+        def at(row):  # the pairs of these q (find_root passes a subset)
+            return dataclasses.replace(p, EI_t=p.EI_t[row.astype(int)]) if per_q else p
+
+        def excess(tau, q, row):
+            return q_of_tension(at(row), tau)[0] - q
+
+        rows = np.flatnonzero(bad).astype(float)
+        tau[bad] = find_roots(excess, lo[bad], hi[bad], args=(q[bad], rows))
+        ko[bad] = state_from_tension(at(rows), tau[bad]).kappa_o
+    return _state(p, tau, ko)
+
+
+def _joint_newton(p: NotchPairs, q: np.ndarray, maxiter: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(τ (m,) N, κ_o (m, n) 1/mm, converged (m,)) of eqs 7–8 by Newton's method on (κ_o, τ).
+
+    Linearising eq 7, f_j(κ_j) = τ d_j with f_j(κ) = E_oI_o κ + E_iI_i κ/(1 − dκ) (+ EI_t κ/(1 + γ_o κ)),
+    at κ gives κ_j′ = κ_j − f_j/f_j′ + τ′ d_j/f_j′, and eq 8 then fixes τ′ =
+    (q − Σ w_j (κ_j − f_j/f_j′)) / Σ w_j d_j/f_j′ (w_j = d_j h_j, 0 for a blocked notch 1). From κ = 0
+    the first step is the linear solution. The steps end when no notch's x = d κ_o moved by more
+    than 1e-9: the error is then of order that step squared (below 1e-16). Not converged: a step
+    left (0, 1) for x (the model's range, 1 − x > 0) or was not finite, or ``maxiter`` was reached."""
+    m, n = q.size, p.n
+    col = (lambda v: np.asarray(v, float)[:, None])
+    a, b, d, g = col(p.EI_o), col(p.EI_i), col(p.d), col(p.gamma_o)
+    e = None if p.EI_t is None else np.ascontiguousarray(np.broadcast_to(p.EI_t, (m, n)).T)
+    free = np.ones((n, m))
+    free[0] = q >= 0  # notch 1 is blocked when pushing (Sec. II-E)
+    wgt = p.d * p.h
+    k = np.zeros((n, m))
+    tau = np.zeros(m)
+    converged = False
+    for _ in range(maxiter):
+        u = 1.0 / (1.0 - d * k)
+        bu = b * u
+        stiff, slope = a + bu, a + bu * u
+        if e is not None:
+            v = 1.0 / (1.0 + g * k)
+            ev = e * v
+            stiff += ev
+            slope += ev * v
+        r = d / slope * free
+        s = (k - k * stiff / slope) * free  # κ − f/f′ (f = κ · stiff)
+        tau = (q - wgt @ s) / (wgt @ r)
+        k_new = s + tau * r
+        step = np.abs(d * (k_new - k)).max(axis=0)
+        k = k_new
+        if not step.max() > 1e-9:  # NaN ends too, and is refused below
+            converged = True
+            break
+    x = d * k
+    ok = np.isfinite(tau) & np.all(x < 1.0, axis=0) & (converged | (step <= 1e-9))
+    return tau, np.ascontiguousarray(k.T), ok
 
 
 def tension_at_strain(p: NotchPairs, eps: float, direction: int) -> float:

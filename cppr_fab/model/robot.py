@@ -138,17 +138,18 @@ class Coupling:
         psi = np.atleast_1d(np.asarray(psi, float))
         if self.pattern is None:
             return np.full((psi.size, self.spans.shape[0]), self.EI_full)
-        ei = np.stack([tx.directional_stiffness(t, psi)[:, None, :] for t in self.tensors])  # (2, m, 1, k + 1)
+        ei = [tx.directional_stiffness(t, psi) for t in self.tensors]  # (m, k + 1) per tube
         moved = q_own is not None and np.any(np.asarray(q_own) != 0)
         slid = q is not None and np.any(np.asarray(q) != 0)
         if not (moved or slid):
-            return tx.span_stiffness(self.lengths[None], ei).sum(axis=0)
-        spans = self.spans_at(np.broadcast_to(np.asarray(q_own, float), psi.shape)) if moved else self.spans[None]
-        shift = np.zeros((2, psi.size, 1))
-        if slid:
-            shift[1] = -np.broadcast_to(np.asarray(q, float), psi.shape)[:, None]  # the inner tube's cuts
-        lengths = tx.span_lengths(self.pattern, spans[..., 0], spans[..., 1], shift)  # (2, m, n, k + 1)
-        return tx.span_stiffness(lengths, ei).sum(axis=0)
+            return sum(tx.span_stiffness(self.lengths[None], e[:, None, :]) for e in ei)
+        if moved:
+            a, b = self._spans_sets_last(np.broadcast_to(np.asarray(q_own, float), psi.shape))
+        else:
+            a, b = (np.repeat(self.spans[:, e, None], psi.size, axis=1) for e in (0, 1))
+        inner = -np.broadcast_to(np.asarray(q, float), psi.shape) if slid else 0.0  # its cuts slide
+        L = b - a
+        return sum(L / tx.span_compliance(self.pattern, e, a, b, shift) for e, shift in zip(ei, (0.0, inner))).T
 
     def spans_at(self, q_own: np.ndarray) -> np.ndarray:
         """(m, n, 2) the notch spans at this segment's q (m,) mm: the drift table interpolated
@@ -160,6 +161,17 @@ class Coupling:
         i = np.clip(np.searchsorted(qs, x, side="right") - 1, 0, qs.size - 2)
         w = ((x - qs[i]) / (qs[i + 1] - qs[i]))[:, None, None]
         return (1.0 - w) * self.drift[i] + w * self.drift[i + 1]
+
+    def _spans_sets_last(self, q_own: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`spans_at` as the bases and the ends (n, m), sets last (:func:`transmission.span_compliance`)."""
+        qs = self.drift_q
+        table = np.ascontiguousarray(self.drift.transpose(2, 1, 0))  # (2, n, Q)
+        if qs.size == 1:
+            return tuple(np.repeat(table[e, :, :1], q_own.size, axis=1) for e in (0, 1))
+        x = np.clip(q_own, qs[0], qs[-1])
+        i = np.clip(np.searchsorted(qs, x, side="right") - 1, 0, qs.size - 2)
+        w = (x - qs[i]) / (qs[i + 1] - qs[i])
+        return tuple((1.0 - w) * np.take(table[e], i, axis=1) + w * np.take(table[e], i + 1, axis=1) for e in (0, 1))
 
     def extremes(self) -> tuple[np.ndarray, np.ndarray]:
         """(n,) the least and the largest stiffness over bending directions (1° steps) at q_k = 0, N·mm²."""

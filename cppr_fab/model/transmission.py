@@ -235,6 +235,40 @@ def span_lengths(pattern: Pattern, a, b, shift=0.0) -> np.ndarray:
     return np.concatenate([cuts, (b - a)[..., None] - cuts.sum(axis=-1, keepdims=True)], axis=-1)
 
 
+def span_compliance(pattern: Pattern, EI: np.ndarray, a: np.ndarray, b: np.ndarray, shift=0.0) -> np.ndarray:
+    """(n, m) ∫ ds / E I(s) over tube spans [a, b] ((n, m), mm from the robot base) for m sets whose
+    notch orientations and uncut tube have the stiffness ``EI`` (m, k + 1) (:func:`directional_stiffness`),
+    the pattern moved by ``shift`` (m,) mm: Σ ℓ_c / E I_c of :func:`span_lengths` in one pass, for
+    batches (10⁶ joint sets), mm/(N·mm²). Sets are the last axis so that numpy's inner loops run over
+    them, not over the n notches.
+
+    The cut length below x of each orientation is piecewise linear in x with kinks at the notch
+    edges, so F(x) = ∫_{s<x, cut} (1/E I_c − 1/E I_uncut) ds is too, and it is evaluated exactly: x,
+    clamped to the pattern (no cut before it or past its last notch), lies ⌊x / k·pitch⌋ whole
+    rounds of the k orientations (notch j has orientation j mod k) and y into the next round, where
+    orientation c is cut over [c·pitch, c·pitch + h]. A span's compliance is
+    (b − a) / E I_uncut + F(b) − F(a): :func:`span_lengths` up to round-off."""
+    K = len(orientations(pattern.step))
+    EI = np.asarray(EI, float)
+    w = 1.0 / EI[:, :K] - 1.0 / EI[:, K:]  # (m, K): a cut's extra compliance per length
+    h, pitch = pattern.h, pattern.h + pattern.gap
+    rounds = h * w.sum(axis=1)  # one notch of every orientation
+    w = [np.ascontiguousarray(w[:, c]) for c in range(K)]
+    origin = pattern.s_start + np.asarray(shift, float)
+    extent = (pattern.n - 1) * pitch + h
+
+    def F(x):
+        xs = np.clip(x - origin, 0.0, extent)
+        quo = np.floor(xs * (1.0 / (K * pitch)))
+        y = xs - quo * (K * pitch)
+        out = quo * rounds
+        for c in range(K):
+            out += w[c] * np.clip(y - c * pitch, 0.0, h)
+        return out
+
+    return (b - a) / EI[:, K] + (F(b) - F(a))
+
+
 def span_stiffness(lengths: np.ndarray, EI: np.ndarray) -> np.ndarray:
     """E I_eff over a span: the harmonic mean Σℓ / Σ(ℓ_c / E I_c) of :func:`span_lengths` (…, k + 1)
     and :func:`directional_stiffness` (…, k + 1), N·mm² (series compliance; module docstring)."""
