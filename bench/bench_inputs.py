@@ -7,8 +7,9 @@ Run: ``python bench/bench_inputs.py [--rows 100000] [--sets 1000000]``
   (:func:`compare.compare`), then the whole ``cppr-fab compare`` command (figure and compare.json
   included);
 * simulate --joints (issue 19 item 6; budget 10⁶ sets ≤ 15 s, ≤ 1 GB): 10⁶ random joint sets of
-  the two-segment template within its ranges, as CSV and as .npy, through the whole command with
-  its CSV output sent to /dev/null, and the CSV case split into read, evaluate and write.
+  the two-segment template within its ranges, as CSV and as .npy, through the whole command
+  (imports, the robot's design, reading, evaluation, its CSV output written to a file), and the
+  CSV case split into read, evaluate and write.
 
 Each measurement runs in a fresh child process (this script with ``--child``) so its peak resident
 memory (``resource.getrusage``) is its own; the child's Python allocation peak (``tracemalloc``,
@@ -44,6 +45,11 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
 
@@ -60,7 +66,8 @@ def child(kind: str, args: list[str], trace: bool) -> None:
         if trace:
             tracemalloc.start()
         real = sys.stdout
-        with open(os.devnull, "w") as sink:
+        target = os.environ.get("BENCH_STDOUT", os.devnull)
+        with open(target, "w") as sink:
             sys.stdout = sink
             try:
                 out["exit"] = main(args)
@@ -104,12 +111,19 @@ def child(kind: str, args: list[str], trace: bool) -> None:
     print(json.dumps(out))
 
 
-def _run(kind: str, args: list[str], trace: bool = False) -> dict:
+def _run(kind: str, args: list[str], trace: bool = False, stdout: Path | None = None) -> dict:
     cmd = [sys.executable, __file__, "--child", kind] + (["--trace"] if trace else []) + ["--"] + args
-    r = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(REPO)})
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    if stdout is not None:
+        env["BENCH_STDOUT"] = str(stdout)
+    t0, c0 = time.perf_counter(), _children_cpu()
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    process_wall, process_cpu = time.perf_counter() - t0, _children_cpu() - c0
     if r.returncode != 0:
         raise SystemExit(f"child failed: {' '.join(cmd)}\n{r.stderr}")
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    out["process_wall_s"], out["process_cpu_s"] = process_wall, process_cpu  # the interpreter's start and exit included
+    return out
 
 
 def _verdict(wall: float, cpu: float, rss: float, budget) -> str:
@@ -155,10 +169,16 @@ def bench_joints(n_sets: int, tmp: Path) -> None:
         np.savetxt(f, a, fmt="%.10g", delimiter=",")
     print(f"simulate --joints: {n_sets} sets of the two-segment template ({csv.stat().st_size / 2**20:.0f} MB CSV, "
           f"{npy.stat().st_size / 2**20:.0f} MB .npy)")
+    out = tmp / "out.csv"
     for path in (csv, npy):
-        c = _run("cli", ["simulate", str(SEC5), "--joints", str(path)])
-        print(f"  whole command, {path.suffix}, CSV out to /dev/null: {_verdict(c['wall_s'], c['cpu_s'], c['rss_mb'], JOINTS_BUDGET)}, "
-              f"exit {c['exit']}")
+        load = os.getloadavg()[0]
+        c = _run("cli", ["simulate", str(SEC5), "--joints", str(path)], stdout=out)
+        print(f"  whole command, {path.suffix} in, {out.stat().st_size / 2**20:.0f} MB of CSV written to a file "
+              f"(load {load:.1f}): {_verdict(c['process_wall_s'], c['process_cpu_s'], c['rss_mb'], JOINTS_BUDGET)} "
+              f"(the process from its start; from main() {c['wall_s']:.2f} s wall, {c['cpu_s']:.2f} s CPU), exit {c['exit']}")
+        print("    " + ("within the budget" if c["process_wall_s"] <= JOINTS_BUDGET[0] and c["rss_mb"] <= JOINTS_BUDGET[1] else
+                        "OVER the budget in wall time or memory") + (" (CPU time within it)" if c["process_cpu_s"] <= JOINTS_BUDGET[0]
+                                                                       else " (CPU time over it too)"))
     p = _run("joints", [str(csv)])
     t = _run("joints", [str(csv)], trace=True)
     print(f"  .csv split: read and bound {p['read_s']:.2f} s, evaluate {p['evaluate_s']:.2f} s, write "

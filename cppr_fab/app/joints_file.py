@@ -234,7 +234,6 @@ def _csv_sets(text, K: int, source: str) -> JointSets:
 
 
 _CHARS = re.compile(r"[0-9eE+\-., \t\r\n]*", re.ASCII)
-_BLANK = re.compile(r"^[ \t\r]*\n", re.MULTILINE)
 
 
 def _fast(block: str, n_lines: int, width: int) -> np.ndarray | None:
@@ -242,10 +241,11 @@ def _fast(block: str, n_lines: int, width: int) -> np.ndarray | None:
 
     Only the characters of ASCII decimal numbers, commas and blanks pass the first test, so what
     numpy.loadtxt then converts (Python's float syntax) is exactly :data:`NUMBER` (no inf, nan,
-    ``_`` or other digits can be left); loadtxt itself refuses a malformed number or a line of other
-    width, and a blank line (which it would skip) is looked for first.
+    ``_`` or other digits can be left); loadtxt itself refuses a malformed number, a line of other
+    width or of blanks only, and an empty line (which it skips) leaves fewer rows than lines.
+    (Searching for such lines first took a quarter of the reading time.)
     """
-    if _CHARS.fullmatch(block) is None or _BLANK.search(block) is not None:
+    if _CHARS.fullmatch(block) is None:
         return None
     try:
         values = np.loadtxt(io.StringIO(block), delimiter=",", ndmin=2, dtype=float, comments=None)

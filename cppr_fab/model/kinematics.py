@@ -110,15 +110,15 @@ def forward(rr: ResolvedRobot, j: Joints) -> Pose:
     tips = np.zeros((m, K, 4, 4))
     arc = np.zeros((m, K))
     states, shapes = [], []
-    F = trans_z(j.z0) @ rot_z(j.theta[:, 0])
     prev_theta = j.theta[:, 0]
     for k, seg in enumerate(rr.segments):
         d = seg.design
         p = pairs_at(seg, k, j.theta, j.q)
         if k == 0:
-            F = F @ trans_z(np.full(m, d.base_length))
+            F = rot_z(j.theta[:, 0])
+            F[:, 2, 3] = j.z0 + d.base_length  # Tz(z₀) Rz(θ₁) Tz(b₁)
         else:
-            F = tips[:, k - 1] @ rot_z(j.theta[:, k] - prev_theta) @ trans_z(d.base_length - arc[:, k - 1])
+            F = _turned_and_moved(tips[:, k - 1], j.theta[:, k] - prev_theta, d.base_length - arc[:, k - 1])
             prev_theta = j.theta[:, k]
         st = mech.solve_q(p, j.q[:, k])
         sh = mech.shape(p, st, d.tip_length)
@@ -129,6 +129,17 @@ def forward(rr: ResolvedRobot, j: Joints) -> Pose:
         states.append(st)
         shapes.append(sh)
     return Pose(tip=tips[:, -1], bases=bases, tips=tips, arc=arc, states=tuple(states), shapes=tuple(shapes))
+
+
+def _turned_and_moved(F: np.ndarray, a: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """F Rz(a) Tz(s) for (m, 4, 4) frames F, angles a (m,) rad and lengths s (m,) mm, written out
+    (Rz turns the x and y columns, Tz moves the origin along the new z column)."""
+    c, sn = np.cos(a)[:, None], np.sin(a)[:, None]
+    out = F.copy()
+    out[:, :, 0] = c * F[:, :, 0] + sn * F[:, :, 1]
+    out[:, :, 1] = c * F[:, :, 1] - sn * F[:, :, 0]
+    out[:, :, 3] = F[:, :, 3] + s[:, None] * F[:, :, 2]
+    return out
 
 
 def tip_positions(rr: ResolvedRobot, j: Joints) -> np.ndarray:

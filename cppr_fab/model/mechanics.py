@@ -233,10 +233,10 @@ def solve_q(p: NotchPairs, q) -> State:
         raise ValueError(f"q = {q.max():.6g} mm is beyond the pull limit Σh = {q_sup:.6g} mm")
     if p.n == 1 and np.any(q < 0):
         raise ValueError("a one-notch segment cannot be pushed: notch 1 is blocked for q < 0")
-    lo, hi = _tension_bracket(p, q)
     tau, ko, ok = _joint_newton(p, q)
-    bad = ~(ok & (tau >= lo) & (tau <= hi))
+    bad = ~ok
     if bad.any():
+        lo, hi = _tension_bracket(p, q)
         per_q = p.EI_t is not None and np.ndim(p.EI_t) == 2  # transmission stiffness (m, n), one row per q
 
         def at(row):  # the pairs of these q (find_root passes a subset)
@@ -258,14 +258,16 @@ def _joint_newton(p: NotchPairs, q: np.ndarray, maxiter: int = 40) -> tuple[np.n
     at κ gives κ_j′ = κ_j − f_j/f_j′ + τ′ d_j/f_j′, and eq 8 then fixes τ′ =
     (q − Σ w_j (κ_j − f_j/f_j′)) / Σ w_j d_j/f_j′ (w_j = d_j h_j, 0 for a blocked notch 1). From κ = 0
     the first step is the linear solution. The steps end when no notch's x = d κ_o moved by more
-    than 1e-9: the error is then of order that step squared (below 1e-16). Not converged: a step
-    left (0, 1) for x (the model's range, 1 − x > 0) or was not finite, or ``maxiter`` was reached."""
+    than 1e-9: the error is then of order that step squared (below 1e-16). On the physical branch
+    each f_j increases with κ, so eqs 7–8 have one root there and a converged step is it (this
+    takes the place of the bracket check). Not converged: a curvature off that branch (x ≥ 1 or
+    1 + γ_o κ_o ≤ 0), a value not finite, or ``maxiter`` reached."""
     m, n = q.size, p.n
     col = (lambda v: np.asarray(v, float)[:, None])
     a, b, d, g = col(p.EI_o), col(p.EI_i), col(p.d), col(p.gamma_o)
     e = None if p.EI_t is None else np.ascontiguousarray(np.broadcast_to(p.EI_t, (m, n)).T)
-    free = np.ones((n, m))
-    free[0] = q >= 0  # notch 1 is blocked when pushing (Sec. II-E)
+    d = np.repeat(d, m, axis=1)
+    d[0, q < 0] = 0.0  # notch 1 is blocked when pushing (Sec. II-E): its κ_o stays 0 (f = 0)
     wgt = p.d * p.h
     k = np.zeros((n, m))
     tau = np.zeros(m)
@@ -279,8 +281,8 @@ def _joint_newton(p: NotchPairs, q: np.ndarray, maxiter: int = 40) -> tuple[np.n
             ev = e * v
             stiff += ev
             slope += ev * v
-        r = d / slope * free
-        s = (k - k * stiff / slope) * free  # κ − f/f′ (f = κ · stiff)
+        r = d / slope
+        s = k - k * stiff / slope  # κ − f/f′ (f = κ · stiff)
         tau = (q - wgt @ s) / (wgt @ r)
         k_new = s + tau * r
         step = np.abs(d * (k_new - k)).max(axis=0)
@@ -288,8 +290,8 @@ def _joint_newton(p: NotchPairs, q: np.ndarray, maxiter: int = 40) -> tuple[np.n
         if not step.max() > 1e-9:  # NaN ends too, and is refused below
             converged = True
             break
-    x = d * k
-    ok = np.isfinite(tau) & np.all(x < 1.0, axis=0) & (converged | (step <= 1e-9))
+    # the physical branch: both tubes' curvatures finite (1 − d κ_o > 0, eq 3; 1 + γ_o κ_o > 0, eq 9)
+    ok = np.isfinite(tau) & np.all((d * k < 1.0) & (g * k > -1.0), axis=0) & (converged | (step <= 1e-9))
     return tau, np.ascontiguousarray(k.T), ok
 
 
@@ -324,8 +326,9 @@ def edge_strains(p: NotchPairs, state: State) -> np.ndarray:
 
 
 def peak_strain(p: NotchPairs, state: State) -> np.ndarray:
-    """Largest edge strain over all notches and edges, per state (m,)."""
-    return edge_strains(p, state).max(axis=(-1, -2))
+    """Largest edge strain over all notches and edges, per state (m,) (:func:`edge_strains`)."""
+    ko, ki = np.abs(state.kappa_o), np.abs(state.kappa_i)
+    return np.maximum(ko * np.maximum(p.e_back_o, p.e_cut_o), ki * np.maximum(p.e_back_i, p.e_cut_i)).max(axis=-1)
 
 
 # --------------------------------------------------------------------------- shape (eqs 11–13)
@@ -354,27 +357,43 @@ class Shape:
 
 def _bend(kappa: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local displacement (u along x, w along z) and turning of a constant-curvature bend (eq 11)."""
-    a = kappa * l
-    small = np.abs(a) < 1e-6
-    a_safe = np.where(small, 1.0, a)
-    u = np.where(small, l * (a / 2 - a**3 / 24), l * (1 - np.cos(a_safe)) / a_safe)
-    w = np.where(small, l * (1 - a**2 / 6), l * np.sin(a_safe) / a_safe)
+    u, w, a, _ = _bend_turn(kappa, l)
     return u, w, a
 
 
+def _bend_turn(kappa, l):
+    """:func:`_bend` and each bend's turn as the unit complex number cos a + i sin a."""
+    a = np.asarray(np.multiply(kappa, l), float)
+    l = np.broadcast_to(np.asarray(l, float), a.shape)
+    small = np.abs(a) < 1e-6
+    a_safe = np.where(small, 1.0, a)
+    ca, sa = np.asarray(np.cos(a_safe)), np.asarray(np.sin(a_safe))  # arrays even for one bend
+    u, w = np.empty(a.shape), np.empty(a.shape)
+    np.divide(l * (1 - ca), a_safe, out=u)
+    np.divide(l * sa, a_safe, out=w)
+    if small.any():  # the series where the closed form loses its digits (straight notches, e.g. notch 1 pushed)
+        a_s, l_s = a[small], l[small]
+        u[small] = l_s * (a_s / 2 - a_s**3 / 24)
+        w[small] = l_s * (1 - a_s**2 / 6)
+        ca[small], sa[small] = np.cos(a_s), np.sin(a_s)
+    return u, w, a, ca + 1j * sa
+
+
 def shape(p: NotchPairs, state: State, tip_length: float = 0.0) -> Shape:
-    """Poses of every notch base and the tip (eq 13: Π T_bend,j T_rigid,j), vectorised over m."""
-    u, w, turn = _bend(state.kappa, state.l)
+    """Poses of every notch base and the tip (eq 13: Π T_bend,j T_rigid,j), vectorised over m.
+
+    Each notch turns the heading by κ_j l_j, so the headings are the running sums of the turns; each
+    bend and rigid section then moves the position by its local (u, w) (eq 11) and its reach turned
+    by the heading there, and the positions are the running sums of those moves."""
+    u, w, turn, rot = _bend_turn(state.kappa, state.l)
     m, n = state.kappa.shape
-    x = np.zeros((m, n + 1))
-    z = np.zeros((m, n + 1))
     th = np.zeros((m, n + 1))
-    for j in range(n):  # sequential by nature; each step is vectorised over m
-        c, s = np.cos(th[:, j]), np.sin(th[:, j])
-        xe = x[:, j] + c * u[:, j] + s * w[:, j]
-        ze = z[:, j] - s * u[:, j] + c * w[:, j]
-        th[:, j + 1] = th[:, j] + turn[:, j]
-        reach = p.c + (tip_length if j == n - 1 else 0.0)
-        x[:, j + 1] = xe + reach * np.sin(th[:, j + 1])
-        z[:, j + 1] = ze + reach * np.cos(th[:, j + 1])
-    return Shape(x=x, z=z, theta=th)
+    np.cumsum(turn, axis=1, out=th[:, 1:])
+    heading = np.ones((m, n + 1), complex)  # cos θ + i sin θ: the running product of the turns
+    np.cumprod(rot, axis=1, out=heading[:, 1:])
+    reach = np.full(n, p.c)
+    reach[-1] += tip_length
+    # z + i x: each bend's (w, u) and the next rigid reach along z, turned by the heading there
+    zx = np.zeros((m, n + 1), complex)
+    np.cumsum(heading[:, :-1] * (w + 1j * u) + reach * heading[:, 1:], axis=1, out=zx[:, 1:])
+    return Shape(x=np.ascontiguousarray(zx.imag), z=np.ascontiguousarray(zx.real), theta=th)

@@ -138,11 +138,14 @@ class Coupling:
         psi = np.atleast_1d(np.asarray(psi, float))
         if self.pattern is None:
             return np.full((psi.size, self.spans.shape[0]), self.EI_full)
-        ei = [tx.directional_stiffness(t, psi) for t in self.tensors]  # (m, k + 1) per tube
         moved = q_own is not None and np.any(np.asarray(q_own) != 0)
         slid = q is not None and np.any(np.asarray(q) != 0)
         if not (moved or slid):
-            return sum(tx.span_stiffness(self.lengths[None], e[:, None, :]) for e in ei)
+            return sum(tx.span_stiffness(self.lengths[None], tx.directional_stiffness(t, psi)[:, None, :])
+                       for t in self.tensors)
+        c, s = np.cos(psi), np.sin(psi)
+        cc, cs, ss = c * c, 2.0 * c * s, s * s
+        ei = [t[:, 0, 0, None] * cc + t[:, 0, 1, None] * cs + t[:, 1, 1, None] * ss for t in self.tensors]  # (k + 1, m)
         if moved:
             a, b = self._spans_sets_last(np.broadcast_to(np.asarray(q_own, float), psi.shape))
         else:

@@ -237,7 +237,7 @@ def span_lengths(pattern: Pattern, a, b, shift=0.0) -> np.ndarray:
 
 def span_compliance(pattern: Pattern, EI: np.ndarray, a: np.ndarray, b: np.ndarray, shift=0.0) -> np.ndarray:
     """(n, m) ∫ ds / E I(s) over tube spans [a, b] ((n, m), mm from the robot base) for m sets whose
-    notch orientations and uncut tube have the stiffness ``EI`` (m, k + 1) (:func:`directional_stiffness`),
+    notch orientations and uncut tube have the stiffness ``EI`` (k + 1, m) (:func:`directional_stiffness`),
     the pattern moved by ``shift`` (m,) mm: Σ ℓ_c / E I_c of :func:`span_lengths` in one pass, for
     batches (10⁶ joint sets), mm/(N·mm²). Sets are the last axis so that numpy's inner loops run over
     them, not over the n notches.
@@ -250,10 +250,9 @@ def span_compliance(pattern: Pattern, EI: np.ndarray, a: np.ndarray, b: np.ndarr
     (b − a) / E I_uncut + F(b) − F(a): :func:`span_lengths` up to round-off."""
     K = len(orientations(pattern.step))
     EI = np.asarray(EI, float)
-    w = 1.0 / EI[:, :K] - 1.0 / EI[:, K:]  # (m, K): a cut's extra compliance per length
+    w = 1.0 / EI[:K] - 1.0 / EI[K]  # (K, m): a cut's extra compliance per length
     h, pitch = pattern.h, pattern.h + pattern.gap
-    rounds = h * w.sum(axis=1)  # one notch of every orientation
-    w = [np.ascontiguousarray(w[:, c]) for c in range(K)]
+    rounds = h * w.sum(axis=0)  # one notch of every orientation
     origin = pattern.s_start + np.asarray(shift, float)
     extent = (pattern.n - 1) * pitch + h
 
@@ -266,7 +265,7 @@ def span_compliance(pattern: Pattern, EI: np.ndarray, a: np.ndarray, b: np.ndarr
             out += w[c] * np.clip(y - c * pitch, 0.0, h)
         return out
 
-    return (b - a) / EI[:, K] + (F(b) - F(a))
+    return (b - a) / EI[K] + (F(b) - F(a))
 
 
 def span_stiffness(lengths: np.ndarray, EI: np.ndarray) -> np.ndarray:
