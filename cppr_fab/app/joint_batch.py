@@ -2,9 +2,12 @@
 CSV (or JSON-lines) stream of one line per set.
 
 Every set is evaluated before anything is printed, so bad input or a model failure prints nothing
-but the message. The model runs on blocks of :data:`BLOCK` sets: its (m, n) temporaries then stay
-in the processor's cache (10⁵ sets of the two-segment robot: 2.3 s in one call, 1.2 s in blocks of
-4 096), and 10⁶ sets need only their results in memory (≈ 80 MB), not 10⁶ × n arrays.
+but the message. The model runs on blocks of :data:`BLOCK` sets, so 10⁶ sets need only their
+results in memory (≈ 80 MB), not 10⁶ × n arrays; blocks of 1 024, 2 048 and 4 096 sets measured
+alike (within the 2-core machine's noise) for 10⁶ sets of the two-segment robot, and one call on
+all of 10⁵ sets 1.6–2.3 times slower (CPU time; its temporaries leave the caches). The peak
+strain takes the segment's uncoupled pairs: the edge strains (eqs 16–17) use only the curvatures
+and the sections' fibres, not the transmission's stiffness.
 
 Output columns (CSV; docs/inputs.md)::
 

@@ -9,7 +9,7 @@ bounded the same way (:func:`check_bounds`). docs/inputs.md documents the format
 * ``.csv`` (at most :data:`MAX_SETS` rows, :data:`MAX_CSV_BYTES`): a header naming the columns
   (any order; ``z0_mm`` and the ``thetaK_deg`` optional, 0), then one set per line of ASCII decimal
   numbers. A whole block of lines is checked for its characters and converted by ``numpy.loadtxt``
-  (10⁶ sets in about 2 s, :func:`_fast`); only a block that does not pass is read line by line to
+  (10⁶ sets in about 2 s of CPU, :func:`_fast`); only a block that does not pass is read line by line to
   name its problems.
 * ``.npy`` (at most :data:`MAX_SETS` rows): a 2-D array of a real numeric dtype, columns as above
   (all of them), read without pickles.

@@ -13,7 +13,7 @@ from its notch 1 base to its tip (eq 13 and the tip length, x–z plane):
 
 where b_k is segment k's base length and S_k = b_k + Σ_j (l_j + c) + tip_length_k its centreline
 arc length to the tip (l_j from eq 10, so S_k changes with q_k). Everything is vectorised over m
-joint sets: one 1-D root find per segment for all m at once (:func:`mechanics.solve_q`).
+joint sets: one Newton solve per segment for all m at once (:func:`mechanics.solve_q`).
 All frames are 4×4 homogeneous transforms in mm.
 """
 

@@ -254,45 +254,48 @@ def solve_q(p: NotchPairs, q) -> State:
 def _joint_newton(p: NotchPairs, q: np.ndarray, maxiter: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(τ (m,) N, κ_o (m, n) 1/mm, converged (m,)) of eqs 7–8 by Newton's method on (κ_o, τ).
 
-    Linearising eq 7, f_j(κ_j) = τ d_j with f_j(κ) = E_oI_o κ + E_iI_i κ/(1 − dκ) (+ EI_t κ/(1 + γ_o κ)),
-    at κ gives κ_j′ = κ_j − f_j/f_j′ + τ′ d_j/f_j′, and eq 8 then fixes τ′ =
-    (q − Σ w_j (κ_j − f_j/f_j′)) / Σ w_j d_j/f_j′ (w_j = d_j h_j, 0 for a blocked notch 1). From κ = 0
-    the first step is the linear solution. The steps end when no notch's x = d κ_o moved by more
-    than 1e-9: the error is then of order that step squared (below 1e-16). On the physical branch
-    each f_j increases with κ, so eqs 7–8 have one root there and a converged step is it (this
-    takes the place of the bracket check). Not converged: a curvature off that branch (x ≥ 1 or
-    1 + γ_o κ_o ≤ 0), a value not finite, or ``maxiter`` reached."""
+    In x_j = d_j κ_oj, eq 7 times d_j reads τ d_j² = G_j(x_j), G(x) = x (a + b/(1 − x) + e/(1 + ρx))
+    (a = E_oI_o, b = E_iI_i, e = EI_t, ρ = γ_o/d; :func:`_tension_bracket`), and eq 8 Σ h_j x_j = q.
+    Linearising each G_j at x_j gives x_j′ = x_j − G_j/G_j′ + τ′ d_j²/G_j′, and eq 8 then fixes
+    τ′ = (q − Σ h_j (x_j − G_j/G_j′)) / Σ h_j d_j²/G_j′ (d_1 taken as 0 for a blocked notch 1, whose x
+    stays 0). From x = 0 the first step is the linear solution. The steps end when no x moved by
+    more than 1e-9: the error is then of order that step squared (below 1e-16). On the physical
+    branch each G_j increases with x, so eqs 7–8 have one root there and a converged step is it
+    (this takes the place of the bracket check). Not converged: an x off that branch (x ≥ 1 or
+    1 + ρx ≤ 0), a value not finite, or ``maxiter`` reached."""
     m, n = q.size, p.n
     col = (lambda v: np.asarray(v, float)[:, None])
-    a, b, d, g = col(p.EI_o), col(p.EI_i), col(p.d), col(p.gamma_o)
+    a, b, d = col(p.EI_o), col(p.EI_i), col(p.d)
+    rho = col(p.gamma_o) / d
     e = None if p.EI_t is None else np.ascontiguousarray(np.broadcast_to(p.EI_t, (m, n)).T)
-    d = np.repeat(d, m, axis=1)
-    d[0, q < 0] = 0.0  # notch 1 is blocked when pushing (Sec. II-E): its κ_o stays 0 (f = 0)
-    wgt = p.d * p.h
-    k = np.zeros((n, m))
-    tau = np.zeros(m)
-    converged = False
+    d2 = np.repeat(d * d, m, axis=1)
+    d2[0, q < 0] = 0.0  # notch 1 is blocked when pushing (Sec. II-E)
+    h = np.asarray(p.h, float)
+    r = d2 / (a + b + (0.0 if e is None else e))  # the first step, from x = 0
+    tau = q / (h @ r)
+    x = tau * r
+    converged, step = False, np.full(m, np.inf)
     for _ in range(maxiter):
-        u = 1.0 / (1.0 - d * k)
+        u = 1.0 / (1.0 - x)
         bu = b * u
         stiff, slope = a + bu, a + bu * u
         if e is not None:
-            v = 1.0 / (1.0 + g * k)
+            v = 1.0 / (1.0 + rho * x)
             ev = e * v
             stiff += ev
             slope += ev * v
-        r = d / slope
-        s = k - k * stiff / slope  # κ − f/f′ (f = κ · stiff)
-        tau = (q - wgt @ s) / (wgt @ r)
-        k_new = s + tau * r
-        step = np.abs(d * (k_new - k)).max(axis=0)
-        k = k_new
+        r = d2 / slope
+        s = x - x * stiff / slope  # x − G/G′ (G = x · stiff)
+        tau = (q - h @ s) / (h @ r)
+        x_new = s + tau * r
+        step = np.abs(x_new - x).max(axis=0)
+        x = x_new
         if not step.max() > 1e-9:  # NaN ends too, and is refused below
             converged = True
             break
     # the physical branch: both tubes' curvatures finite (1 − d κ_o > 0, eq 3; 1 + γ_o κ_o > 0, eq 9)
-    ok = np.isfinite(tau) & np.all((d * k < 1.0) & (g * k > -1.0), axis=0) & (converged | (step <= 1e-9))
-    return tau, np.ascontiguousarray(k.T), ok
+    ok = np.isfinite(tau) & np.all((x < 1.0) & (rho * x > -1.0), axis=0) & (converged | (step <= 1e-9))
+    return tau, np.ascontiguousarray((x / d).T), ok
 
 
 def tension_at_strain(p: NotchPairs, eps: float, direction: int) -> float:
@@ -357,26 +360,18 @@ class Shape:
 
 def _bend(kappa: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local displacement (u along x, w along z) and turning of a constant-curvature bend (eq 11)."""
-    u, w, a, _ = _bend_turn(kappa, l)
-    return u, w, a
-
-
-def _bend_turn(kappa, l):
-    """:func:`_bend` and each bend's turn as the unit complex number cos a + i sin a."""
     a = np.asarray(np.multiply(kappa, l), float)
     l = np.broadcast_to(np.asarray(l, float), a.shape)
     small = np.abs(a) < 1e-6
     a_safe = np.where(small, 1.0, a)
-    ca, sa = np.asarray(np.cos(a_safe)), np.asarray(np.sin(a_safe))  # arrays even for one bend
     u, w = np.empty(a.shape), np.empty(a.shape)
-    np.divide(l * (1 - ca), a_safe, out=u)
-    np.divide(l * sa, a_safe, out=w)
+    np.divide(l * (1 - np.cos(a_safe)), a_safe, out=u)
+    np.divide(l * np.sin(a_safe), a_safe, out=w)
     if small.any():  # the series where the closed form loses its digits (straight notches, e.g. notch 1 pushed)
         a_s, l_s = a[small], l[small]
         u[small] = l_s * (a_s / 2 - a_s**3 / 24)
         w[small] = l_s * (1 - a_s**2 / 6)
-        ca[small], sa[small] = np.cos(a_s), np.sin(a_s)
-    return u, w, a, ca + 1j * sa
+    return u, w, a
 
 
 def shape(p: NotchPairs, state: State, tip_length: float = 0.0) -> Shape:
@@ -385,12 +380,13 @@ def shape(p: NotchPairs, state: State, tip_length: float = 0.0) -> Shape:
     Each notch turns the heading by κ_j l_j, so the headings are the running sums of the turns; each
     bend and rigid section then moves the position by its local (u, w) (eq 11) and its reach turned
     by the heading there, and the positions are the running sums of those moves."""
-    u, w, turn, rot = _bend_turn(state.kappa, state.l)
+    u, w, turn = _bend(state.kappa, state.l)
     m, n = state.kappa.shape
     th = np.zeros((m, n + 1))
     np.cumsum(turn, axis=1, out=th[:, 1:])
-    heading = np.ones((m, n + 1), complex)  # cos θ + i sin θ: the running product of the turns
-    np.cumprod(rot, axis=1, out=heading[:, 1:])
+    # cos θ + i sin θ of each heading itself: a running product of the turns' would carry its
+    # round-off along the notches (a calibration's finite differences then see it)
+    heading = np.cos(th) + 1j * np.sin(th)
     reach = np.full(n, p.c)
     reach[-1] += tip_length
     # z + i x: each bend's (w, u) and the next rigid reach along z, turned by the heading there

@@ -134,7 +134,8 @@ class Coupling:
     def EI(self, psi, q=None, q_own=None) -> np.ndarray:
         """(m, n) both tubes' stiffness in this segment's notches, N·mm², for m relative bending
         directions ψ (rad, from segment k's first cut axis), segment k's joint ``q`` (m,) mm and this
-        segment's ``q_own`` (m,) mm (None: 0)."""
+        segment's ``q_own`` (m,) mm (None: 0). With q or q_own the spans' compliance is computed
+        in one pass with the sets last (:func:`transmission.span_compliance`, 10⁶ joint sets)."""
         psi = np.atleast_1d(np.asarray(psi, float))
         if self.pattern is None:
             return np.full((psi.size, self.spans.shape[0]), self.EI_full)
@@ -145,7 +146,8 @@ class Coupling:
                        for t in self.tensors)
         c, s = np.cos(psi), np.sin(psi)
         cc, cs, ss = c * c, 2.0 * c * s, s * s
-        ei = [t[:, 0, 0, None] * cc + t[:, 0, 1, None] * cs + t[:, 1, 1, None] * ss for t in self.tensors]  # (k + 1, m)
+        # each tube's transmission.directional_stiffness, (k + 1, m)
+        ei = [t[:, 0, 0, None] * cc + t[:, 0, 1, None] * cs + t[:, 1, 1, None] * ss for t in self.tensors]
         if moved:
             a, b = self._spans_sets_last(np.broadcast_to(np.asarray(q_own, float), psi.shape))
         else:

@@ -24,6 +24,7 @@ and gap, so the effective stiffness is the harmonic mean EI_eff = L / Σ (ℓ_s 
 curvature of each part is κ_s = κ EI_eff / (E I_s), its strain κ_s e_s. The design of the cut and
 its strain take one pattern period (:func:`tube_response`); the coupling in an earlier segment's
 notch takes that notch's own span and the cuts in it (:func:`span_lengths`, :func:`span_stiffness`,
+:func:`span_compliance` for batches of joint sets,
 :class:`cppr_fab.model.robot.Coupling`). Units: mm, N/mm², rad.
 
 Square and hexagonal tubes (flat cuts only) take the same series model with the kept section of
