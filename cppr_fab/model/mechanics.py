@@ -222,9 +222,9 @@ def solve_q(p: NotchPairs, q) -> State:
     vectorised with the sets last; each step costs one pass of eq 7 over the notches (a Newton
     step on τ alone would solve eq 7 for every notch at every step). Eq 7 is convex in x = d κ_o
     (see :func:`_tension_bracket`), the steps start from the linear solution and converge
-    quadratically to round-off; each τ is then checked against the closed-form bracket and
-    convergence, and any that fail are solved again in the bracket by ``find_root`` on q(τ) − q
-    (eq 7 solved exactly per notch). For q < 0 notch 1 is held straight (the first-notch rule).
+    quadratically to round-off; a set whose steps did not converge on the physical branch is
+    solved again in the closed-form bracket by ``find_root`` on q(τ) − q (eq 7 solved exactly per
+    notch). For q < 0 notch 1 is held straight (the first-notch rule).
     Raises ValueError for q the model cannot reach (pulling beyond Σ h, or pushing a one-notch segment).
     """
     q = np.atleast_1d(np.asarray(q, float))
