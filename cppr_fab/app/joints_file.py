@@ -9,7 +9,7 @@ bounded the same way (:func:`check_bounds`). docs/inputs.md documents the format
 * ``.csv`` (at most :data:`MAX_SETS` rows, :data:`MAX_CSV_BYTES`): a header naming the columns
   (any order; ``z0_mm`` and the ``thetaK_deg`` optional, 0), then one set per line of ASCII decimal
   numbers. A whole block of lines is checked for its characters and converted by ``numpy.loadtxt``
-  (10⁶ sets in about 2 s, :func:`_fast`); only a block that does not pass is read line by line to
+  (10⁶ sets in about 2 s of CPU, :func:`_fast`); only a block that does not pass is read line by line to
   name its problems.
 * ``.npy`` (at most :data:`MAX_SETS` rows): a 2-D array of a real numeric dtype, columns as above
   (all of them), read without pickles.
@@ -234,7 +234,6 @@ def _csv_sets(text, K: int, source: str) -> JointSets:
 
 
 _CHARS = re.compile(r"[0-9eE+\-., \t\r\n]*", re.ASCII)
-_BLANK = re.compile(r"^[ \t\r]*\n", re.MULTILINE)
 
 
 def _fast(block: str, n_lines: int, width: int) -> np.ndarray | None:
@@ -242,10 +241,11 @@ def _fast(block: str, n_lines: int, width: int) -> np.ndarray | None:
 
     Only the characters of ASCII decimal numbers, commas and blanks pass the first test, so what
     numpy.loadtxt then converts (Python's float syntax) is exactly :data:`NUMBER` (no inf, nan,
-    ``_`` or other digits can be left); loadtxt itself refuses a malformed number or a line of other
-    width, and a blank line (which it would skip) is looked for first.
+    ``_`` or other digits can be left); loadtxt itself refuses a malformed number, a line of other
+    width or of blanks only, and an empty line (which it skips) leaves fewer rows than lines.
+    (Searching for such lines first took a quarter of the reading time.)
     """
-    if _CHARS.fullmatch(block) is None or _BLANK.search(block) is not None:
+    if _CHARS.fullmatch(block) is None:
         return None
     try:
         values = np.loadtxt(io.StringIO(block), delimiter=",", ndmin=2, dtype=float, comments=None)

@@ -13,7 +13,7 @@ from its notch 1 base to its tip (eq 13 and the tip length, x–z plane):
 
 where b_k is segment k's base length and S_k = b_k + Σ_j (l_j + c) + tip_length_k its centreline
 arc length to the tip (l_j from eq 10, so S_k changes with q_k). Everything is vectorised over m
-joint sets: one 1-D root find per segment for all m at once (:func:`mechanics.solve_q`).
+joint sets: one Newton solve per segment for all m at once (:func:`mechanics.solve_q`).
 All frames are 4×4 homogeneous transforms in mm.
 """
 
@@ -112,15 +112,15 @@ def forward(rr: ResolvedRobot, j: Joints, direction: int = +1) -> Pose:
     tips = np.zeros((m, K, 4, 4))
     arc = np.zeros((m, K))
     states, shapes = [], []
-    F = trans_z(j.z0) @ rot_z(j.theta[:, 0])
     prev_theta = j.theta[:, 0]
     for k, seg in enumerate(rr.segments):
         d = seg.design
         p = pairs_at(seg, k, j.theta, j.q)
         if k == 0:
-            F = F @ trans_z(np.full(m, d.base_length))
+            F = rot_z(j.theta[:, 0])
+            F[:, 2, 3] = j.z0 + d.base_length  # Tz(z₀) Rz(θ₁) Tz(b₁)
         else:
-            F = tips[:, k - 1] @ rot_z(j.theta[:, k] - prev_theta) @ trans_z(d.base_length - arc[:, k - 1])
+            F = _turned_and_moved(tips[:, k - 1], j.theta[:, k] - prev_theta, d.base_length - arc[:, k - 1])
             prev_theta = j.theta[:, k]
         if seg.as_built is None:
             st = mech.solve_q(p, j.q[:, k])
@@ -136,6 +136,17 @@ def forward(rr: ResolvedRobot, j: Joints, direction: int = +1) -> Pose:
         states.append(st)
         shapes.append(sh)
     return Pose(tip=tips[:, -1], bases=bases, tips=tips, arc=arc, states=tuple(states), shapes=tuple(shapes))
+
+
+def _turned_and_moved(F: np.ndarray, a: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """F Rz(a) Tz(s) for (m, 4, 4) frames F, angles a (m,) rad and lengths s (m,) mm, written out
+    (Rz turns the x and y columns, Tz moves the origin along the new z column)."""
+    c, sn = np.cos(a)[:, None], np.sin(a)[:, None]
+    out = F.copy()
+    out[:, :, 0] = c * F[:, :, 0] + sn * F[:, :, 1]
+    out[:, :, 1] = c * F[:, :, 1] - sn * F[:, :, 0]
+    out[:, :, 3] = F[:, :, 3] + s[:, None] * F[:, :, 2]
+    return out
 
 
 def tip_positions(rr: ResolvedRobot, j: Joints) -> np.ndarray:

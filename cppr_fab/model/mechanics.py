@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cppr_fab.model.roots import bracket_roots, find_roots, newton_roots
+from cppr_fab.model.roots import bracket_roots, find_roots
 from cppr_fab.model.sections import notch_section
 from cppr_fab.model.values import Design
 
@@ -174,7 +174,11 @@ def _active(p: NotchPairs, tau: np.ndarray) -> np.ndarray:
 def state_from_tension(p: NotchPairs, tau) -> State:
     """The equilibrium under inner-tube tension τ (N, shape (m,)); eq 7 at every notch."""
     tau = np.atleast_1d(np.asarray(tau, float))
-    ko = np.where(_active(p, tau), kappa_o_from_tension(p, tau), 0.0)
+    return _state(p, tau, np.where(_active(p, tau), kappa_o_from_tension(p, tau), 0.0))
+
+
+def _state(p: NotchPairs, tau: np.ndarray, ko: np.ndarray) -> State:
+    """The State of tensions τ (m,) N and their outer-tube curvatures κ_o (m, n) 1/mm (eqs 4, 8–10)."""
     k = centreline_kappa(p, ko)
     q = np.sum(p.d * p.h * ko, axis=-1)
     return State(q=q, tau=tau, kappa_o=ko, kappa_i=inner_kappa(p, ko), kappa=k, l=p.h / (1.0 - p.gamma_o * k))
@@ -213,15 +217,15 @@ def _tension_bracket(p: NotchPairs, q: np.ndarray) -> tuple[np.ndarray, np.ndarr
 def solve_q(p: NotchPairs, q) -> State:
     """Forward kinematics: the equilibrium at relative base displacement q (mm, shape (m,)).
 
-    A 1-D root find on τ for all q at once. Eq 7 is convex in x = d κ_o (see
-    :func:`_tension_bracket`), so each x_j(τ) and q(τ) = Σ h_j x_j are concave on either side of
-    τ = 0, where notch 1's blocking under push only steepens q. Newton steps from τ = 0
-    (``scipy.optimize.newton``, vectorised, with dq/dτ) therefore never pass the root once left of
-    it and converge monotonically, at a small fixed cost per call (inverse kinematics calls this for
-    a few q at a time; ``scipy.optimize.elementwise.find_root`` costs ~1 ms per call). Each τ is
-    then checked against eq 8 and the closed-form bracket; any that fail are solved again in the
-    bracket by ``find_root``. For q < 0 notch 1 is held straight (the first-notch rule). Raises
-    ValueError for q the model cannot reach (pulling beyond Σ h, or pushing a one-notch segment).
+    Eq 8 fixes Σ d_j h_j κ_oj = q and eq 7 ties every notch's κ_oj to the one tension τ: n + 1
+    equations, solved by Newton's method on all of them at once for all q (:func:`_joint_newton`),
+    vectorised with the sets last; each step costs one pass of eq 7 over the notches (a Newton
+    step on τ alone would solve eq 7 for every notch at every step). Eq 7 is convex in x = d κ_o
+    (see :func:`_tension_bracket`), the steps start from the linear solution and converge
+    quadratically to round-off; a set whose steps did not converge on the physical branch is
+    solved again in the closed-form bracket by ``find_root`` on q(τ) − q (eq 7 solved exactly per
+    notch). For q < 0 notch 1 is held straight (the first-notch rule).
+    Raises ValueError for q the model cannot reach (pulling beyond Σ h, or pushing a one-notch segment).
     """
     q = np.atleast_1d(np.asarray(q, float))
     q_sup = float(np.sum(p.h))  # d κ_o → 1 as τ → ∞, so q < Σ h
@@ -229,33 +233,69 @@ def solve_q(p: NotchPairs, q) -> State:
         raise ValueError(f"q = {q.max():.6g} mm is beyond the pull limit Σh = {q_sup:.6g} mm")
     if p.n == 1 and np.any(q < 0):
         raise ValueError("a one-notch segment cannot be pushed: notch 1 is blocked for q < 0")
-    per_q = p.EI_t is not None and np.ndim(p.EI_t) == 2  # transmission stiffness (m, n), one row per q
-
-    def at(row):  # the pairs of these q; Newton passes all of them in order, find_root a subset
-        if not per_q or row.size == q.size:
-            return p
-        return dataclasses.replace(p, EI_t=p.EI_t[row.astype(int)])
-
-    last = {}  # newton asks for f(τ) and then f′(τ) at the same τ: eq 7 gives both in one pass
-
-    def excess(tau, q, row):  # elementwise in (τ, q, row): scipy's solvers may pass a subset
-        value, last["slope"] = q_of_tension(at(row), tau)
-        last["tau"] = tau
-        return value - q
-
-    def slope(tau, q, row):
-        return last["slope"] if last.get("tau") is tau else q_of_tension(at(row), tau)[1]
-
-    rows = np.arange(q.size, dtype=float)
-    lo, hi = _tension_bracket(p, q)
-    # steps below 1e-13 of the bracket end: Newton's last step then leaves an error of a few ulp
-    tol = 1e-13 * float(np.max(np.abs([lo, hi]), initial=np.finfo(float).tiny))
-    tau, _ = newton_roots(excess, np.zeros_like(q), fprime=slope, args=(q, rows), tol=tol, maxiter=100)
-    bad = ~(np.isfinite(tau) & (tau >= lo) & (tau <= hi))
-    bad[~bad] = np.abs(excess(tau[~bad], q[~bad], rows[~bad])) > 1e-12 * np.maximum(np.abs(q[~bad]), 1e-3)
+    tau, ko, ok = _joint_newton(p, q)
+    bad = ~ok
     if bad.any():
-        tau[bad] = find_roots(excess, lo[bad], hi[bad], args=(q[bad], rows[bad]))
-    return state_from_tension(p, tau)
+        lo, hi = _tension_bracket(p, q)
+        per_q = p.EI_t is not None and np.ndim(p.EI_t) == 2  # transmission stiffness (m, n), one row per q
+
+        def at(row):  # the pairs of these q (find_root passes a subset)
+            return dataclasses.replace(p, EI_t=p.EI_t[row.astype(int)]) if per_q else p
+
+        def excess(tau, q, row):
+            return q_of_tension(at(row), tau)[0] - q
+
+        rows = np.flatnonzero(bad).astype(float)
+        tau[bad] = find_roots(excess, lo[bad], hi[bad], args=(q[bad], rows))
+        ko[bad] = state_from_tension(at(rows), tau[bad]).kappa_o
+    return _state(p, tau, ko)
+
+
+def _joint_newton(p: NotchPairs, q: np.ndarray, maxiter: int = 40) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(τ (m,) N, κ_o (m, n) 1/mm, converged (m,)) of eqs 7–8 by Newton's method on (κ_o, τ).
+
+    In x_j = d_j κ_oj, eq 7 times d_j reads τ d_j² = G_j(x_j), G(x) = x (a + b/(1 − x) + e/(1 + ρx))
+    (a = E_oI_o, b = E_iI_i, e = EI_t, ρ = γ_o/d; :func:`_tension_bracket`), and eq 8 Σ h_j x_j = q.
+    Linearising each G_j at x_j gives x_j′ = x_j − G_j/G_j′ + τ′ d_j²/G_j′, and eq 8 then fixes
+    τ′ = (q − Σ h_j (x_j − G_j/G_j′)) / Σ h_j d_j²/G_j′ (d_1 taken as 0 for a blocked notch 1, whose x
+    stays 0). From x = 0 the first step is the linear solution. The steps end when no x moved by
+    more than 1e-9: the error is then of order that step squared (below 1e-16). On the physical
+    branch each G_j increases with x, so eqs 7–8 have one root there and a converged step is it
+    (this takes the place of the bracket check). Not converged: an x off that branch (x ≥ 1 or
+    1 + ρx ≤ 0), a value not finite, or ``maxiter`` reached."""
+    m, n = q.size, p.n
+    col = (lambda v: np.asarray(v, float)[:, None])
+    a, b, d = col(p.EI_o), col(p.EI_i), col(p.d)
+    rho = col(p.gamma_o) / d
+    e = None if p.EI_t is None else np.ascontiguousarray(np.broadcast_to(p.EI_t, (m, n)).T)
+    d2 = np.repeat(d * d, m, axis=1)
+    d2[0, q < 0] = 0.0  # notch 1 is blocked when pushing (Sec. II-E)
+    h = np.asarray(p.h, float)
+    r = d2 / (a + b + (0.0 if e is None else e))  # the first step, from x = 0
+    tau = q / (h @ r)
+    x = tau * r
+    converged, step = False, np.full(m, np.inf)
+    for _ in range(maxiter):
+        u = 1.0 / (1.0 - x)
+        bu = b * u
+        stiff, slope = a + bu, a + bu * u
+        if e is not None:
+            v = 1.0 / (1.0 + rho * x)
+            ev = e * v
+            stiff += ev
+            slope += ev * v
+        r = d2 / slope
+        s = x - x * stiff / slope  # x − G/G′ (G = x · stiff)
+        tau = (q - h @ s) / (h @ r)
+        x_new = s + tau * r
+        step = np.abs(x_new - x).max(axis=0)
+        x = x_new
+        if not step.max() > 1e-9:  # NaN ends too, and is refused below
+            converged = True
+            break
+    # the physical branch: both tubes' curvatures finite (1 − d κ_o > 0, eq 3; 1 + γ_o κ_o > 0, eq 9)
+    ok = np.isfinite(tau) & np.all((x < 1.0) & (rho * x > -1.0), axis=0) & (converged | (step <= 1e-9))
+    return tau, np.ascontiguousarray((x / d).T), ok
 
 
 def tension_at_strain(p: NotchPairs, eps: float, direction: int) -> float:
@@ -289,8 +329,9 @@ def edge_strains(p: NotchPairs, state: State) -> np.ndarray:
 
 
 def peak_strain(p: NotchPairs, state: State) -> np.ndarray:
-    """Largest edge strain over all notches and edges, per state (m,)."""
-    return edge_strains(p, state).max(axis=(-1, -2))
+    """Largest edge strain over all notches and edges, per state (m,) (:func:`edge_strains`)."""
+    ko, ki = np.abs(state.kappa_o), np.abs(state.kappa_i)
+    return np.maximum(ko * np.maximum(p.e_back_o, p.e_cut_o), ki * np.maximum(p.e_back_i, p.e_cut_i)).max(axis=-1)
 
 
 # --------------------------------------------------------------------------- shape (eqs 11–13)
@@ -319,27 +360,36 @@ class Shape:
 
 def _bend(kappa: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Local displacement (u along x, w along z) and turning of a constant-curvature bend (eq 11)."""
-    a = kappa * l
+    a = np.asarray(np.multiply(kappa, l), float)
+    l = np.broadcast_to(np.asarray(l, float), a.shape)
     small = np.abs(a) < 1e-6
     a_safe = np.where(small, 1.0, a)
-    u = np.where(small, l * (a / 2 - a**3 / 24), l * (1 - np.cos(a_safe)) / a_safe)
-    w = np.where(small, l * (1 - a**2 / 6), l * np.sin(a_safe) / a_safe)
+    u, w = np.empty(a.shape), np.empty(a.shape)
+    np.divide(l * (1 - np.cos(a_safe)), a_safe, out=u)
+    np.divide(l * np.sin(a_safe), a_safe, out=w)
+    if small.any():  # the series where the closed form loses its digits (straight notches, e.g. notch 1 pushed)
+        a_s, l_s = a[small], l[small]
+        u[small] = l_s * (a_s / 2 - a_s**3 / 24)
+        w[small] = l_s * (1 - a_s**2 / 6)
     return u, w, a
 
 
 def shape(p: NotchPairs, state: State, tip_length: float = 0.0) -> Shape:
-    """Poses of every notch base and the tip (eq 13: Π T_bend,j T_rigid,j), vectorised over m."""
+    """Poses of every notch base and the tip (eq 13: Π T_bend,j T_rigid,j), vectorised over m.
+
+    Each notch turns the heading by κ_j l_j, so the headings are the running sums of the turns; each
+    bend and rigid section then moves the position by its local (u, w) (eq 11) and its reach turned
+    by the heading there, and the positions are the running sums of those moves."""
     u, w, turn = _bend(state.kappa, state.l)
     m, n = state.kappa.shape
-    x = np.zeros((m, n + 1))
-    z = np.zeros((m, n + 1))
     th = np.zeros((m, n + 1))
-    for j in range(n):  # sequential by nature; each step is vectorised over m
-        c, s = np.cos(th[:, j]), np.sin(th[:, j])
-        xe = x[:, j] + c * u[:, j] + s * w[:, j]
-        ze = z[:, j] - s * u[:, j] + c * w[:, j]
-        th[:, j + 1] = th[:, j] + turn[:, j]
-        reach = p.c + (tip_length if j == n - 1 else 0.0)
-        x[:, j + 1] = xe + reach * np.sin(th[:, j + 1])
-        z[:, j + 1] = ze + reach * np.cos(th[:, j + 1])
-    return Shape(x=x, z=z, theta=th)
+    np.cumsum(turn, axis=1, out=th[:, 1:])
+    # cos θ + i sin θ of each heading itself: a running product of the turns' would carry its
+    # round-off along the notches (a calibration's finite differences then see it)
+    heading = np.cos(th) + 1j * np.sin(th)
+    reach = np.full(n, p.c)
+    reach[-1] += tip_length
+    # z + i x: each bend's (w, u) and the next rigid reach along z, turned by the heading there
+    zx = np.zeros((m, n + 1), complex)
+    np.cumsum(heading[:, :-1] * (w + 1j * u) + reach * heading[:, 1:], axis=1, out=zx[:, 1:])
+    return Shape(x=np.ascontiguousarray(zx.imag), z=np.ascontiguousarray(zx.real), theta=th)
