@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cppr_fab.model import compliance as cp
 from cppr_fab.model import loads as ld
 from cppr_fab.model import statics as stx
 from cppr_fab.model import torsion
@@ -42,39 +41,68 @@ class Response:
     reaction: np.ndarray
 
 
+@dataclass(frozen=True)
+class OutOfPlane:
+    """The linear out-of-plane response about a batch B of planar states (module docstring):
+    ``strain`` (B, n) peak out-of-plane bending strain per notch, ``twist`` (B, n) rad, ``tip``
+    (B, 3) the planar tip (mm), ``d_tip`` (B, 3) its out-of-plane displacement (mm) and ``rot``
+    (B, 3) the sum of the element rotations (rad)."""
+
+    strain: np.ndarray
+    twist: np.ndarray
+    tip: np.ndarray
+    d_tip: np.ndarray
+    rot: np.ndarray
+
+
+def out_of_plane(design, ch: stx.Chain, ko: np.ndarray, dtau: np.ndarray, lay: ld.Layout, F: np.ndarray,
+                 M: np.ndarray) -> OutOfPlane:
+    """:class:`OutOfPlane` for element curvatures κ_o (B, E), tension changes Δτ (B,) and the
+    layout's loads overridden by ``F``, ``M`` (B, P, 3) N and N·mm (vectorised over B)."""
+    B, P, E = ko.shape[0], lay.s.size, ch.E
+    s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
+    # the load points and the element midpoints (carrying no load) in one deformed geometry
+    both = ld.Layout(piece=np.concatenate([lay.piece, ch.elem]), frac=np.concatenate([lay.frac, np.full(E, 0.5)]),
+                     s=np.concatenate([lay.s, s_mid]), F=np.zeros((P + E, 3)), M=np.zeros((P + E, 3)))
+    Fb = np.concatenate([F, np.zeros((B, E, 3))], axis=1)
+    g = stx.geometry(ch, ko, dtau, stx.place(ch, both), Fb)
+    zero = np.zeros((B, P + E))
+    pts = np.stack([g.xp, zero, g.zp], axis=-1)
+    rp, r = pts[:, :P], pts[:, P:]
+    th = g.thp[:, P:]
+    ex = np.stack([np.cos(th), np.zeros_like(th), -np.sin(th)], axis=-1)
+    t = np.stack([np.sin(th), np.zeros_like(th), np.cos(th)], axis=-1)
+    Fo = F * np.array([0.0, 1.0, 0.0])
+    Mo = M * np.array([1.0, 0.0, 1.0])
+    distal = (lay.s[None, :] > s_mid[:, None]).astype(float)  # (E, P)
+    arm = rp[:, None, :, :] - r[:, :, None, :]  # (B, E, P, 3)
+    m = np.einsum("ep,bepi->bei", distal, np.cross(arm, Fo[:, None]) + Mo[:, None])
+    EIx = torsion.out_of_plane_EI(design)[ch.notch]
+    GJ = torsion.pair_GJ(design)[ch.notch]
+    l = ch.lengths[ch.elem]
+    mx, mz = np.sum(m * ex, axis=-1), np.sum(m * t, axis=-1)
+    dphi = (l * mx / EIx)[..., None] * ex + (l * mz / GJ)[..., None] * t  # (B, E, 3) element rotations
+    tip = np.stack([g.x[:, -1], np.zeros(B), g.z[:, -1]], axis=-1)
+    d_tip = np.sum(np.cross(dphi, tip[:, None, :] - r), axis=1)
+    n = ch.pairs.n
+    spm = torsion.out_of_plane_strain_per_moment(design)[ch.notch]
+    strain = np.max((np.abs(mx) * spm).reshape(B, n, ch.k), axis=-1)
+    twist = np.sum((l * mz / GJ).reshape(B, n, ch.k), axis=-1)
+    return OutOfPlane(strain=strain, twist=twist, tip=tip, d_tip=d_tip, rot=dphi.sum(axis=1))
+
+
 def respond(design, ch: stx.Chain, case: ld.LoadCase, start: stx.Loaded | None = None) -> Response:
     """Solve ``case`` on chain ``ch`` of ``design`` (module docstring; ``start`` as in
     :func:`statics.solve`). Raises :class:`statics.EquilibriumLost` or ValueError as :func:`statics.solve`."""
     st = stx.solve(ch, case, start=start)
     un = stx.solve(ch, ld.LoadCase())
     lay = stx.layout(ch, case)
-    r, ex, t, _ = cp.element_frames(st)
-    s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
-    P = lay.s.size
-    pts = stx.geometry(ch, st.kappa_o[None], np.array([st.tau - ch.tau0]), stx.place(ch, lay))
-    rp = np.stack([pts.xp[0], np.zeros(P), pts.zp[0]], axis=-1)
-    Fo = np.zeros((P, 3))
-    Fo[:, 1] = lay.F[:, 1]
-    Mo = lay.M * np.array([1.0, 0.0, 1.0])
-    distal = lay.s[None, :] > s_mid[:, None]  # (E, P)
-    m = np.einsum("ep,epi->ei", distal, np.cross(rp[None, :, :] - r[:, None, :], Fo[None]) + Mo[None])
-    n = ch.pairs.n
-    EIx = torsion.out_of_plane_EI(design)[ch.notch]
-    GJ = torsion.pair_GJ(design)[ch.notch]
-    l = ch.lengths[ch.elem]
-    mx, mz = np.sum(m * ex, axis=-1), np.sum(m * t, axis=-1)
-    dphi = (l * mx / EIx)[:, None] * ex + (l * mz / GJ)[:, None] * t  # (E, 3) element rotations
-    tip_p = np.array([st.tip[0], 0.0, st.tip[1]])
-    d_tip = np.sum(np.cross(dphi, tip_p[None, :] - r), axis=0)
-    rot = dphi.sum(axis=0) + np.array([0.0, st.tip[2] - un.tip[2], 0.0])
-    eps_out = np.zeros(n)
-    np.maximum.at(eps_out, ch.notch, np.abs(mx) * torsion.out_of_plane_strain_per_moment(design)[ch.notch])
-    twist = np.zeros(n)
-    np.add.at(twist, ch.notch, l * mz / GJ)
+    o = out_of_plane(design, ch, st.kappa_o[None], np.array([st.tau - ch.tau0]), lay, lay.F[None], lay.M[None])
+    rot = o.rot[0] + np.array([0.0, st.tip[2] - un.tip[2], 0.0])
     th = st.tip[2]
     d0 = np.array([np.sin(th), 0.0, np.cos(th)])
-    direction = d0 + np.cross(dphi.sum(axis=0), d0)
-    tip = tip_p + d_tip
+    direction = d0 + np.cross(o.rot[0], d0)
+    tip = o.tip[0] + o.d_tip[0]
     return Response(state=st, unloaded=un, tip=tip, direction=direction / np.linalg.norm(direction),
                     deflection=tip - np.array([un.tip[0], 0.0, un.tip[1]]), rotation=rot, tau=st.tau,
-                    strain=st.strain + eps_out, strain_out=eps_out, twist=twist, reaction=st.reaction)
+                    strain=st.strain + o.strain[0], strain_out=o.strain[0], twist=o.twist[0], reaction=st.reaction)

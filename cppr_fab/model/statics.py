@@ -327,23 +327,32 @@ class Loaded:
     fraction: float = 1.0
 
 
-def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
+def edge_strain(ch: Chain, ko: np.ndarray) -> np.ndarray:
+    """(B, n) peak in-plane edge strain per notch (eqs 16–17) for element curvatures κ_o (B, E).
+
+    Taken at every element's midpoint and at both ends of every notch, where the curvature is
+    extrapolated linearly from the two nearest midpoints (a tip force's moment peaks at the notch's
+    proximal end: the midpoints alone would err by O(1/k)).
+    """
     p = ch.pairs
+    B = ko.shape[0]
+    kk = ko.reshape(B, p.n, ch.k)
+    if ch.k > 1:
+        kk = np.concatenate([1.5 * kk[..., :1] - 0.5 * kk[..., 1:2], kk, 1.5 * kk[..., -1:] - 0.5 * kk[..., -2:-1]],
+                            axis=-1)
+    kk = np.where(ch.free.reshape(p.n, ch.k)[:, :1], kk, 0.0)
+    d = p.d[:, None]
+    ki = kk / (1.0 - d * kk)
+    return np.max([np.abs(kk) * p.e_back_o[:, None], np.abs(kk) * p.e_cut_o[:, None],
+                   np.abs(ki) * p.e_back_i[:, None], np.abs(ki) * p.e_cut_i[:, None]], axis=(0, 3))
+
+
+def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
     ko = np.zeros(ch.E)
     ko[ch.free] = x[:-1]
     geo = geometry(ch, ko[None], x[-1:], place(ch, lay))
     pts = np.stack([geo.x[0], geo.z[0], geo.th[0]], axis=-1)
-    # edge strains (eqs 16–17) at every element's midpoint and at both ends of every notch, where the
-    # curvature is extrapolated linearly from the two nearest midpoints (a tip force's moment peaks at
-    # the notch's proximal end: the midpoints alone would err by O(1/k))
-    kk = ko.reshape(p.n, ch.k)
-    if ch.k > 1:
-        kk = np.hstack([1.5 * kk[:, :1] - 0.5 * kk[:, 1:2], kk, 1.5 * kk[:, -1:] - 0.5 * kk[:, -2:-1]])
-    kk = np.where(ch.free.reshape(p.n, ch.k)[:, :1], kk, 0.0)
-    d = p.d[:, None]
-    ki = kk / (1.0 - d * kk)
-    strain = np.max([np.abs(kk) * p.e_back_o[:, None], np.abs(kk) * p.e_cut_o[:, None],
-                     np.abs(ki) * p.e_back_i[:, None], np.abs(ki) * p.e_cut_i[:, None]], axis=(0, 2))
+    strain = edge_strain(ch, ko[None])[0]
     r = np.stack([geo.xp[0], np.zeros_like(geo.xp[0]), geo.zp[0]], axis=-1)
     force = lay.F.sum(axis=0)
     moment = (np.cross(r, lay.F) + lay.M).sum(axis=0)
