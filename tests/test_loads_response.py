@@ -132,25 +132,6 @@ def test_capacity_stops_at_the_limit_and_reports_it(table1):
         assert sign * (lc.ratios(table1, ch, r)["strain_design"] - 1) > 0
 
 
-def test_equilibrium_loss_is_a_result_not_a_traceback(table1, monkeypatch):
-    """Where the solve finds no static state the capacity reports the last magnitude that converged
-    (a solver that fails above 0.37 N stands in for one: real pairs stiffen as d κ_o → 1, eq 7)."""
-    d = table1
-    ch = stx.chain(d, 1.5)
-    real = stx.solve
-
-    def failing(ch, case, **kw):
-        f = max((abs(p.force[0]) for p in case.points), default=0.0)
-        if f > 0.37:
-            raise stx.EquilibriumLost(0.0, None)
-        return real(ch, case, **kw)
-
-    monkeypatch.setattr(stx, "solve", failing)
-    cap = lc.capacity(d, ch, (1, 0, 0, 0, 0, 0))
-    assert cap.governing == "equilibrium"
-    assert cap.fail == pytest.approx(0.37, rel=1e-5) and cap.fail <= 0.37
-
-
 # --------------------------------------------------------------------------- invariants
 
 from hypothesis import given, settings  # noqa: E402

@@ -10,12 +10,13 @@ import pytest
 
 from cppr_fab.app.design_file import parse_design
 from cppr_fab.checks import load_capacity as lc
-from cppr_fab.checks.stiffness import deflection_curves, stiffness_summary
+from cppr_fab.checks.stiffness import stiffness_summary
 from cppr_fab.model import compliance as cp
 from cppr_fab.model import loads as ld
+from cppr_fab.model import response as rsp
 from cppr_fab.model import statics as stx
 from cppr_fab.model.design import resolve
-from helpers import template
+from helpers import ROOT, template
 
 
 @pytest.fixture(scope="module")
@@ -23,32 +24,52 @@ def table1():
     return resolve(parse_design(template("table1_nitinol")))
 
 
-def test_the_strain_limit_loads_are_the_capacity_search_s(table1):
-    """The load at which each curve reaches ε_FS equals the capacity search's warning load along the
-    same tip-frame axis (a bisection over the loaded solve in checks.load_capacity), to 1e-4."""
+@pytest.fixture(scope="module")
+def summary(table1):
+    return stiffness_summary(table1, curves=True)
+
+
+def test_the_curves_are_the_loaded_solve_s(table1, summary):
+    """Every point of the figure's curves (Broyden steps along the capacity's load paths) is the
+    loaded solve's own (statics.solve, hybr from the unloaded state): deflection along the load to
+    1e-6 mm and peak strain to 1e-9; the ε_FS load marked is the capacity's warning load."""
     d = table1.design
-    curves = deflection_curves(table1, 0.0)
     ch = stx.chain(d, 0.0)
-    for name, c in curves["axes"].items():
-        cap = lc.capacity(d, ch, np.concatenate([np.asarray(c["direction"]), np.zeros(3)]))
-        assert c["strain_design_N"] == pytest.approx(cap.warn, rel=1e-4), name
-        # the curve brackets it: ε_FS lies between its first and last sampled strain
+    caps = {c["direction"]: c for c in summary["at"][0]["capacity"]}
+    for name, c in summary["deflection"]["axes"].items():
+        u = np.asarray(c["direction"])
+        assert c["strain_design_N"] == caps["+" + name]["warn_N"]
+        for f, defl, eps in list(zip(c["load_N"], c["deflection_mm"], c["peak_strain"]))[1::2]:
+            r = rsp.respond(d, ch, ld.LoadCase(points=(ld.PointLoad(force=tuple(f * u)),)))
+            assert float(r.deflection @ u) == pytest.approx(defl, abs=1e-6), name
+            assert lc.ratios(d, ch, r)["strain_design"] * d.strain_design == pytest.approx(eps, abs=1e-9), name
+        # the curve brackets ε_FS: from below it to 1.25 × its load
         assert c["peak_strain"][0] < d.strain_design <= max(c["peak_strain"])
 
 
-def test_the_curves_start_with_the_linear_compliance(table1):
+def test_the_curves_start_with_the_linear_compliance(table1, summary):
     """Each curve's first secant slope is the compliance along its axis, within the nonlinearity of
     one step (a sixth of the load to ε_FS: a few percent at most)."""
     d = table1.design
     C = cp.compliance(stx.solve(stx.chain(d, 0.0), ld.LoadCase()), d).C[:3, :3]
-    for name, c in deflection_curves(table1, 0.0)["axes"].items():
+    for name, c in summary["deflection"]["axes"].items():
         u = np.asarray(c["direction"])
         slope = c["deflection_mm"][1] / c["load_N"][1]
         assert slope == pytest.approx(float(u @ C @ u), rel=0.05), name
 
 
-def test_summary_at_zero_and_the_design_point(table1):
-    s = stiffness_summary(table1, curves=False)
+def test_the_stiffness_command_prints_the_report_s_capacity(table1, summary, capsys):
+    from cppr_fab.app.cli import main
+
+    for at in summary["at"]:
+        capsys.readouterr()
+        assert main(["stiffness", str(ROOT / "templates" / "table1_nitinol.json"), "--q", repr(at["q_mm"]), "--json"]) == 0
+        got = json.loads(capsys.readouterr().out)["capacity"]
+        assert got == at["capacity"]
+
+
+def test_summary_at_zero_and_the_design_point(table1, summary):
+    s = summary
     assert [a["q_mm"] for a in s["at"]] == [0.0, pytest.approx(table1.q)]
     for a in s["at"]:
         k = np.asarray(a["principal_stiffness_N_mm"])
@@ -58,7 +79,7 @@ def test_summary_at_zero_and_the_design_point(table1):
         C = np.asarray(a["compliance"])[:3, :3]
         for kv, v in zip(k, D):  # each direction is the compliance's own: C v = v / k
             assert np.allclose(0.5 * (C + C.T) @ v, v / kv, rtol=1e-6, atol=1e-12)
-    assert "deflection" not in s
+    assert [c["direction"] for c in s["at"][0]["capacity"]] == ["+x", "-x", "+y", "-y", "+z", "-z"]
 
 
 def test_build_reports_stiffness_and_draws_its_figure(tmp_path):

@@ -330,13 +330,7 @@ def stiffness(args, design) -> int:
     import numpy as np
 
     K = cp.compliance(st, design, base)
-    axes = cp.tip_axes(float(st.tip[2]))
-    caps = []
-    for name, a in axes.items():
-        for sign in (1, -1):
-            c = lc.capacity(design, ch, np.concatenate([sign * a, np.zeros(3)]), base)
-            caps.append({"direction": f"{'+' if sign > 0 else '-'}{name}", "vector": (sign * a).tolist(),
-                         "warn_N": c.warn, "fail_N": c.fail, "governing": c.governing, "limits_N": c.limits})
+    caps = lc.tip_frame_capacities(design, ch, base)[0]
     out = {"name": design.name, "q_mm": qs[0], "frame": FRAME, "elements_per_notch": k,
            "compliance": {"order": ["x", "y", "z", "rx", "ry", "rz"], "against": ["Fx", "Fy", "Fz", "Mx", "My", "Mz"],
                           "units": "translation rows mm/N and mm/(N·mm); rotation rows rad/N and rad/(N·mm)",

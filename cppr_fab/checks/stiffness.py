@@ -1,12 +1,13 @@
 """The build's stiffness summary of a tube pair (report.json ``stiffness``, report.md, fig_stiffness).
 
 * At q = 0 and at the design point: the 6 × 6 tip compliance and the principal translational
-  stiffnesses with their directions (:func:`cppr_fab.model.compliance.compliance`, base frame).
-* Tip deflection against load along the tip frame's x, y and z at q = 0 (the figure): loaded solves
-  (:func:`cppr_fab.model.response.respond`) at even steps from zero up to 1.25 × the load that
-  the linear response says brings the peak strain to ε_FS, each started from the last one, and the
-  load at which the peak strain reaches ε_FS (the capacity's warning limit along that axis).
-  ``cppr-fab stiffness`` gives the capacity to every limit (ε_max, buckling, closure, equilibrium).
+  stiffnesses with their directions (:func:`cppr_fab.model.compliance.compliance`, base frame), and
+  the load capacity along ±x, ±y, ±z of the tip frame to every limit (ε_FS, ε_max, buckling,
+  closure, equilibrium; :func:`cppr_fab.checks.load_capacity.tip_frame_capacities`, the numbers
+  ``cppr-fab stiffness`` prints).
+* Tip deflection against load along the tip frame's x, y and z at q = 0 (the figure): loaded
+  equilibria on the capacity's own load paths at even steps from zero up to 1.25 × the load at which
+  the peak strain reaches ε_FS (the capacity's warning limit along that axis, marked).
 
 Units: mm, N, N/mm; strain dimensionless.
 """
@@ -15,86 +16,58 @@ from __future__ import annotations
 
 import numpy as np
 
+from cppr_fab.checks import load_capacity as lc
 from cppr_fab.model import compliance as cp
 from cppr_fab.model import loads as ld
-from cppr_fab.model import response as rsp
 from cppr_fab.model import statics as stx
 from cppr_fab.model.design import Resolved
 
-__all__ = ["AXES", "deflection_curves", "stiffness_summary"]
+__all__ = ["AXES", "stiffness_at", "stiffness_summary"]
 
 #: load steps of each deflection curve
 STEPS = 6
 AXES = ("x", "y", "z")
 
 
-def stiffness_at(resolved: Resolved, q: float) -> dict:
-    """Compliance and principal stiffnesses of the unloaded pair at actuation ``q`` (mm)."""
-    d = resolved.design
-    st = stx.solve(stx.chain(d, q), ld.LoadCase())
-    K = cp.compliance(st, d)
-    return {"q_mm": float(q), "compliance": K.C.tolist(),
-            "principal_stiffness_N_mm": [float(v) for v in K.k_principal],
-            "principal_directions": K.directions.T.tolist()}
-
-
-def deflection_curves(resolved: Resolved, q: float = 0.0) -> dict:
-    """Tip deflection (mm, along the load) and peak strain — the capacity's own measure, bending plus
-    axial (:func:`cppr_fab.checks.load_capacity.ratios`) — against a tip force along each tip-frame
-    axis at ``q``; ``strain_design_N``: the load at which it reaches ε_FS, root-found between the two
-    steps around the crossing (None past the range, or when the equilibrium is lost before it)."""
-    from scipy.optimize import brentq
-
-    from cppr_fab.checks.load_capacity import ratios
-
+def stiffness_at(resolved: Resolved, q: float, curves: bool = False) -> dict:
+    """Compliance, principal stiffnesses and tip-frame capacities of the pair at actuation ``q``
+    (mm); with ``curves`` also ``deflection`` (the figure's curves, see module docstring)."""
     d = resolved.design
     ch = stx.chain(d, q)
-    st0 = stx.solve(ch, ld.LoadCase())
-    C = cp.compliance(st0, d).C
-    eps = d.strain_design
-
-    def solve(f, u, start=None):
-        r = rsp.respond(d, ch, ld.LoadCase(points=(ld.PointLoad(force=tuple(f * u)),)), start=start)
-        return r, ratios(d, ch, r)["strain_design"] * eps
-
-    out = {}
-    for name, u in cp.tip_axes(float(st0.tip[2])).items():
-        probe = 1e-3 / max(float(np.abs(C[:3, :3] @ u).max()), 1e-12)  # a load moving the tip ~1 µm
-        base = solve(0.0, u)[1]
-        rise = solve(probe, u)[1] - base
-        top = 1.25 * (eps - base) / rise * probe if rise > 0 else 100.0 * probe
-        loads, defl, strain, states = [0.0], [0.0], [base], [None]
-        for f in np.linspace(0.0, top, STEPS + 1)[1:]:
-            try:
-                r, peak = solve(float(f), u, states[-1])
-            except stx.EquilibriumLost:
-                break
-            loads.append(float(f))
-            defl.append(float(r.deflection @ u))
-            strain.append(peak)
-            states.append(r.state)
-        cross = None
-        for k in range(1, len(loads)):
-            if strain[k - 1] < eps <= strain[k]:
-                cross = brentq(lambda f: solve(f, u, states[k - 1])[1] - eps, loads[k - 1], loads[k], xtol=1e-9,
-                               rtol=1e-5)
-                break
-        out[name] = {"direction": u.tolist(), "load_N": loads, "deflection_mm": defl, "peak_strain": strain,
-                     "strain_design_N": cross}
-    return {"q_mm": float(q), "strain_design": eps, "axes": out}
+    st = stx.solve(ch, ld.LoadCase())
+    K = cp.compliance(st, d)
+    caps, defl = lc.tip_frame_capacities(d, ch, curve_steps=STEPS if curves else 0)
+    out = {"q_mm": float(q), "compliance": K.C.tolist(),
+           "principal_stiffness_N_mm": [float(v) for v in K.k_principal],
+           "principal_directions": K.directions.T.tolist(), "capacity": caps}
+    if curves:
+        warn = {c["direction"][1]: c["warn_N"] for c in caps if c["direction"][0] == "+"}
+        out["deflection"] = {"q_mm": float(q), "strain_design": d.strain_design,
+                             "axes": {a: dict(c, strain_design_N=warn[a]) for a, c in defl.items()}}
+    return out
 
 
 def stiffness_summary(resolved: Resolved, curves: bool) -> dict:
     """report.json's ``stiffness``: at q = 0 and the design point, and (``curves``) the deflection
     curves at q = 0 that fig_stiffness draws."""
     qs = list(dict.fromkeys([0.0, float(resolved.q)]))
+    at = [stiffness_at(resolved, q, curves=curves and q == 0.0) for q in qs]
     out = {"frame": "base: origin at the outer tube's proximal end, z the unactuated axis, x the bending direction",
            "units": {"compliance": "rows x y z (mm) and rx ry rz (rad); columns Fx Fy Fz (N) and Mx My Mz (N·mm)",
-                     "stiffness": "N/mm"},
-           "elements_per_notch": stx.DEFAULT_K, "at": [stiffness_at(resolved, q) for q in qs],
-           "capacity": "cppr-fab stiffness DESIGN --q Q gives the load capacity along ±x, ±y, ±z of the tip frame"}
-    if curves:
-        out["deflection"] = deflection_curves(resolved, 0.0)
+                     "stiffness": "N/mm", "capacity": "N of tip force along the tip-frame direction"},
+           "elements_per_notch": stx.DEFAULT_K, "capacity_rtol": lc.RTOL,
+           "capacity_limits": {"strain_design": "peak strain (bending and axial) at ε_FS: warning",
+                               "strain_max": "peak strain at ε_max: failure",
+                               "buckling": "a compressed notch at Euler's π²E·I_min/h²: failure",
+                               "closure": "a notch opening closes: failure",
+                               "stability": "the pair buckles as a whole in plane (the last stable load): failure",
+                               "equilibrium": "no static state beyond this load (the last that converged): failure"},
+           "at": []}
+    for a in at:
+        defl = a.pop("deflection", None)
+        if defl is not None:
+            out["deflection"] = defl
+        out["at"].append(a)
     return out
 
 

@@ -55,21 +55,33 @@ class OutOfPlane:
     rot: np.ndarray
 
 
+def section_stiffness(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n,) each notch pair's out-of-plane EI_x (N·mm²), GJ (N·mm²) and peak strain per N·mm of
+    out-of-plane moment (:mod:`torsion`)."""
+    return (torsion.out_of_plane_EI(design), torsion.pair_GJ(design), torsion.out_of_plane_strain_per_moment(design))
+
+
 def out_of_plane(design, ch: stx.Chain, ko: np.ndarray, dtau: np.ndarray, lay: ld.Layout, F: np.ndarray,
-                 M: np.ndarray) -> OutOfPlane:
+                 M: np.ndarray, props=None) -> OutOfPlane:
     """:class:`OutOfPlane` for element curvatures κ_o (B, E), tension changes Δτ (B,) and the
-    layout's loads overridden by ``F``, ``M`` (B, P, 3) N and N·mm (vectorised over B)."""
+    layout's loads overridden by ``F``, ``M`` (B, P, 3) N and N·mm (vectorised over B); ``props``
+    :func:`section_stiffness` of ``design`` when already at hand."""
     B, P, E = ko.shape[0], lay.s.size, ch.E
     s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
     # the load points and the element midpoints (carrying no load) in one deformed geometry
-    both = ld.Layout(piece=np.concatenate([lay.piece, ch.elem]), frac=np.concatenate([lay.frac, np.full(E, 0.5)]),
-                     s=np.concatenate([lay.s, s_mid]), F=np.zeros((P + E, 3)), M=np.zeros((P + E, 3)))
-    Fb = np.concatenate([F, np.zeros((B, E, 3))], axis=1)
+    # (sorted by arc length, as statics.place needs to sum the loads distal to each piece)
+    s_all = np.concatenate([lay.s, s_mid])
+    order = np.argsort(s_all, kind="stable")
+    back = np.argsort(order)
+    both = ld.Layout(piece=np.concatenate([lay.piece, ch.elem])[order],
+                     frac=np.concatenate([lay.frac, np.full(E, 0.5)])[order], s=s_all[order],
+                     F=np.zeros((P + E, 3)), M=np.zeros((P + E, 3)))
+    Fb = np.concatenate([F, np.zeros((B, E, 3))], axis=1)[:, order]
     g = stx.geometry(ch, ko, dtau, stx.place(ch, both), Fb)
     zero = np.zeros((B, P + E))
-    pts = np.stack([g.xp, zero, g.zp], axis=-1)
+    pts = np.stack([g.xp, zero, g.zp], axis=-1)[:, back]
     rp, r = pts[:, :P], pts[:, P:]
-    th = g.thp[:, P:]
+    th = g.thp[:, back][:, P:]
     ex = np.stack([np.cos(th), np.zeros_like(th), -np.sin(th)], axis=-1)
     t = np.stack([np.sin(th), np.zeros_like(th), np.cos(th)], axis=-1)
     Fo = F * np.array([0.0, 1.0, 0.0])
@@ -77,15 +89,14 @@ def out_of_plane(design, ch: stx.Chain, ko: np.ndarray, dtau: np.ndarray, lay: l
     distal = (lay.s[None, :] > s_mid[:, None]).astype(float)  # (E, P)
     arm = rp[:, None, :, :] - r[:, :, None, :]  # (B, E, P, 3)
     m = np.einsum("ep,bepi->bei", distal, np.cross(arm, Fo[:, None]) + Mo[:, None])
-    EIx = torsion.out_of_plane_EI(design)[ch.notch]
-    GJ = torsion.pair_GJ(design)[ch.notch]
+    EIx, GJ, spm = section_stiffness(design) if props is None else props
+    EIx, GJ, spm = EIx[ch.notch], GJ[ch.notch], spm[ch.notch]
     l = ch.lengths[ch.elem]
     mx, mz = np.sum(m * ex, axis=-1), np.sum(m * t, axis=-1)
     dphi = (l * mx / EIx)[..., None] * ex + (l * mz / GJ)[..., None] * t  # (B, E, 3) element rotations
     tip = np.stack([g.x[:, -1], np.zeros(B), g.z[:, -1]], axis=-1)
     d_tip = np.sum(np.cross(dphi, tip[:, None, :] - r), axis=1)
     n = ch.pairs.n
-    spm = torsion.out_of_plane_strain_per_moment(design)[ch.notch]
     strain = np.max((np.abs(mx) * spm).reshape(B, n, ch.k), axis=-1)
     twist = np.sum((l * mz / GJ).reshape(B, n, ch.k), axis=-1)
     return OutOfPlane(strain=strain, twist=twist, tip=tip, d_tip=d_tip, rot=dphi.sum(axis=1))

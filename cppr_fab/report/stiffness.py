@@ -47,7 +47,7 @@ def stiffness_png(summary: dict) -> bytes:
 
 def stiffness_markdown(summary: dict, figure: str | None) -> list[str]:
     """report.md's stiffness section: the principal tip stiffnesses at q = 0 and at the design
-    point, the load along each tip-frame axis that brings the peak strain to ε_FS, and the figure."""
+    point, the load capacity along ±x, ±y, ±z of the tip frame to every limit there, and the figure."""
     L = ["## Stiffness", "", f"Tip stiffness of the unloaded pair ({summary['elements_per_notch']} elements per notch; "
          f"{summary['frame']}). Principal stiffnesses are those of the translational compliance block, softest "
          "first, with their directions.", ""]
@@ -57,15 +57,20 @@ def stiffness_markdown(summary: dict, figure: str | None) -> list[str]:
         dirs = "; ".join("[" + ", ".join(f"{c:.3f}" for c in v) + "]" for v in a["principal_directions"])
         L.append(f"| {a['q_mm']:.4g} | {ks} | {dirs} |")
     L.append("")
-    defl = summary.get("deflection")
-    if defl:
-        L += [f"A tip force along each axis of the tip frame at q = {defl['q_mm']:g} mm brings the peak strain to "
-              f"ε_FS = {100 * defl['strain_design']:g} % at:", ""]
-        for axis, c in defl["axes"].items():
-            f = c["strain_design_N"]
-            L.append(f"- {axis}: " + (f"{f:.4g} N" if f is not None else "not within the curve's range"))
-        L.append("")
-    L += [f"{summary['capacity']}, to every limit (ε_max, buckling, closure, equilibrium).", ""]
+    L += [f"Load capacity: the tip force (N) along each axis of the tip frame at which each limit is first "
+          f"reached ({summary['elements_per_notch']} elements per notch; each crossing to a relative "
+          f"{summary.get('capacity_rtol', 1e-7):g}; `cppr-fab stiffness DESIGN --q Q` prints the same). "
+          "ε_FS is the warning limit; the governing limit is the first failure; — not reached before it "
+          "(or beyond 10⁴ N). Notch buckling: a compressed notch at Euler's π²E·I_min/h²; pair buckling: the "
+          "pair's equilibrium stops being stable in plane (the last stable load).", ""]
+    names = ("strain_design", "strain_max", "buckling", "closure", "stability", "equilibrium")
+    L += ["| q (mm) | direction | ε_FS (warn) | ε_max | notch buckling | closure | pair buckling | equilibrium | governs |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for a in summary["at"]:
+        for c in a.get("capacity", ()):
+            cells = ["—" if c["limits_N"][k] is None else f"{c['limits_N'][k]:.4g}" for k in names]
+            L.append(f"| {a['q_mm']:.4g} | {c['direction']} | " + " | ".join(cells) + f" | {c['governing'] or '—'} |")
+    L.append("")
     if figure:
         L += [f"![tip deflection against load]({figure})", ""]
     return L
