@@ -327,8 +327,6 @@ def stiffness(args, design) -> int:
         st = stx.solve(ch, base)
     except stx.EquilibriumLost:
         return _fail_check("no static equilibrium under gravity alone")
-    import numpy as np
-
     K = cp.compliance(st, design, base)
     caps = lc.tip_frame_capacities(design, ch, base)[0]
     out = {"name": design.name, "q_mm": qs[0], "frame": FRAME, "elements_per_notch": k,

@@ -100,14 +100,8 @@ def run(resolved: Resolved, sw: Sweep, st: CheckSettings) -> list[Check]:
                           f"{fmt(need)} N/mm", q_mm=q))
     if "min_capacity_N" in req:
         need = float(req["min_capacity_N"])
-        ch = stx.chain(d, 0.0)
-        caps = []
-        for a, axis in enumerate("xyz"):
-            for sign in (1, -1):
-                u = np.zeros(6)
-                u[a] = sign
-                c = lc.capacity(d, ch, u)
-                caps.append((np.inf if c.fail is None else c.fail, f"{'+' if sign > 0 else '-'}{axis}", c.governing))
+        rows = lc.tip_frame_capacities(d, stx.chain(d, 0.0))[0]
+        caps = [(np.inf if c["fail_N"] is None else c["fail_N"], c["direction"], c["governing"]) for c in rows]
         v, where, gov = min(caps)
         out.append(result("C806", "fail" if v < need else "pass", None, v if np.isfinite(v) else lc.F_CAP, need,
                           f"smallest load capacity {fmt(v)} N along {where} at q = 0 ({gov or 'none reached'}) vs "
