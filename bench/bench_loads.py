@@ -9,6 +9,10 @@ Run: ``python bench/bench_loads.py [--repeat 7]``
 * the same for Table I (10 notches);
 * the Sec. V two-segment robot's 6 × 6 tip compliance (:func:`robot_statics.robot_compliance`,
   budget 100 ms: the issue's two-segment budget; the robot has no loaded nonlinear solve yet);
+* the load capacity along ±x, ±y, ±z of the tip frame (:func:`load_capacity.tip_frame_capacities`,
+  all six directions in one batched search) and the build's whole stiffness section of Table I
+  (:func:`checks.stiffness.stiffness_summary` with its curves: compliance, capacity at q = 0 and the
+  design point, deflection curves; and the figure apart), CPU seconds beside wall;
 * ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×).
 Best and median wall-clock of ``--repeat`` runs with the process's CPU time beside them; the load
 average is printed (2 cores shared with other work make wall-clock noisy).
@@ -66,8 +70,9 @@ def main(argv=None) -> int:
             best, med, cpu = _time(fn, a.repeat)
             print(f"  {label:15s} best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  cpu {cpu * 1e3:7.2f} ms  "
                   f"budget {budget * 1e3:.0f} ms ({best / budget:.2f}×)")
-        best, med, cpu = _time(lambda: lc.capacity(d, ch, (1, 0, 0, 0, 0, 0)), max(1, a.repeat // 3))
-        print(f"  {'capacity +x':15s} best {best * 1e3:7.1f} ms  median {med * 1e3:7.1f} ms  (no budget)")
+        best, med, cpu = _time(lambda: lc.tip_frame_capacities(d, ch), max(1, a.repeat // 3))
+        print(f"  {'capacity ±xyz':15s} best {best * 1e3:7.1f} ms  median {med * 1e3:7.1f} ms  cpu {cpu * 1e3:7.1f} ms "
+              "(six tip-frame directions, every limit)")
     from cppr_fab.app.robot_file import load_robot
     from cppr_fab.model import robot_statics as rs
     from cppr_fab.model.robot import resolve_robot
@@ -76,6 +81,16 @@ def main(argv=None) -> int:
     best, med, cpu = _time(lambda: rs.robot_compliance(rr, 0.0, [1.0, 1.0], [0.0, 1.0]), a.repeat)
     print(f"sec5 robot compliance 6x6   best {best * 1e3:7.2f} ms  median {med * 1e3:7.2f} ms  cpu {cpu * 1e3:7.2f} ms  "
           f"budget 100 ms ({best / 0.1:.2f}×)")
+    from cppr_fab.checks.stiffness import stiffness_summary
+    from cppr_fab.report.stiffness import stiffness_png
+
+    t1 = resolve(load_design(REPO / "templates" / "table1_nitinol.json"))
+    summary = stiffness_summary(t1, curves=True)
+    stiffness_png(summary)  # matplotlib's first-figure set-up is the build's, not the section's
+    best, med, cpu = _time(lambda: stiffness_summary(t1, curves=True), max(1, a.repeat // 2))
+    fbest, fmed, fcpu = _time(lambda: stiffness_png(summary), max(1, a.repeat // 2))
+    print(f"table1 stiffness section: numbers best {best * 1e3:.0f} ms (cpu {cpu * 1e3:.0f} ms), figure best "
+          f"{fbest * 1e3:.0f} ms (cpu {fcpu * 1e3:.0f} ms); target ≤ 300 ms for the section")
     import json
 
     from cppr_fab.app.design_file import parse_design
@@ -89,7 +104,27 @@ def main(argv=None) -> int:
     t0 = _time(lambda: run_checks(plain), 3)
     t1 = _time(lambda: run_checks(loaded), 3)
     print(f"table1 run_checks: {t0[0] * 1e3:.0f} ms plain, {t1[0] * 1e3:.0f} ms with three load cases "
-          f"({t1[0] / t0[0]:.2f}×, target 1.5×; cpu {t0[2] * 1e3:.0f} → {t1[2] * 1e3:.0f} ms)")
+          f"({t1[0] / t0[0]:.2f}× of the rules alone; cpu {t0[2] * 1e3:.0f} → {t1[2] * 1e3:.0f} ms)")
+    # the measure: the `cppr-fab check` command, whole processes (best child CPU of 3)
+    import resource
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        loaded_file = Path(tmp) / "table1_three_loads.json"
+        loaded_file.write_text(json.dumps(data))
+        cpu = {}
+        for label, path in (("plain", REPO / "templates" / "table1_nitinol.json"), ("loaded", loaded_file)):
+            runs = []
+            for _ in range(3):
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                subprocess.run([sys.executable, "-m", "cppr_fab", "check", str(path)], cwd=REPO, check=False,
+                               stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)})
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                runs.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+            cpu[label] = min(runs)
+    print(f"table1 `cppr-fab check` process: cpu {cpu['plain']:.2f} s plain, {cpu['loaded']:.2f} s with three load "
+          f"cases ({cpu['loaded'] / cpu['plain']:.2f}×, target 1.5×)")
     return 0
 
 

@@ -280,9 +280,11 @@ def z_layers(breaks: list[float], dz_max: float, dz_min: float, growth: float = 
     return np.array(out)
 
 
-def sweep(sec: SectionMesh, z_planes: np.ndarray, notch: tuple[float, float]) -> CellMesh:
+def sweep(sec: SectionMesh, z_planes: np.ndarray, notch: tuple[float, float], removed=None) -> CellMesh:
     """Sweep the section mesh through the layers; over ``notch`` = (z0, z1) drop the removed triangles.
 
+    ``removed``, when given, replaces that rule: a callable of a layer's mid-plane z (mm) returning the
+    (m,) mask of triangles that layer leaves out (several cuts along the cell, e.g. a transmission's).
     Nodes of the removed triangles that no kept tetrahedron uses are dropped, so the mesh has no
     floating nodes.
     """
@@ -294,7 +296,10 @@ def sweep(sec: SectionMesh, z_planes: np.ndarray, notch: tuple[float, float]) ->
     a, b, c = np.sort(T2, axis=1).T
     tets = []
     for layer in range(nl):
-        keep = ~sec.removed if in_notch[layer] else np.ones(len(T2), dtype=bool)
+        if removed is not None:
+            keep = ~np.asarray(removed(float(mids[layer])), dtype=bool)
+        else:
+            keep = ~sec.removed if in_notch[layer] else np.ones(len(T2), dtype=bool)
         lo, hi = layer * n2, (layer + 1) * n2
         A0, B0, C0 = a[keep] + lo, b[keep] + lo, c[keep] + lo
         A1, B1, C1 = a[keep] + hi, b[keep] + hi, c[keep] + hi
