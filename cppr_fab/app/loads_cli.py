@@ -47,7 +47,8 @@ def add_stiffness_parser(sub) -> None:
                        description="At actuation --q (default 0): the 6x6 tip compliance (translations mm/N, "
                        "rotations rad/(N·mm)), the principal translational stiffnesses (N/mm) and their "
                        "directions, and the load capacity along ±x, ±y, ±z of the tip frame (first of: strain "
-                       "at ε_FS (warn) / ε_max, Euler buckling, notch closure, loss of equilibrium).")
+                       "at ε_FS (warn) / ε_max, Euler buckling of a notch, notch closure, buckling of the pair, "
+                       "loss of equilibrium).")
     s.add_argument("design", type=Path, help="design file (one segment)")
     s.add_argument("--q", default="0", help="one segment: actuation in mm (default 0)")
     s.add_argument("--joints", type=Path, help="robots: JOINTS.json as for simulate --joints; "
@@ -344,9 +345,9 @@ def stiffness(args, design) -> int:
         print("  " + " ".join(f"{v:11.4g}" for v in row))
     for kv, d in zip(K.k_principal, K.directions.T):
         print(f"principal stiffness {kv:10.4g} N/mm along [{', '.join(f'{v:.4f}' for v in d)}]")
-    print("capacity along the tip frame's axes (N): warn at ε_FS / first failure")
+    print("capacity along the tip frame's axes (N): warn at ε_FS / first failure (— : not before it)")
     for c in caps:
-        w = "beyond" if c["warn_N"] is None else f"{c['warn_N']:.4g}"
+        w = ("beyond" if c["governing"] is None else "—") if c["warn_N"] is None else f"{c['warn_N']:.4g}"
         f = "beyond" if c["fail_N"] is None else f"{c['fail_N']:.4g} ({c['governing']})"
         print(f"  {c['direction']:>3}: {w:>10} / {f}")
     return EXIT_OK
