@@ -39,16 +39,17 @@ def pattern():
 def test_an_uncut_tube_twists_as_its_polar_moment(pattern):
     """No cuts: the clamped-and-turned run's interior twist rate gives G J of the stock tube. Its field
     u = θ(z) ẑ × r is quadratic, which P2 elements hold exactly on any mesh, so a coarse one (outlines
-    at chord 0.03 mm, 0.4 mm around) will do; against the polar moment of those very polygons,
+    at chord 0.05 mm, 0.6 mm around) will do; against the polar moment of those very polygons,
     ∫ r² dA by Green's theorem, J may only fall short (Saint-Venant's J ≤ I_p, equal for a circle
-    alone): measured 0.994 of it. The notch cells' chord (t/30) gave −0.61 % against the circle too."""
+    alone): measured 0.990 of it (0.994 at chord 0.03). The notch cells' chord (t/30) gave −0.61 %
+    against the circle too."""
     from cppr_fab.fea.torsion_cell import _twist, transmission_mesh
     from cppr_fab.model.outline import inner_polygon, outer_polygon
     from cppr_fab.model.section_polygons import polygon_properties
 
     d, p = pattern
-    tube, chord = d.outer, 0.03
-    tm = transmission_mesh(tube, "radial", 0.0, 0.2, 0.2, p.step, 4, circ_mm=0.4, dz_max=0.4, dz_min=0.1,
+    tube, chord = d.outer, 0.05
+    tm = transmission_mesh(tube, "radial", 0.0, 0.2, 0.2, p.step, 4, circ_mm=0.6, dz_max=0.4, dz_min=0.1,
                            n_wall=2, chord_mm=chord)
     T, dphi, _ = _twist(tm, tube.E, 0.33)
     o, i = (polygon_properties([f(tube.section, chord)]) for f in (outer_polygon, inner_polygon))
