@@ -131,8 +131,8 @@ def test_notch_buckling_is_the_notch_h_cr_with_the_loaded_tension(table1, rows):
     st = None
     for share in np.linspace(0.0, 1.0, 101)[1:]:
         st = stx.solve(ch, ld.LoadCase(points=(ld.PointLoad(force=tuple(share * c.fail * u)),)), start=st)
-    states = {c.fail: st, 0.99 * c.fail: stx.solve(ch, ld.LoadCase(points=(ld.PointLoad(force=tuple(0.99 * c.fail * u)),)),
-                                                    start=st)}
+    below = ld.LoadCase(points=(ld.PointLoad(force=tuple(0.99 * c.fail * u)),))
+    states = {c.fail: st, 0.99 * c.fail: stx.solve(ch, below, start=st)}
 
     def h_over_hcr(f):
         st = states[f]

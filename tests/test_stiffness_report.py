@@ -63,7 +63,8 @@ def test_the_stiffness_command_prints_the_report_s_capacity(table1, summary, cap
 
     for at in summary["at"]:
         capsys.readouterr()
-        assert main(["stiffness", str(ROOT / "templates" / "table1_nitinol.json"), "--q", repr(at["q_mm"]), "--json"]) == 0
+        design = str(ROOT / "templates" / "table1_nitinol.json")
+        assert main(["stiffness", design, "--q", repr(at["q_mm"]), "--json"]) == 0
         got = json.loads(capsys.readouterr().out)["capacity"]
         assert got == at["capacity"]
 

@@ -157,7 +157,8 @@ class _Search:
     def _fallback(self, b: int, f: float):
         P = self.P
         F, M = lp.wrench(P, np.array([b]), np.array([f]))
-        case = ld.LoadCase(points=tuple(ld.PointLoad(force=tuple(F[0, i]), moment=tuple(M[0, i]), s=float(P.pl.lay.s[i]))
+        lay = P.pl.lay
+        case = ld.LoadCase(points=tuple(ld.PointLoad(force=tuple(F[0, i]), moment=tuple(M[0, i]), s=float(lay.s[i]))
                                         for i in range(F.shape[1])))
         near = min(self.pts[b], key=lambda p: abs(p[0] - f))
         start = stx._state(P.ch, stx.layout(P.ch, case), near[1], 1.0)

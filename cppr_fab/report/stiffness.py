@@ -7,6 +7,8 @@ from __future__ import annotations
 from cppr_fab.report.figures import _RC, _png, _sparser_ticks
 
 FIGURE = "fig_stiffness.png"
+_LABEL = {"strain_max": "ε_max", "buckling": "notch buckling", "closure": "closure", "stability": "pair buckling",
+          "equilibrium": "equilibrium"}
 
 
 def stiffness_png(summary: dict) -> bytes:
@@ -64,12 +66,14 @@ def stiffness_markdown(summary: dict, figure: str | None) -> list[str]:
           "(or beyond 10⁴ N). Notch buckling: a compressed notch at Euler's π²E·I_min/h²; pair buckling: the "
           "pair's equilibrium stops being stable in plane (the last stable load).", ""]
     names = ("strain_design", "strain_max", "buckling", "closure", "stability", "equilibrium")
-    L += ["| q (mm) | direction | ε_FS (warn) | ε_max | notch buckling | closure | pair buckling | equilibrium | governs |",
+    L += ["| q (mm) | direction | ε_FS (warn) | ε_max | notch buckling | closure | pair buckling | equilibrium "
+          "| governs |",
           "|---|---|---|---|---|---|---|---|---|"]
     for a in summary["at"]:
         for c in a.get("capacity", ()):
             cells = ["—" if c["limits_N"][k] is None else f"{c['limits_N'][k]:.4g}" for k in names]
-            L.append(f"| {a['q_mm']:.4g} | {c['direction']} | " + " | ".join(cells) + f" | {c['governing'] or '—'} |")
+            gov = _LABEL.get(c["governing"], "—")
+            L.append(f"| {a['q_mm']:.4g} | {c['direction']} | " + " | ".join(cells) + f" | {gov} |")
     L.append("")
     if figure:
         L += [f"![tip deflection against load]({figure})", ""]
