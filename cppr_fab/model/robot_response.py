@@ -49,24 +49,29 @@ class Response:
     reaction: np.ndarray
 
 
-def _points(ch, xi, piece, frac, R, o):
-    """Base-frame positions and local x axes, tangents of points on chain pieces (no stretch from N,
-    as :func:`compliance.element_frames`)."""
-    n = np.size(piece)
-    lay = ld.Layout(piece=np.asarray(piece), frac=np.asarray(frac, float), s=np.zeros(n), F=np.zeros((n, 3)),
-                    M=np.zeros((n, 3)))
+def _points(ch, xi, piece, frac, s, R, o, lay):
+    """Base-frame positions and local x axes, tangents of points on chain pieces at arc ``s``, in
+    the geometry the chain's loads ``lay`` stretch (as :func:`response.out_of_plane` places its
+    element midpoints, so a one-segment robot is the single pair's response)."""
+    n, P = np.size(piece), lay.s.size
+    s_all = np.concatenate([lay.s, np.asarray(s, float)])
+    order = np.argsort(s_all, kind="stable")
+    back = np.argsort(order)
+    both = ld.Layout(piece=np.concatenate([lay.piece, np.asarray(piece)])[order],
+                     frac=np.concatenate([lay.frac, np.asarray(frac, float)])[order], s=s_all[order],
+                     F=np.concatenate([lay.F, np.zeros((n, 3))])[order], M=np.zeros((P + n, 3)))
     ko = np.zeros(ch.E)
     ko[ch.free] = xi[:-1]
-    g = stx.geometry(ch, ko[None], xi[-1:], stx.place(ch, lay))
-    th = g.thp[0]
+    g = stx.geometry(ch, ko[None], xi[-1:], stx.place(ch, both))
+    th = g.thp[0][back][P:]
     z = np.zeros(n)
-    loc = np.stack([g.xp[0], z, g.zp[0]], axis=-1)
+    loc = np.stack([g.xp[0][back][P:], z, g.zp[0][back][P:]], axis=-1)
     ex = np.stack([np.cos(th), z, -np.sin(th)], axis=-1) @ R.T
     t = np.stack([np.sin(th), z, np.cos(th)], axis=-1) @ R.T
     return loc @ R.T + o, ex, t
 
 
-def _springs(su: rl.Setup, xs, Rs, os):
+def _springs(su: rl.Setup, xs, Rs, os, lays):
     """The linear out-of-plane and torsion springs (module docstring): per spring its position r,
     axis a, compliance w (rad per N·mm), chain, chain arc s, the segment whose loads it carries
     (−1: bending, every load distal to it) and, for bending, the strain per N·mm of each element."""
@@ -76,8 +81,8 @@ def _springs(su: rl.Setup, xs, Rs, os):
     for i, (ch, xi, seg) in enumerate(zip(su.chains, xs, su.rr.segments)):
         d = seg.design
         R, o = Rs[i], os[i]
-        r, ex, t = _points(ch, xi, ch.elem, np.full(ch.E, 0.5), R, o)
         s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
+        r, ex, t = _points(ch, xi, ch.elem, np.full(ch.E, 0.5), s_mid, R, o, lays[i])
         l = ch.lengths[ch.elem]
         EIx = torsion.out_of_plane_EI(d)[ch.notch]
         for c in seg.couplings:
@@ -101,7 +106,7 @@ def _springs(su: rl.Setup, xs, Rs, os):
             over = np.clip(np.minimum(end, pat.s_end) - np.maximum(start, pat.s_start), 0.0, None)
             mid = np.where(over > 0, 0.5 * (np.maximum(start, pat.s_start) + np.minimum(end, pat.s_end)), start)
             frac = np.clip((mid - ch.starts[rig]) / np.maximum(ch.lengths[rig], 1e-300), 0, 1)
-            rr_, _, tr = _points(ch, xi, rig, frac, R, o)
+            rr_, _, tr = _points(ch, xi, rig, frac, mid, R, o, lays[i])
             out.append((rr_, tr, over / GJ, i, mid, j, None))
     return out
 
@@ -121,10 +126,8 @@ def respond(su: rl.Setup, case: ld.LoadCase, start=None) -> Response:
     xs = rl.split(su, x)
     Rs, os = [R[0] for R in fr.R], [o[0] for o in fr.o]
     K = len(su.chains)
-    states = []
-    for i, ch in enumerate(su.chains):
-        lay = dataclasses.replace(lo.lays[i], F=fr.F_loc[i][0], M=Ms[i][0])
-        states.append(stx._state(ch, lay, xs[i], 1.0))
+    lays = [dataclasses.replace(lo.lays[i], F=fr.F_loc[i][0], M=Ms[i][0]) for i in range(len(su.chains))]
+    states = [stx._state(ch, lays[i], xs[i], 1.0) for i, ch in enumerate(su.chains)]
     P = lo.s.size
     rp = np.zeros((P, 3))
     for i in range(K):
@@ -134,7 +137,7 @@ def respond(su: rl.Setup, case: ld.LoadCase, start=None) -> Response:
     d_tip, rot = np.zeros(3), np.zeros(3)
     twist = np.zeros(K)
     eps_out = [np.zeros(c.pairs.n) for c in su.chains]
-    for r, a, w, i, s, carries, spm in _springs(su, xs, Rs, os):
+    for r, a, w, i, s, carries, spm in _springs(su, xs, Rs, os, lays):
         if carries < 0:
             mask = (lo.ride[None, :] > i) | ((lo.ride[None, :] == i) & (lo.s[None, :] > s[:, None]))
         else:
