@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 from typing import Iterator
 
+from cppr_fab.app.cli_common import Progress
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_OK
 
 #: candidates per Dask task, by measurement (bench/bench_explore.py, docs/benchmarks.md): a task's bare
@@ -25,7 +26,6 @@ from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_OK
 #: while a lost worker or the run's tail costs at most 8 candidates' time
 DEFAULT_BATCH = 8
 FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
-CONNECT_TIMEOUT_S = 10
 
 
 def add_explore_parser(sub) -> None:
@@ -49,13 +49,9 @@ def _fail(message: str) -> int:
 
 
 def _missing_extra() -> str | None:
-    try:
-        import dask.distributed  # noqa: F401
-        import optuna  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError as e:
-        return f"explore needs the optional extra 'explore' ({e.name} is missing): pip install -e '.[explore]'"
-    return None
+    from cppr_fab.app.dask_engine import missing_extra
+
+    return missing_extra("explore", ("dask.distributed", "optuna", "pyarrow"))
 
 
 class _Serial:
@@ -92,53 +88,14 @@ class _Dask:
             yield rows
 
 
-class _Progress:
-    def __init__(self, total: int, show: bool):
-        self.total, self.show, self.done, self.t0 = total, show, 0, time.monotonic()
-
-    def step(self, n: int) -> None:
-        self.done += n
-        if self.show:
-            rate = self.done / max(time.monotonic() - self.t0, 1e-9)
-            print(f"\r{self.done}/{self.total} candidates ({rate:.1f}/s)", end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.show:
-            print(file=sys.stderr)
-
-
-def _client(args):
-    """The Dask client and cluster as context managers (both closed on leaving, whatever happens)."""
-    import contextlib
-    import os
-
-    from dask.distributed import Client, LocalCluster
-
-    stack = contextlib.ExitStack()
-    if args.scheduler:
-        try:
-            client = stack.enter_context(Client(args.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s"))
-        except (OSError, TimeoutError, ValueError) as e:
-            stack.close()
-            raise ConnectionError(f"--scheduler {args.scheduler}: no Dask scheduler answered within "
-                                  f"{CONNECT_TIMEOUT_S} s ({type(e).__name__})") from None
-        return stack, client
-    n = args.workers or os.cpu_count() or 1
-    # one BLAS thread per worker (as the CLI runs itself): the arrays are small, the cores few
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=50))
-    client = stack.enter_context(Client(cluster))
-    return stack, client
-
-
 def cmd_explore(args) -> int:
     from cppr_fab.app.space_file import load_space
 
-    if args.workers is not None and (args.workers < 0 or args.workers > 256):
-        return _fail(f"--workers: expected 0 ... 256, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        return _fail("--workers sizes the local cluster; a --scheduler cluster has its own workers")
+    from cppr_fab.app import dask_engine as engine
+
+    problem = engine.workers_problem(args.workers, args.scheduler)
+    if problem:
+        return _fail(problem)
     if not 1 <= args.batch <= 1000:
         return _fail(f"--batch: expected 1 ... 1000 candidates per task, got {args.batch}")
     space = load_space(args.space)  # a SpaceError exits 2 naming the field
@@ -156,7 +113,7 @@ def cmd_explore(args) -> int:
     if args.workers == 0:
         return _explore(args, space, _Serial())
     try:
-        stack, client = _client(args)
+        stack, client = engine.open_client(args.scheduler, args.workers)
     except ConnectionError as e:
         return _fail(str(e))
     with stack:
@@ -164,7 +121,7 @@ def cmd_explore(args) -> int:
         try:
             return _explore(args, space, _Dask(client, window=4 * threads))
         except Exception as e:  # the cluster's own failures (every worker lost, a batch killed its workers)
-            if type(e).__module__.split(".")[0] != "distributed":
+            if not engine.is_cluster_failure(e):
                 raise
             return _fail(f"the Dask cluster failed ({type(e).__name__}: {e}); the rows finished so far are in "
                          f"{args.out / 'results.parquet'} (--resume continues)")
@@ -179,10 +136,9 @@ def _explore(args, space, engine) -> int:
     folder = args.out / "results.parquet"
     known = {r["hash"]: r for r in read_rows(folder)} if args.resume else {}
     writer = PartWriter(folder, space)
-    show = not args.quiet and sys.stderr.isatty()
     extra = (space.region, space.workspace_samples)
 
-    def evaluate_all(cands: list[tuple[int, dict]], progress: _Progress) -> dict[str, dict]:
+    def evaluate_all(cands: list[tuple[int, dict]], progress: Progress) -> dict[str, dict]:
         """Rows by hash of ``cands`` (index, values): known ones read, the rest evaluated and written."""
         out, todo = {}, []
         for i, values in cands:
@@ -192,7 +148,7 @@ def _explore(args, space, engine) -> int:
             elif h not in out:  # a repeated candidate (Optuna may ask one twice) is evaluated once
                 todo.append((i, values))
                 out[h] = None
-        progress.step(len(cands) - len(todo))
+        progress.count(len(cands) - len(todo), "candidates")
         by_index = dict(todo)
         batches = [todo[k:k + args.batch] for k in range(0, len(todo), args.batch)]
         buffer, last = [], time.monotonic()
@@ -202,7 +158,7 @@ def _explore(args, space, engine) -> int:
                     flat = flat_row(space, by_index[r["index"]], r)
                     out[r["hash"]] = known[r["hash"]] = flat
                     buffer.append(flat)
-                progress.step(len(rows))
+                progress.count(len(rows), "candidates")
                 if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
                     writer.write(buffer)
                     buffer, last = [], time.monotonic()
@@ -214,7 +170,7 @@ def _explore(args, space, engine) -> int:
     if space.sampler["type"] == "nsga2":
         study = samplers.nsga2_study(space)
         total = space.sampler["trials"]
-        progress, rows = _Progress(total, show), {}
+        progress, rows = Progress(args.quiet, total), {}
         while len(study.trials) < total:
             base_i = len(study.trials)
             asked = [samplers.ask(study, space) for _ in range(min(space.sampler["population"], total - base_i))]
@@ -225,7 +181,7 @@ def _explore(args, space, engine) -> int:
                 rows[r["hash"]] = r
     else:
         cands = samplers.candidates(space)
-        progress = _Progress(len(cands), show)
+        progress = Progress(args.quiet, len(cands))
         rows = evaluate_all(list(enumerate(cands)), progress)
     progress.close()
     elapsed = time.monotonic() - t0

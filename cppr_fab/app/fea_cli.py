@@ -50,6 +50,38 @@ def add_fea_parser(sub) -> None:
     f.add_argument("--no-fine", action="store_true", help="skip the fine mesh (no convergence check)")
     f.add_argument("--json", action="store_true", help="machine-readable output")
     f.add_argument("-o", "--out", type=Path, help="also write fea.json (design) or fig5.csv/json/png (study) here")
+    f.add_argument("--scheduler", metavar="ADDRESS", help="solve the cells as tasks on a running Dask scheduler, "
+                   "e.g. tcp://10.0.0.5:8786 (extra 'explore')")
+    f.add_argument("--workers", type=int, metavar="N", help="solve the cells as tasks on a local Dask cluster of N "
+                   "worker processes (extra 'explore'; default: one by one in this process)")
+
+
+def _cells_on_dask(args, stack, label):
+    """None (the cells solved here, one by one), or the ``mapper`` that solves them as Dask tasks on
+    the cluster ``--scheduler``/``--workers`` asks for (progress: ``label(item)`` as each finishes);
+    the client and a local cluster close with ``stack``. Raises ConnectionError naming an address
+    that does not answer."""
+    if args.scheduler is None and not args.workers:
+        return None
+    from cppr_fab.app import dask_engine as engine
+
+    inner, client = engine.open_client(args.scheduler, args.workers)
+    stack.enter_context(inner)
+
+    def mapper(fn, items):
+        progress = Progress(args.json, len(items))
+        return engine.map_ordered(client, fn, items, done=lambda k: progress(f"{label(items[k])} solved"))
+    return mapper
+
+
+def _engine_problem(args) -> str | None:
+    """Why ``--scheduler``/``--workers`` cannot run (bad value, the extra missing), else None."""
+    from cppr_fab.app import dask_engine as engine
+
+    problem = engine.workers_problem(args.workers, args.scheduler)
+    if problem or (args.scheduler is None and not args.workers):
+        return problem
+    return engine.missing_extra("fea --scheduler/--workers")
 
 
 def cmd_fea(args) -> int:
@@ -57,6 +89,25 @@ def cmd_fea(args) -> int:
     missing = missing_extra("the fea command")
     if missing:
         return _fail(missing)
+    problem = _engine_problem(args)
+    if problem:
+        return _fail(problem)
+    import contextlib
+
+    with contextlib.ExitStack() as stack:
+        try:
+            return _fea(args, stack)
+        except ConnectionError as e:
+            return _fail(str(e))
+        except Exception as e:
+            from cppr_fab.app.dask_engine import is_cluster_failure
+
+            if not is_cluster_failure(e):
+                raise
+            return _fail(f"the Dask cluster failed ({type(e).__name__}: {e})")
+
+
+def _fea(args, stack) -> int:
     from cppr_fab.app.output import write_file_atomic
 
     if args.study:
@@ -66,7 +117,8 @@ def cmd_fea(args) -> int:
         from cppr_fab.report.fea_figures import fig5_png
 
         progress = Progress(args.json, len(FIG5_CONFIGS) * len(FIG5_G))
-        rows = fig5_study(fine=not args.no_fine, progress=progress)
+        mapper = _cells_on_dask(args, stack, lambda p: f"h* {p[0]:g} c* {p[1]:g} g* {p[2]:g}")
+        rows = fig5_study(fine=not args.no_fine, progress=progress, mapper=mapper)
         trends = trends_hold(rows)
         csv = ",".join(CSV_FIELDS) + "\n" + "".join(",".join(f"{r[k]:.9g}" for k in CSV_FIELDS) + "\n" for r in rows)
         doc = json.dumps({"rows": rows, "trends": trends}, indent=2, sort_keys=True)
@@ -89,8 +141,9 @@ def cmd_fea(args) -> int:
     except ValueError as e:
         return _fail(f"--notches: {e}")
     progress = Progress(args.json, 2 * len(idx))
+    mapper = _cells_on_dask(args, stack, lambda c: f"cell g {c.g:.4g} mm, h {c.h:.4g} mm of the {c.section.od:g} mm tube")
     try:
-        res = check_design(resolved.design, resolved.q, idx, fine=not args.no_fine, progress=progress)
+        res = check_design(resolved.design, resolved.q, idx, fine=not args.no_fine, progress=progress, mapper=mapper)
     except ValueError as e:  # a cell the swept mesh cannot describe (a flat cut past the bore)
         return _fail(str(e))
     from cppr_fab.checks.validity import fea_neutral_axis

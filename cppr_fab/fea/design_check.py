@@ -30,6 +30,7 @@ not change; eq 8 holds no stiffness).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -144,7 +145,8 @@ def _cell_dict(st: CellStudy) -> dict:
             "relative_difference": st.differences()}
 
 
-def check_design(design: Design, q: float, notches: list[int], *, fine: bool = True, progress=None) -> dict:
+def check_design(design: Design, q: float, notches: list[int], *, fine: bool = True, progress=None,
+                 mapper=None) -> dict:
     """FEA of the 0-based ``notches`` of a notch-table design and the tip at actuation ``q`` (mm).
 
     Returns a JSON-ready dict: per notch both tubes' cell results (both refinements and their
@@ -153,15 +155,22 @@ def check_design(design: Design, q: float, notches: list[int], *, fine: bool = T
     θ rad; ``tip_fea_notches``: which, 1-based), and ``every_notch``: the FEA values carried to
     every notch (module docstring), its tip, the tension τ at q (N) by the model and with them,
     and whether both tubes' stiffness ratios agree in every notch (within :data:`ALIKE_TOL`).
+
+    ``mapper(fn, cells) -> [fn(cell) for cell in cells]``: solves the distinct cells, e.g. each as a
+    task on a cluster (the results are the same numbers wherever they are computed); without it
+    they are solved here one by one, ``progress`` called before each notch's tube.
     """
     design, geometry = fabricated_geometry(design)
     p = mech.notch_pairs(design)
     rows = []
     solved: dict[NotchCell, CellStudy] = {}  # notches of equal h, g and tube share one cell
+    if mapper is not None:
+        distinct = list(dict.fromkeys(c for j in notches for c in notch_cells(design, j)))
+        solved = dict(zip(distinct, mapper(functools.partial(analyse_cell, fine=fine), distinct)))
     for j in notches:
         res = {}
         for tube, cell in zip(("outer", "inner"), notch_cells(design, j)):
-            if progress:
+            if progress and mapper is None:
                 progress(f"notch {j + 1} {tube} tube")
             if cell not in solved:
                 solved[cell] = analyse_cell(cell, fine=fine)

@@ -9,6 +9,8 @@ findings, which :func:`trends_hold` tests: for every g* the gap |γ*_model − �
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from cppr_fab.fea.analysis import analyse_cell
@@ -16,7 +18,7 @@ from cppr_fab.fea.cell import NotchCell
 from cppr_fab.model.values import TubeSection
 
 __all__ = ["FIG5_CONFIGS", "FIG5_G", "FIG5_OD", "FIG5_WALL", "study_point", "fig5_study", "trends_hold",
-           "CSV_FIELDS"]
+           "CSV_FIELDS", "study_points"]
 
 FIG5_OD, FIG5_WALL = 3.0, 0.1
 FIG5_CONFIGS = ((1.75, 0.25), (1.5, 0.5), (1.0, 1.0), (0.5, 1.5), (0.25, 1.75))
@@ -47,8 +49,23 @@ def study_point(h_star: float, c_star: float, g_star: float, *, fine: bool = Tru
     }
 
 
-def fig5_study(*, fine: bool = True, configs=FIG5_CONFIGS, g_values=FIG5_G, progress=None) -> list[dict]:
-    """Every point of the study (rows in configuration order, then g*)."""
+def _point(hcg: tuple[float, float, float], fine: bool) -> dict:
+    return study_point(*hcg, fine=fine)
+
+
+def study_points(configs=FIG5_CONFIGS, g_values=FIG5_G) -> list[tuple[float, float, float]]:
+    """The study's (h*, c*, g*) in row order: configuration order, then g*."""
+    return [(h, c, g) for h, c in configs for g in g_values]
+
+
+def fig5_study(*, fine: bool = True, configs=FIG5_CONFIGS, g_values=FIG5_G, progress=None, mapper=None) -> list[dict]:
+    """Every point of the study (rows in configuration order, then g*).
+
+    ``mapper(fn, points) -> [fn(p) for p in points]`` solves the points, e.g. each as a task on a
+    cluster (the same numbers wherever they are computed); without it they are solved here one by
+    one, ``progress`` called before each."""
+    if mapper is not None:
+        return list(mapper(functools.partial(_point, fine=fine), study_points(configs, g_values)))
     rows = []
     for h, c in configs:
         for g in g_values:
