@@ -46,6 +46,10 @@ BAD = {
     "range end the design refuses": (dict(variables={"strain_design": {"range": [0.01, 0.2]}}),
                                      "variables.strain_design.range[1]"),
     "unknown objective": (dict(objectives=[{"path": "workspace.reach"}]), "objectives[0].path"),
+    "unknown stiffness objective": (dict(objectives=[{"path": "stiffness.capacity"}]), "objectives[0].path"),
+    "laser time of a printed base": (dict(base=template("design2_circle_tip_first"),
+                                          variables={"base_length": {"choices": [10.0]}},
+                                          objectives=[{"path": "laser.beam_on_time_s"}]), "objectives[0].path"),
     "coverage without a region": (dict(objectives=[{"path": "workspace.target_coverage"}]), "objectives[0].path"),
     "target variable on a notch table": (dict(variables={"target.beta": {"range": [0.4, 0.6]}}),
                                          "variables.target.beta"),
@@ -322,3 +326,44 @@ def test_a_target_region_box_is_a_grid_of_points_and_coverage_is_a_share_of_them
     surely_in, surely_out = int(np.sum(d <= 3.0)), int(np.sum(d > 3.3))
     assert surely_in + surely_out >= 60  # few points within the cloud's error of the tolerance
     assert surely_in <= round(cov * 64) <= 64 - surely_out and 0 < cov < 1
+
+
+# --------------------------------------------------------------------------- costly objectives
+
+
+def test_laser_time_and_tip_stiffness_are_what_build_reports_and_only_computed_when_asked(tmp_path):
+    from cppr_fab.app.explore_eval import COSTLY, groups
+
+    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q",
+                 "--no-figures"]) == 0
+    report = json.loads((tmp_path / "table1_nitinol" / "report.json").read_text())
+    asked = ["laser.beam_on_time_s", "stiffness.tip_N_mm", "stiffness.tip_design_N_mm"]
+    got = evaluate(TABLE1, {}, workspace_samples=256, costly=groups(asked))["objectives"]
+    laser = report["laser"]["tubes"]
+    for t in ("outer", "inner"):  # the same numbers the build wrote (JSON keeps a float's every bit)
+        assert got[f"laser.tubes.{t}.beam_on_time_s"] == laser[t]["beam_on_time_s"] > 0
+    assert got["laser.beam_on_time_s"] == laser["outer"]["beam_on_time_s"] + laser["inner"]["beam_on_time_s"]
+    at = report["stiffness"]["at"]
+    assert [a["q_mm"] for a in at] == [0.0, report["q_design"]]
+    assert got["stiffness.tip_N_mm"] == min(at[0]["principal_stiffness_N_mm"]) > 0
+    assert got["stiffness.tip_design_N_mm"] == min(at[1]["principal_stiffness_N_mm"]) > 0
+    assert got["stiffness.capacity_N"] is None  # its group was not asked for: not computed
+    plain = evaluate(TABLE1, {}, workspace_samples=256)["objectives"]
+    assert all(plain[p] is None for p in COSTLY)
+    assert {k: v for k, v in plain.items() if k not in COSTLY} == {k: v for k, v in got.items() if k not in COSTLY}
+
+
+def test_the_capacity_objectives_are_the_stiffness_commands_smallest(tmp_path, capsys):
+    from cppr_fab.app.explore_eval import groups
+    from helpers import uniform_design
+
+    d = uniform_design(2, section="square")  # two notches: the cheapest capacity searches (~2 s each way)
+    f = tmp_path / "d.json"
+    f.write_text(json.dumps(d))
+    assert main(["stiffness", str(f), "--q", "0", "--json"]) == 0
+    caps = json.loads(capsys.readouterr().out)["capacity"]
+    assert len(caps) == 6
+    got = evaluate(d, {}, workspace_samples=256, costly=groups(["stiffness.capacity_N"]))["objectives"]
+    assert got["stiffness.capacity_N"] == min(c["fail_N"] for c in caps if c["fail_N"] is not None)
+    assert got["stiffness.capacity_warn_N"] == min(c["warn_N"] for c in caps if c["warn_N"] is not None)
+    assert got["stiffness.tip_N_mm"] is None and got["laser.beam_on_time_s"] is None

@@ -136,7 +136,9 @@ def _explore(args, space, engine) -> int:
     folder = args.out / "results.parquet"
     known = {r["hash"]: r for r in read_rows(folder)} if args.resume else {}
     writer = PartWriter(folder, space)
-    extra = (space.region, space.workspace_samples)
+    from cppr_fab.app.explore_eval import groups
+
+    extra = (space.region, space.workspace_samples, groups(o.path for o in space.objectives))
 
     def evaluate_all(cands: list[tuple[int, dict]], progress: Progress) -> dict[str, dict]:
         """Rows by hash of ``cands`` (index, values): known ones read, the rest evaluated and written."""

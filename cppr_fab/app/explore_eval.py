@@ -53,6 +53,28 @@ OBJECTIVES: dict[str, tuple[str, str, str]] = {
     "tau_design_N": ("N", "tension at the design point (report.json)", "min"),
     "target_fit.max_position_error_mm": ("mm", "largest distance of the designed shape from the target's samples",
                                          "min"),
+    "laser.beam_on_time_s": ("s", "beam-on time of both tubes' laser jobs (the sum of the next two)", "min"),
+    "laser.tubes.outer.beam_on_time_s": ("s", "the outer tube's laser job's beam-on time (report.json)", "min"),
+    "laser.tubes.inner.beam_on_time_s": ("s", "the inner tube's laser job's beam-on time (report.json)", "min"),
+    "stiffness.tip_N_mm": ("N/mm", "softest principal translational tip stiffness at q = 0 (report.json "
+                           "stiffness.at[0]; a robot: stiffness.softest_N_mm.min)", "max"),
+    "stiffness.tip_design_N_mm": ("N/mm", "softest principal translational tip stiffness at q_design (report.json "
+                                  "stiffness.at[-1])", "max"),
+    "stiffness.capacity_N": ("N", "smallest tip-force capacity to failure along +-x, +-y, +-z of the tip frame at "
+                             "q = 0 (cppr-fab stiffness: capacity[].fail_N)", "max"),
+    "stiffness.capacity_warn_N": ("N", "smallest tip force that brings the peak strain to strain_design along "
+                                  "+-x, +-y, +-z of the tip frame at q = 0 (cppr-fab stiffness: capacity[].warn_N)",
+                                  "max"),
+}
+
+#: objectives computed only for a space that asks for them (each group's cost per candidate, against
+#: ~0.2 s for the rest, measured in docs/benchmarks.md): the laser jobs (~0.01 s), the tip compliance at
+#: q = 0 and q_design (~0.05 s), the six capacity searches of loaded solves (4-10 s)
+COSTLY: dict[str, str] = {
+    "laser.beam_on_time_s": "laser", "laser.tubes.outer.beam_on_time_s": "laser",
+    "laser.tubes.inner.beam_on_time_s": "laser", "stiffness.tip_N_mm": "stiffness",
+    "stiffness.tip_design_N_mm": "stiffness", "stiffness.capacity_N": "capacity",
+    "stiffness.capacity_warn_N": "capacity",
 }
 
 STATUSES = ("pass", "warn", "fail", "infeasible", "invalid")
@@ -111,8 +133,48 @@ def _planar_tip_path(rr, q: np.ndarray) -> np.ndarray:
     return kin.forward(rr, kin.joints(0.0, q[:, None], np.zeros((q.size, 1)))).tip_position[:, [0, 2]]
 
 
-def objectives(resolved, sw, region: Region | None, workspace_samples: int) -> dict[str, float | None]:
-    """Every objective of :data:`OBJECTIVES` for a resolved design (None where it does not apply)."""
+def groups(paths) -> frozenset[str]:
+    """The :data:`COSTLY` groups the objective ``paths`` need."""
+    return frozenset(COSTLY[p] for p in paths if p in COSTLY)
+
+
+def _laser_times(design) -> dict[str, float]:
+    from cppr_fab.fabrication.laser import laser_sheet
+
+    tubes = laser_sheet(design)["tubes"]
+    out = {f"laser.tubes.{t}.beam_on_time_s": float(tubes[t]["beam_on_time_s"]) for t in ("outer", "inner")}
+    return {"laser.beam_on_time_s": sum(out.values()), **out}
+
+
+def _stiffness(resolved) -> dict[str, float]:
+    """The softest principal stiffness at q = 0 and q_design, as build's report.json gives them."""
+    from cppr_fab.checks.stiffness import stiffness_at
+
+    return {"stiffness.tip_N_mm": stiffness_at(resolved, 0.0)["principal_stiffness_N_mm"][0],
+            "stiffness.tip_design_N_mm": stiffness_at(resolved, float(resolved.q))["principal_stiffness_N_mm"][0]}
+
+
+def _capacity(design) -> dict[str, float | None]:
+    """The smallest failure and warning capacities along ±x, ±y, ±z of the tip frame at q = 0, as
+    ``cppr-fab stiffness DESIGN --q 0`` lists them (no gravity, rigid actuator, its default elements);
+    None when every direction is beyond the search's cap."""
+    from cppr_fab.checks import load_capacity as lc
+    from cppr_fab.model import compliance as cp
+    from cppr_fab.model import loads as ld
+    from cppr_fab.model import statics as stx
+
+    ch = stx.chain(design, 0.0)
+    tip = stx.solve(ch, ld.LoadCase()).tip
+    caps = [lc.capacity(design, ch, np.concatenate([s * a, np.zeros(3)]))
+            for a in cp.tip_axes(float(tip[2])).values() for s in (1, -1)]
+    low = lambda vs: min((v for v in vs if v is not None), default=None)  # noqa: E731
+    return {"stiffness.capacity_N": low(c.fail for c in caps), "stiffness.capacity_warn_N": low(c.warn for c in caps)}
+
+
+def objectives(resolved, sw, region: Region | None, workspace_samples: int,
+               costly: frozenset[str] = frozenset()) -> dict[str, float | None]:
+    """Every objective of :data:`OBJECTIVES` for a resolved design (None where it does not apply),
+    those of :data:`COSTLY` only for the groups in ``costly`` (None for the others)."""
     from cppr_fab.app.build import target_fit
     from cppr_fab.checks import q_range_to_json
     from cppr_fab.model.robot import robot_from_resolved
@@ -137,14 +199,22 @@ def objectives(resolved, sw, region: Region | None, workspace_samples: int) -> d
         "tau_design_N": float(resolved.tau),
         "target_fit.max_position_error_mm": None if fit is None else fit["max_position_error_mm"],
     }
+    out.update(dict.fromkeys(COSTLY))
+    if "laser" in costly and resolved.design.fabrication.method == "laser":
+        out.update(_laser_times(resolved.design))
+    if "stiffness" in costly:
+        out.update(_stiffness(resolved))
+    if "capacity" in costly:
+        out.update(_capacity(resolved.design))
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
 
 
 def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
-             workspace_samples: int = 1024) -> dict[str, Any]:
+             workspace_samples: int = 1024, costly: frozenset[str] = frozenset()) -> dict[str, Any]:
     """One candidate's row (module docstring): ``hash``, ``status`` (:data:`STATUSES`), ``failed`` and
     ``warned`` check codes (sorted, unique), ``problem`` (field: message of an invalid or infeasible
-    design, else None) and ``objectives`` (path → value or None)."""
+    design, else None) and ``objectives`` (path → value or None; the :data:`COSTLY` groups only in
+    ``costly``, :func:`groups` of the space's objectives)."""
     from cppr_fab import checks
     from cppr_fab.app.design_file import parse_design
     from cppr_fab.app.prepare import validate_resolved
@@ -156,7 +226,7 @@ def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
                            "problem": None, "objectives": dict.fromkeys(OBJECTIVES)}
     try:
         if "segments" in design:
-            return _evaluate_robot(design, row, region, workspace_samples)
+            return _evaluate_robot(design, row, region, workspace_samples, costly)
         resolved = resolve(parse_design(design))
         validate_resolved(resolved)
     except DesignError as e:
@@ -172,18 +242,22 @@ def evaluate(base: dict, values: dict[str, Any], region: Region | None = None,
     row["failed"] = sorted({c.code for c in results if c.status == "fail"})
     row["warned"] = sorted({c.code for c in results if c.status == "warn"})
     row["status"] = "fail" if row["failed"] else ("warn" if row["warned"] else "pass")
-    row["objectives"] = objectives(resolved, sw, region, workspace_samples)
+    row["objectives"] = objectives(resolved, sw, region, workspace_samples, costly)
     return row
 
 
-def _evaluate_robot(design: dict, row: dict, region: Region | None, workspace_samples: int) -> dict:
+def _evaluate_robot(design: dict, row: dict, region: Region | None, workspace_samples: int,
+                    costly: frozenset[str] = frozenset()) -> dict:
     """:func:`evaluate` of a robot file (several segments): every segment's checks and the robot's.
 
     Its objectives come from the sampled workspace (:func:`cppr_fab.model.workspace.workspace`, all
     joints): reach the largest tip distance from the base axis, the tip angle range twice the tip
     direction cone's half angle, coverage the share of target points within tolerance of a sampled
     tip (an estimate that grows with ``workspace_samples``), the peak strain the largest over the
-    segments' actuation ranges, the lumen the innermost bore; no revolved area, design point or fit.
+    segments' actuation ranges, the lumen the innermost bore, the tip stiffness the softest over the
+    robot build's 16 samples of that workspace (report.json ``stiffness.softest_N_mm.min``, the same
+    number with ``workspace_samples`` 4096, the build's); no revolved area, design point, fit, laser
+    time or capacity.
     """
     from scipy.spatial import cKDTree
 
@@ -215,11 +289,15 @@ def _evaluate_robot(design: dict, row: dict, region: Region | None, workspace_sa
            "workspace.target_coverage": cov,
            "q_range.peak_strain": max(checks.q_range_to_json(s.resolved)["peak_strain"] for s in rr.segments),
            "tubes_stock.inner.lumen_mm": float(lumen(rr))}
+    if "stiffness" in costly:
+        from cppr_fab.checks.stiffness import robot_stiffness_summary
+
+        out["stiffness.tip_N_mm"] = robot_stiffness_summary(rr, ws.joints)["softest_N_mm"]["min"]
     row["objectives"] = {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
     return row
 
 
 def evaluate_batch(base: dict, batch: list[tuple[int, dict]], region: Region | None,
-                   workspace_samples: int) -> list[dict]:
+                   workspace_samples: int, costly: frozenset[str] = frozenset()) -> list[dict]:
     """:func:`evaluate` of each (index, values) pair, each row tagged with its index (one Dask task)."""
-    return [{"index": i, **evaluate(base, values, region, workspace_samples)} for i, values in batch]
+    return [{"index": i, **evaluate(base, values, region, workspace_samples, costly)} for i, values in batch]

@@ -28,7 +28,9 @@ MAX_CANDIDATES = 1_000_000
 
 
 #: objectives a robot's evaluation does not give (explore_eval._evaluate_robot)
-_SINGLE_ONLY = ("workspace.area_mm2", "q_design", "tau_design_N", "target_fit.max_position_error_mm")
+_SINGLE_ONLY = ("workspace.area_mm2", "q_design", "tau_design_N", "target_fit.max_position_error_mm",
+                "laser.beam_on_time_s", "laser.tubes.outer.beam_on_time_s", "laser.tubes.inner.beam_on_time_s",
+                "stiffness.tip_design_N_mm", "stiffness.capacity_N", "stiffness.capacity_warn_N")
 
 
 class SpaceError(DesignError):
@@ -212,6 +214,10 @@ def parse_space(data: Any) -> Space:
             problems.append(Problem(f"objectives[{k}].path", "needs a target_region to cover", path))
         if path in _SINGLE_ONLY and "segments" in base:
             problems.append(Problem(f"objectives[{k}].path", "is defined for a single tube pair, not a robot", path))
+        if (path.startswith("laser.") and "segments" not in base
+                and base.get("fabrication", {}).get("method") != "laser"):
+            problems.append(Problem(f"objectives[{k}].path", "needs a laser-cut base design "
+                                    '(fabrication.method "laser"): a printed one has no laser job', path))
         if path == "target_fit.max_position_error_mm" and "target" not in base and "segments" not in base:
             problems.append(Problem(f"objectives[{k}].path", "needs a target base design (a curve to fit)", path))
         objectives.append(Objective(path, o.get("goal", OBJECTIVES[path][2])))
