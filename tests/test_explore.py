@@ -337,8 +337,8 @@ def test_laser_time_and_tip_stiffness_are_what_build_reports_and_only_computed_w
     assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q",
                  "--no-figures"]) == 0
     report = json.loads((tmp_path / "table1_nitinol" / "report.json").read_text())
-    asked = ["laser.beam_on_time_s", "stiffness.tip_N_mm", "stiffness.tip_design_N_mm"]
-    got = evaluate(TABLE1, {}, workspace_samples=256, costly=groups(asked))["objectives"]
+    asked = ["laser.beam_on_time_s", "stiffness.tip_N_mm", "stiffness.tip_design_N_mm", "workspace.volume_mm3.voxel"]
+    got = evaluate(TABLE1, {}, workspace_samples=4096, costly=groups(asked))["objectives"]  # the build's samples
     laser = report["laser"]["tubes"]
     for t in ("outer", "inner"):  # the same numbers the build wrote (JSON keeps a float's every bit)
         assert got[f"laser.tubes.{t}.beam_on_time_s"] == laser[t]["beam_on_time_s"] > 0
@@ -347,8 +347,11 @@ def test_laser_time_and_tip_stiffness_are_what_build_reports_and_only_computed_w
     assert [a["q_mm"] for a in at] == [0.0, report["q_design"]]
     assert got["stiffness.tip_N_mm"] == min(at[0]["principal_stiffness_N_mm"]) > 0
     assert got["stiffness.tip_design_N_mm"] == min(at[1]["principal_stiffness_N_mm"]) > 0
+    volume = report["workspace"]["volume_mm3"]
+    assert (got["workspace.volume_mm3.voxel"], got["workspace.volume_mm3.convex_hull"]) == (
+        volume["voxel"], volume["convex_hull"])
     assert got["stiffness.capacity_N"] is None  # its group was not asked for: not computed
-    plain = evaluate(TABLE1, {}, workspace_samples=256)["objectives"]
+    plain = evaluate(TABLE1, {}, workspace_samples=4096)["objectives"]
     assert all(plain[p] is None for p in COSTLY)
     assert {k: v for k, v in plain.items() if k not in COSTLY} == {k: v for k, v in got.items() if k not in COSTLY}
 

@@ -67,10 +67,12 @@ OBJECTIVES: dict[str, tuple[str, str, str]] = {
                                   "max"),
 }
 
-#: objectives computed only for a space that asks for them (each group's cost per candidate, against
-#: ~0.2 s for the rest, measured in docs/benchmarks.md): the laser jobs (~0.01 s), the tip compliance at
-#: q = 0 and q_design (~0.05 s), the six capacity searches of loaded solves (4-10 s)
+#: a single pair's objectives computed only for a space that asks for them (each group's cost per
+#: candidate, bench/bench_explore.py, docs/benchmarks.md): the workspace volume estimators' sampled
+#: workspace (~17 % of a candidate), the laser jobs (~0.01 s), the tip compliance at q = 0 and q_design
+#: (~0.05 s), the six capacity searches of loaded solves (2-10 s); a robot's workspace is always sampled
 COSTLY: dict[str, str] = {
+    "workspace.volume_mm3.convex_hull": "volume", "workspace.volume_mm3.voxel": "volume",
     "laser.beam_on_time_s": "laser", "laser.tubes.outer.beam_on_time_s": "laser",
     "laser.tubes.inner.beam_on_time_s": "laser", "stiffness.tip_N_mm": "stiffness",
     "stiffness.tip_design_N_mm": "stiffness", "stiffness.capacity_N": "capacity",
@@ -183,15 +185,12 @@ def objectives(resolved, sw, region: Region | None, workspace_samples: int,
     rr = robot_from_resolved(resolved)
     path = _planar_tip_path(rr, sw.q)
     theta = sw.shape.theta[:, -1]
-    ws = workspace(rr, samples=workspace_samples)
     fit = target_fit(resolved)
     inner = resolved.design.inner.section
     out = {
         "workspace.reach_mm": float(np.abs(path[:, 0]).max()),
         "workspace.tip_angle_range_deg": float(np.degrees(theta.max() - theta.min())),
         "workspace.area_mm2": revolved_area(path),
-        "workspace.volume_mm3.convex_hull": ws.hull_volume_mm3,
-        "workspace.volume_mm3.voxel": ws.voxel_volume_mm3,
         "workspace.target_coverage": None if region is None else coverage(path, region),
         "q_range.peak_strain": q_range_to_json(resolved, sw)["peak_strain"],
         "tubes_stock.inner.lumen_mm": 2 * inner.inner_half_extent,
@@ -200,6 +199,10 @@ def objectives(resolved, sw, region: Region | None, workspace_samples: int,
         "target_fit.max_position_error_mm": None if fit is None else fit["max_position_error_mm"],
     }
     out.update(dict.fromkeys(COSTLY))
+    if "volume" in costly:
+        ws = workspace(rr, samples=workspace_samples)
+        out.update({"workspace.volume_mm3.convex_hull": ws.hull_volume_mm3,
+                    "workspace.volume_mm3.voxel": ws.voxel_volume_mm3})
     if "laser" in costly and resolved.design.fabrication.method == "laser":
         out.update(_laser_times(resolved.design))
     if "stiffness" in costly:
