@@ -113,7 +113,8 @@ def test_a_failure_while_writing_leaves_the_earlier_build_untouched(tmp_path, mo
     assert sorted(p.name for p in out.iterdir()) == output_entries(out, data["name"])  # staging folder removed
 
 
-def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
+def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("CPPR_FAB_PROGRESS", "1")  # progress through a pipe (capsys is not a terminal)
     data = template("design3_hexagon_arc160")
     data["inner_tube"]["od"] = 6.54  # Table II's own inner tube: it spins in the bore (C102 fails)
     f = _write(tmp_path, data)
@@ -121,7 +122,7 @@ def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
     assert main(["build", str(f), "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert "FAIL C102 clearance.rotation" in err
-    assert "[1/6]" in err and "[6/6]" in err  # progress shown without -q
+    assert "[1/6]" in err and "[6/6]" in err  # progress shown without -q (and asked for)
     report = json.loads((out / data["name"] / "report.json").read_text())
     assert any(c["code"] == "C102" and c["status"] == "fail" for c in report["checks"])
     assert main(["check", str(f)]) == 1
@@ -272,10 +273,12 @@ def test_a_failed_build_leaves_no_figure_process_behind(tmp_path, monkeypatch):
     assert no_children_left()
 
 
-def test_progress_counts_every_stage_of_a_laser_build(tmp_path, capsys):
+def test_progress_counts_every_stage_of_a_laser_build(tmp_path, capsys, monkeypatch):
     """A laser build reads its files back (C611): one stage more than a print build, and the counter
     ends at its total ([7/6] was printed once)."""
     import re
+
+    monkeypatch.setenv("CPPR_FAB_PROGRESS", "1")
 
     assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "--no-figures"]) == 0
     stages = re.findall(r"^\[(\d+)/(\d+)\]", capsys.readouterr().err, re.M)

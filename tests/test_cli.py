@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import re
 import subprocess
@@ -13,7 +14,7 @@ from cppr_fab import __version__
 from cppr_fab.app.cli import main
 from cppr_fab.model.design import resolve
 from cppr_fab.app.design_file import load_design
-from helpers import ROOT
+from helpers import ROOT, needs_fea, uniform_design
 
 ARC = ROOT / "templates" / "design3_hexagon_arc160.json"
 TABLE1 = ROOT / "templates" / "table1_nitinol.json"
@@ -73,7 +74,8 @@ def test_version():
 # What each command may import: `check`, `simulate` and `design` never draw or mesh, so they load
 # neither matplotlib nor manifold3d nor trimesh (their geometry rules are fabrication.feasibility and
 # .placement, pure arithmetic); `build --no-figures` draws nothing, so it loads no matplotlib. No
-# command but explore loads its extra (dask, distributed, pyarrow, optuna): each is reported here.
+# command but explore (and fea asked for a cluster) loads its extra (dask, distributed, pyarrow, optuna): each
+# is reported here.
 _IMPORTS = ("import json, sys; from cppr_fab.app.cli import main; rc = main(sys.argv[1:]); "
             "top = {m.split('.')[0] for m in sys.modules}; "
             "print(json.dumps({'rc': rc, 'heavy': sorted(top & {'matplotlib', 'manifold3d', 'trimesh', "
@@ -97,6 +99,16 @@ def _command_imports(command: str, name: str, tmp) -> dict:
 @pytest.mark.parametrize("name", ["design3_hexagon_arc160", "table1_nitinol", "nitinol_radial_s_curve"])
 def test_commands_that_draw_and_mesh_nothing_import_neither(command, name, tmp_path):
     assert _command_imports(command, name, tmp_path) == {"rc": 0, "heavy": []}
+
+
+@needs_fea
+def test_fea_without_a_cluster_imports_no_dask(tmp_path):
+    # one cheap cell solved in process (a square 1 mm notch, the default mesh only): Dask is the
+    # --workers/--scheduler path's alone
+    f = tmp_path / "one.json"
+    f.write_text(json.dumps(uniform_design(1, section="square", h=1.0, c=1.0)))
+    out = _heavy_imports("fea", f, "--no-fine", "--json")
+    assert out["rc"] == 0 and not {"dask", "distributed"} & set(out["heavy"])
 
 
 def test_build_without_figures_imports_no_matplotlib(tmp_path):
@@ -156,11 +168,12 @@ def test_quiet_build_prints_only_failures_and_the_folder(tmp_path, capsys):
     assert err and all(ln.startswith("FAIL ") for ln in err)
     assert any(ln.startswith("FAIL C102 clearance.rotation") for ln in err)
     assert cap.out.splitlines() == [f"wrote {out / 'design3_hexagon_arc160'}"]
-    # without -q: progress, the same failures and the summary line as well
+    # without -q: the same failures and the summary line as well; no progress, stderr not being a
+    # terminal (docs/commands.md: CPPR_FAB_PROGRESS=1 asks for it through a pipe, test_build.py)
     assert main(["build", str(f), "-o", str(out), "--no-figures"]) == 1
     err2 = capsys.readouterr().err.splitlines()
     assert [ln for ln in err2 if ln.startswith("FAIL ")] == err
-    assert any(ln.startswith("[1/6]") for ln in err2)
+    assert not any(ln.startswith("[") for ln in err2)
     # the build also runs C610 on its meshes, which the line says (check has no meshes)
     assert re.fullmatch(r"checks: \d+ pass, \d+ warn, \d+ fail \(2 of them, C610, judge the written files, .*\)",
                         err2[-1]), err2[-1]
@@ -237,3 +250,35 @@ def test_the_executable_exits_with_nothing_on_stderr(argv, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "cppr_fab", *argv, *extra], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
+
+
+# --------------------------------------------------------------------------- progress rule
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("terminal, env, quiet, shown", [
+    (True, None, False, True), (False, None, False, False),  # the rule: on a terminal only
+    (False, "1", False, True), (True, "0", False, False),    # the override, both ways
+    (True, "1", True, False), (True, "yes", False, True)])   # -q always wins; another value: the rule
+def test_progress_shows_on_a_terminal_unless_told_otherwise(terminal, env, quiet, shown, monkeypatch):
+    from cppr_fab.app.cli_common import Progress
+
+    err = _Terminal() if terminal else io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    if env is None:
+        monkeypatch.delenv("CPPR_FAB_PROGRESS", raising=False)
+    else:
+        monkeypatch.setenv("CPPR_FAB_PROGRESS", env)
+    p = Progress(quiet, 2)
+    p("first")
+    p.count(3, "candidates")
+    p.close()
+    text = err.getvalue()
+    assert bool(text) == shown
+    if shown:  # stages numbered; a count redrawn in place on a terminal, a line of its own through a pipe
+        assert text.startswith("[1/2] first\n") and "4/2 candidates (" in text
+        assert ("\r4/2" in text) == terminal and text.endswith("\n")

@@ -18,6 +18,8 @@ from helpers import ROOT, output_entries
 
 TABLE1 = ROOT / "templates" / "table1_nitinol.json"
 NAME = "table1_nitinol"
+#: the builds' progress lines are what the tests wait for: asked for through the pipe
+PROGRESS_ENV = {**os.environ, "CPPR_FAB_PROGRESS": "1"}
 
 
 def session_members(sid: int) -> list[int]:
@@ -68,7 +70,7 @@ def test_an_interrupted_build_says_so_exits_128_plus_the_signal_and_changes_noth
     shutil.copytree(built, out, symlinks=True)  # an earlier complete build
     before = (os.lstat(out / NAME).st_ino, _digest(out / NAME))
     # its own session: the signal goes to the build alone, and the group shows whatever it started
-    proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)], env=PROGRESS_ENV,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         _wait_for(proc, stage)
@@ -127,7 +129,8 @@ def test_a_build_interrupted_while_it_waits_for_the_lock_changes_nothing(sig, co
     fcntl.flock(holder, fcntl.LOCK_EX)
     try:
         proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                                env=PROGRESS_ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
         try:
             _wait_for(proc, "running checks")  # the stage before the one that takes the lock
             assert _waits_for_a_lock(proc.pid), "the build did not wait for the lock"

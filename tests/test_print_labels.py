@@ -30,7 +30,9 @@ def builds(tmp_path_factory):
     logs = {}
     for name in ("table1_nitinol", "design3_hexagon_arc160"):
         err = io.StringIO()
-        with contextlib.redirect_stderr(err):
+        # the progress line is what is read: asked for, stderr not being a terminal
+        with contextlib.redirect_stderr(err), pytest.MonkeyPatch.context() as mp:
+            mp.setenv("CPPR_FAB_PROGRESS", "1")
             assert main(["build", str(ROOT / "templates" / f"{name}.json"), "-o", str(out), "--no-figures"]) == 0
         logs[name] = err.getvalue()
     return out, logs

@@ -4,22 +4,65 @@ refusal (exit 2) and loading a design file. Only the standard library at import 
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from pathlib import Path
 
 from cppr_fab.app.exits import EXIT_BAD_INPUT
 
 
+#: ``CPPR_FAB_PROGRESS=1`` shows progress on stderr also when it is not a terminal (scripts and
+#: tests that wait for a stage through a pipe); ``0`` hides it on a terminal too (docs/commands.md)
+PROGRESS_ENV = "CPPR_FAB_PROGRESS"
+
+
+def progress_shown(quiet: bool) -> bool:
+    """Whether a long command shows progress: never with -q/--json; else when stderr is a
+    terminal, unless :data:`PROGRESS_ENV` says 1 (always) or 0 (never)."""
+    if quiet:
+        return False
+    wanted = os.environ.get(PROGRESS_ENV, "").strip()
+    if wanted in ("0", "1"):
+        return wanted == "1"
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):  # a replaced or closed stderr
+        return False
+
+
 class Progress:
-    """Stage messages on stderr for long commands; silent with -q."""
+    """Progress of a long command on stderr (:func:`progress_shown`): numbered stages
+    (``[k/n] message``, each call one stage) or a running count (:meth:`count`)."""
 
     def __init__(self, quiet: bool, total: int):
-        self.quiet, self.total, self.k = quiet, total, 0
+        self.show, self.total, self.k = progress_shown(quiet), total, 0
+        self.t0, self._open = time.monotonic(), False
 
     def __call__(self, message: str) -> None:
         self.k += 1
-        if not self.quiet:
+        if self.show:
             print(f"[{self.k}/{self.total}] {message}", file=sys.stderr, flush=True)
+
+    def count(self, n: int, what: str) -> None:
+        """``n`` more of ``total`` items done: one line redrawn in place on a terminal, a line each
+        through a pipe."""
+        self.k += n
+        if not self.show:
+            return
+        rate = self.k / max(time.monotonic() - self.t0, 1e-9)
+        line = f"{self.k}/{self.total} {what} ({rate:.1f}/s)"
+        if sys.stderr.isatty():
+            print(f"\r{line}", end="", file=sys.stderr, flush=True)
+            self._open = True
+        else:
+            print(line, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        """Ends a count's line redrawn in place."""
+        if self._open:
+            print(file=sys.stderr, flush=True)
+            self._open = False
 
 
 def fail(message: str) -> int:
