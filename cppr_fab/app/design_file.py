@@ -66,11 +66,18 @@ def _ecma_pattern(validator, pattern: str, instance, _schema):
         yield ValidationError(f"{instance!r} does not match {pattern!r}")
 
 
-def _schema_problems(data: Any) -> list[Problem]:
+@lru_cache(maxsize=1)
+def _validator():
+    """The schema's validator, made once: extending a validator class generates code (attrs), ~3 ms
+    of each design file read (explore reads one per candidate)."""
     import jsonschema
 
     strict = jsonschema.validators.extend(jsonschema.Draft202012Validator, {"pattern": _ecma_pattern})
-    validator = strict(schema())
+    return strict(schema())
+
+
+def _schema_problems(data: Any) -> list[Problem]:
+    validator = _validator()
     problems = []
     for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
         field = _path(err.absolute_path)
