@@ -1,16 +1,19 @@
-"""Throughput of ``cppr-fab explore``'s engine on this machine: one candidate in process, the
-default local cluster with one and two workers, the scheduling overhead per batch size, and the
-memory of the command. Prints the numbers and the load average (other work on the machine
-changes them; say so when quoting them).
+"""Throughput of ``cppr-fab explore`` on this machine (issue 22's numbers): one candidate in process
+(wall and CPU, with and without the costly objectives), the scheduling overhead per batch size, one
+worker against two, and the whole command on N candidates on the default local cluster: wall, CPU
+of the command and its workers, and their memory. Prints the load average first: other work on
+the machine changes every number (say so when quoting them).
 
-    PYTHONPATH=. python bench/bench_explore.py [--count 96] [--batches 1,4,16]
+    PYTHONPATH=. python bench/bench_explore.py [--candidates 10000] [--batches 1,2,4,8,16] [--speedup 160]
 
-The candidates: Table I's notch table with c and the base length varied (no design method), and
-the shipped templates/table1_space.json (target designs: the Section III method per candidate).
-Scheduling overhead for a batch size b, two ways: wall time on a one-worker cluster (started and
-warmed before timing) over the in-process time of the same candidates, minus 1 (one worker: no
-parallel speed-up to hide it; noisy on a loaded machine), and the round trip of a task that
-evaluates nothing, as a share of b candidates' evaluation time (steadier).
+``--candidates N`` sizes the command's run (the issue's 10 000 by default; fewer for a quick
+measurement on a loaded machine: the time for 10 000 is then extrapolated and labelled so).
+
+The candidates: Table I's notch table (a laser-cut flat table: the C609 radial-wall check runs) with
+c and the base length varied, objectives reach and area (no costly objective). Scheduling overhead
+for a batch size b: the round trip of a task that evaluates nothing, on a one-worker cluster, as a
+share of b candidates' evaluation; and for the command: its CPU (command + workers) over N in-process
+candidates' CPU, minus 1 (start-up, serialisation and scheduling together).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -30,47 +34,58 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(ROOT))
 
 
-def _space(count: int) -> dict:
+def _space(count: int, objectives=("workspace.reach_mm", "workspace.area_mm2")) -> dict:
     return {"name": "bench", "base": json.loads((ROOT / "templates" / "table1_nitinol.json").read_text()),
             "variables": {"notches.c": {"range": [3.0, 3.5]}, "base_length": {"range": [6.0, 14.0]}},
             "sampler": {"type": "sobol", "count": count, "seed": 0},
-            "objectives": [{"path": "workspace.reach_mm"}, {"path": "workspace.area_mm2"}]}
+            "objectives": [{"path": p} for p in objectives]}
 
 
-def _in_process(space) -> float:
-    from cppr_fab.app.explore_eval import evaluate
+def _load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} / {five:.2f} / {fifteen:.2f} (1/5/15 min)"
+
+
+def _in_process(space, count: int | None = None) -> tuple[float, float]:
+    """(wall s, CPU s) per candidate, evaluated here (imports and caches warmed first)."""
+    from cppr_fab.app.explore_eval import evaluate, groups
     from cppr_fab.app.explore_samplers import candidates
 
-    cands = candidates(space)
-    evaluate(space.base, cands[0], space.region, space.workspace_samples)  # imports and caches warm
-    t = time.perf_counter()
-    for c in cands:
-        evaluate(space.base, c, space.region, space.workspace_samples)
-    return (time.perf_counter() - t) / len(cands)
+    cands = candidates(space)[:count]
+    costly = groups(o.path for o in space.objectives)
+    evaluate(space.base, cands[0], space.region, space.workspace_samples, costly)
+    t, c = time.perf_counter(), time.process_time()
+    for v in cands:
+        evaluate(space.base, v, space.region, space.workspace_samples, costly)
+    return (time.perf_counter() - t) / len(cands), (time.process_time() - c) / len(cands)
 
 
-def _cluster_run(space, workers: int, batch: int) -> tuple[float, float]:
-    """(seconds for the candidates once the cluster is up, cluster start-up seconds)."""
+def _cluster(workers: int):
     from dask.distributed import Client, LocalCluster
 
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=50)
+    return cluster, Client(cluster)
+
+
+def _throughput(space, workers: int, batch: int) -> float:
+    """Candidates per second through the command's engine, the cluster up and warm before timing."""
     from cppr_fab.app.explore_cli import _Dask
     from cppr_fab.app.explore_eval import evaluate_batch
     from cppr_fab.app.explore_samplers import candidates
 
     cands = list(enumerate(candidates(space)))
     batches = [cands[k:k + batch] for k in range(0, len(cands), batch)]
-    t0 = time.perf_counter()
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=50) as cluster, Client(cluster) as client:
+    cluster, client = _cluster(workers)
+    with cluster, client:
         client.run(lambda: __import__("cppr_fab.app.explore_eval"))  # the workers' imports, before timing
-        warm = [(0, cands[0][1])]
-        client.submit(evaluate_batch, space.base, warm, space.region, space.workspace_samples).result()
-        up = time.perf_counter() - t0
+        client.gather([client.submit(evaluate_batch, space.base, [(0, cands[0][1])], space.region,
+                                     space.workspace_samples, pure=False) for _ in range(workers)])
         t = time.perf_counter()
         n = sum(len(r) for r in _Dask(client, 4 * workers).run(evaluate_batch, batches, space.base, space.region,
                                                                 space.workspace_samples))
         assert n == len(cands)
-        return time.perf_counter() - t, up
+        return n / (time.perf_counter() - t)
 
 
 def _noop_batch(base, batch, region, samples):
@@ -78,77 +93,136 @@ def _noop_batch(base, batch, region, samples):
     return [{"index": i} for i, _ in batch]
 
 
-def _round_trip(space, batch: int, tasks: int = 200) -> float:
-    """Seconds per task of :func:`_noop_batch` through the command's engine on one worker."""
-    from dask.distributed import Client, LocalCluster
-
+def _round_trips(space, sizes: list[int], tasks: int = 100) -> dict[int, float]:
+    """Seconds per task of :func:`_noop_batch` through the command's engine on one worker, per batch size."""
     from cppr_fab.app.explore_cli import _Dask
     from cppr_fab.app.explore_samplers import candidates
 
-    c = list(enumerate(candidates(space)))[:batch]
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=50) as cluster, Client(cluster) as client:
-        client.submit(_noop_batch, space.base, c, None, 0).result()
-        t = time.perf_counter()
-        for _ in _Dask(client, 4).run(_noop_batch, [c] * tasks, space.base, None, 0):
-            pass
-        return (time.perf_counter() - t) / tasks
+    cands = list(enumerate(candidates(space)))
+    out = {}
+    cluster, client = _cluster(1)
+    with cluster, client:
+        for b in sizes:
+            c = (cands * (b // len(cands) + 1))[:b]
+            client.submit(_noop_batch, space.base, c, None, 0).result()
+            t = time.perf_counter()
+            for _ in _Dask(client, 4).run(_noop_batch, [c] * tasks, space.base, None, 0):
+                pass
+            out[b] = (time.perf_counter() - t) / tasks
+    return out
 
 
-def _command_memory(space_path: Path) -> tuple[float, float]:
-    """(wall s, peak RSS MB) of the whole command and its workers, from the children's rusage."""
+class _TreeMemory(threading.Thread):
+    """Peak of the summed RSS of a process and all its descendants, sampled every 0.2 s (psutil)."""
+
+    def __init__(self, pid: int):
+        super().__init__(daemon=True)
+        self.pid, self.peak, self.peak_one, self.stop = pid, 0, 0, threading.Event()
+
+    def run(self) -> None:
+        import psutil
+
+        try:
+            root = psutil.Process(self.pid)
+        except psutil.NoSuchProcess:
+            return
+        while not self.stop.is_set():
+            total = 0
+            try:
+                for p in [root, *root.children(recursive=True)]:
+                    try:
+                        rss = p.memory_info().rss
+                    except psutil.NoSuchProcess:
+                        continue
+                    total += rss
+                    self.peak_one = max(self.peak_one, rss)
+            except psutil.NoSuchProcess:
+                return
+            self.peak = max(self.peak, total)
+            self.stop.wait(0.2)
+
+
+def _command(count: int) -> dict:
+    """The whole ``explore`` command on ``count`` candidates, default cluster: wall s, CPU s (the
+    command, its workers and every other descendant, from the rusage of the waited-for), memory."""
     with tempfile.TemporaryDirectory(prefix="explore-bench-") as d:
+        p = Path(d) / "space.json"
+        p.write_text(json.dumps(_space(count)))
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        code = ("import resource, sys; from cppr_fab.app.cli import main; rc = main(sys.argv[1:]); "
-                "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, "
-                "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(rc)")
-        r = subprocess.run([sys.executable, "-c", code, "explore", str(space_path), "-o", d, "-q"],
-                           capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "explore", str(p), "-o", str(Path(d) / "o"),
+                                 "-q"], env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        mem = _TreeMemory(proc.pid)
+        mem.start()
+        out, err = proc.communicate()
         wall = time.perf_counter() - t
-        if r.returncode:
-            raise SystemExit(r.stderr)
-        self_kb, child_kb = map(int, r.stdout.split()[-2:])
-        return wall, max(self_kb, child_kb) / 1024
+        mem.stop.set()
+        mem.join()
+        if proc.returncode:
+            raise SystemExit(err)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return {"wall": wall, "cpu": cpu, "tree_mb": mem.peak / 2**20, "one_mb": mem.peak_one / 2**20,
+                "maxrss_mb": after.ru_maxrss / 1024}
 
 
 def main() -> None:
+    from cppr_fab.app.explore_cli import DEFAULT_BATCH
     from cppr_fab.app.space_file import parse_space
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--count", type=int, default=96)
-    ap.add_argument("--batches", default="1,4,16")
+    ap.add_argument("--candidates", type=int, default=10_000, help="candidates of the command's run (10 000)")
+    ap.add_argument("--batches", default="1,2,4,8,16", help="batch sizes whose scheduling cost is measured")
+    ap.add_argument("--speedup", type=int, default=160, help="candidates of the one- against two-worker runs")
+    ap.add_argument("--skip-costly", action="store_true", help="skip the costly objectives' per-candidate cost")
     a = ap.parse_args()
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} / {os.getloadavg()[1]:.2f} "
-          f"/ {os.getloadavg()[2]:.2f} (1/5/15 min): shared with other work, numbers are of this moment")
-    space = parse_space(_space(a.count))
-    per = _in_process(space)
-    print(f"in process: {1000 * per:.1f} ms per notch-table candidate ({a.count} candidates)")
-    table1 = parse_space(json.loads((ROOT / "templates" / "table1_space.json").read_text()))
-    t1 = _in_process(parse_space({**json.loads((ROOT / "templates" / "table1_space.json").read_text()),
-                                  "sampler": {"type": "sobol", "count": 8, "seed": 0}}))
-    print(f"in process: {1000 * t1:.1f} ms per table1_space candidate (target design: the Section III method)")
-    for b in map(int, a.batches.split(",")):
-        wall, up = _cluster_run(space, 1, b)
-        over = wall / (per * a.count) - 1
-        print(f"1 worker, batch {b:>3}: {a.count / wall:6.1f} candidates/s, overhead {100 * over:+.1f} % of the "
-              f"evaluation time (cluster start {up:.1f} s)")
-    for b in map(int, a.batches.split(",")):
-        rt = _round_trip(space, b)
-        print(f"batch {b:>3}: a task's round trip without evaluation {1000 * rt:.1f} ms = "
-              f"{100 * rt / (b * per):.1f} % of its {b} candidates' evaluation ({1000 * b * per:.0f} ms)")
-    b = 4
-    one, _ = _cluster_run(space, 1, b)
-    two, _ = _cluster_run(space, 2, b)
-    print(f"batch {b}: 1 worker {a.count / one:.1f}/s, 2 workers {a.count / two:.1f}/s: speed-up {one / two:.2f}x")
-    with tempfile.TemporaryDirectory(prefix="explore-bench-") as d:
-        p = Path(d) / "space.json"
-        p.write_text(json.dumps(_space(a.count)))
-        wall, mb = _command_memory(p)
-    print(f"the command (default cluster, {a.count} candidates): {wall:.1f} s wall, peak RSS {mb:.0f} MB "
-          "(largest of the command and its worker processes)")
-    print(f"table1_space: {len(table1.variables)} variables, {table1.sampler['count']} candidates; at "
-          f"{1000 * t1:.0f} ms each ≈ {table1.sampler['count'] * t1 / max(os.cpu_count() or 1, 1):.0f} s on all cores")
-    print(f"own peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    cores = os.cpu_count() or 1
+    print(f"machine: {cores} cores, {_load()}: shared with other work, numbers are of this moment")
+
+    space = parse_space(_space(64))
+    per, per_cpu = _in_process(space)
+    print(f"in process: {1000 * per:.1f} ms wall, {1000 * per_cpu:.1f} ms CPU per candidate (64 notch-table "
+          "candidates, objectives reach and area)")
+    if not a.skip_costly:
+        for label, objs, k in (("+ workspace volumes", ["workspace.volume_mm3.voxel"], 16),
+                               ("+ laser time", ["laser.beam_on_time_s"], 16),
+                               ("+ tip stiffness", ["stiffness.tip_N_mm"], 16),
+                               ("+ capacity", ["stiffness.capacity_N"], 2)):
+            w, c = _in_process(parse_space(_space(k, ("workspace.reach_mm", *objs))), k)
+            print(f"  {label:<20}: {1000 * w:8.1f} ms wall, {1000 * c:8.1f} ms CPU per candidate ({k} candidates; "
+                  f"{c / per_cpu:.2f}x the plain CPU)")
+
+    sizes = [int(b) for b in a.batches.split(",")]
+    trips = _round_trips(space, sizes)
+    print(f"scheduling cost per task (one worker, a task evaluating nothing), against b candidates' "
+          f"{1000 * per_cpu:.1f} ms CPU each:")
+    for b, rt in trips.items():
+        print(f"  batch {b:>3}: {1000 * rt:6.1f} ms = {100 * rt / (b * per_cpu):5.1f} % of the evaluation")
+    good = [b for b, rt in trips.items() if rt <= 0.05 * b * per_cpu]
+    print(f"  smallest batch at <= 5 %: {min(good) if good else 'none measured'} (the command's default: "
+          f"{DEFAULT_BATCH})")
+
+    sp = parse_space(_space(a.speedup))
+    t1 = _throughput(sp, 1, DEFAULT_BATCH)
+    print(f"{_load()}")
+    t2 = _throughput(sp, 2, DEFAULT_BATCH)
+    print(f"batch {DEFAULT_BATCH}, {a.speedup} candidates: 1 worker {t1:.2f}/s, 2 workers {t2:.2f}/s: "
+          f"speed-up {t2 / t1:.2f}x (target >= 1.7x; {_load()})")
+
+    n = a.candidates
+    r = _command(n)
+    over = r["cpu"] / (n * per_cpu) - 1
+    print(f"the command, default cluster ({cores} workers), {n} candidates: {r['wall']:.1f} s wall "
+          f"({n / r['wall']:.1f}/s), {r['cpu']:.1f} s CPU (command + workers); CPU over {n} in-process "
+          f"candidates' {n * per_cpu:.1f} s: {100 * over:+.1f} % (start-up, serialisation, scheduling)")
+    if n != 10_000:
+        print(f"  10 000 candidates at this rate: ~{10_000 / n * r['wall']:.0f} s (extrapolated; target <= 180 s)")
+    else:
+        print(f"  target <= 180 s: {'met' if r['wall'] <= 180 else 'NOT met'}")
+    print(f"  memory: peak {r['tree_mb']:.0f} MB summed over the command and its processes (largest one "
+          f"{r['one_mb']:.0f} MB; target <= 1024 MB); {_load()}")
+    print(f"bench's own peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
 
 
 if __name__ == "__main__":

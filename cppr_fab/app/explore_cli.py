@@ -20,11 +20,12 @@ from typing import Iterator
 from cppr_fab.app.cli_common import Progress
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_OK
 
-#: candidates per Dask task, by measurement (bench/bench_explore.py, docs/benchmarks.md): a task's bare
-#: round trip was 39-55 ms on the loaded 2-core machine (load 9.5) against 0.07-0.3 s per candidate,
-#: 10 % of a 4-candidate task and 2.6 % of a 16-candidate one; 8 keeps it near 5 % there (~1 % idle)
-#: while a lost worker or the run's tail costs at most 8 candidates' time
-DEFAULT_BATCH = 8
+#: most candidates per Dask task, by measurement (bench/bench_explore.py, docs/benchmarks.md): a task's
+#: bare round trip was 24-36 ms on the loaded 2-core machine (load 5-7) against 27 ms CPU per notch-table
+#: candidate (0.3 s for a target design), 16 % of an 8-candidate task; 32 keeps it near 4 % while a lost
+#: worker or the run's tail costs at most 32 candidates' time. A run of few candidates is cut into at
+#: least two tasks per worker thread (:func:`batch_size`), so that every worker has work.
+DEFAULT_BATCH = 32
 FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
 
 
@@ -39,7 +40,8 @@ def add_explore_parser(sub) -> None:
     e.add_argument("--workers", type=int, help="local worker processes (default: one per core; 0: evaluate in "
                    "this process without Dask)")
     e.add_argument("--resume", action="store_true", help="continue DIR/results.parquet: skip candidates already in it")
-    e.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"candidates per task (default {DEFAULT_BATCH})")
+    e.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"most candidates per task (default {DEFAULT_BATCH}; "
+                   "fewer when the run has fewer than two tasks' worth per worker)")
     e.add_argument("-q", "--quiet", action="store_true", help="no progress or summary on stderr")
 
 
@@ -54,8 +56,15 @@ def _missing_extra() -> str | None:
     return missing_extra("explore", ("dask.distributed", "optuna", "pyarrow"))
 
 
+def batch_size(most: int, todo: int, threads: int) -> int:
+    """Candidates per task: at most ``most``, and small enough for two tasks per worker thread."""
+    return max(1, min(most, -(-todo // (2 * threads))))
+
+
 class _Serial:
     """The engine with no Dask: each batch evaluated here, in order."""
+
+    threads = 1
 
     def run(self, fn, batches, *args) -> Iterator[list[dict]]:
         for b in batches:
@@ -65,8 +74,8 @@ class _Serial:
 class _Dask:
     """Batches as Dask tasks on a client, at most ``window`` in flight, yielded as they finish."""
 
-    def __init__(self, client, window: int):
-        self.client, self.window = client, window
+    def __init__(self, client, window: int, threads: int = 1):
+        self.client, self.window, self.threads = client, window, threads
 
     def run(self, fn, batches, *args) -> Iterator[list[dict]]:
         from dask.distributed import as_completed
@@ -119,7 +128,7 @@ def cmd_explore(args) -> int:
     with stack:
         threads = sum(client.nthreads().values()) or 1
         try:
-            return _explore(args, space, _Dask(client, window=4 * threads))
+            return _explore(args, space, _Dask(client, window=4 * threads, threads=threads))
         except Exception as e:  # the cluster's own failures (every worker lost, a batch killed its workers)
             if not engine.is_cluster_failure(e):
                 raise
@@ -152,7 +161,8 @@ def _explore(args, space, engine) -> int:
                 out[h] = None
         progress.count(len(cands) - len(todo), "candidates")
         by_index = dict(todo)
-        batches = [todo[k:k + args.batch] for k in range(0, len(todo), args.batch)]
+        size = batch_size(args.batch, len(todo), engine.threads)
+        batches = [todo[k:k + size] for k in range(0, len(todo), size)]
         buffer, last = [], time.monotonic()
         try:
             for rows in engine.run(evaluate_batch, batches, space.base, *extra):
