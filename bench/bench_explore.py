@@ -211,14 +211,21 @@ def main() -> None:
           f"speed-up {t2 / t1:.2f}x (target >= 1.7x; {_load()})")
 
     n = a.candidates
+    small = _command(16)  # the fixed part: interpreter, imports, cluster start and close, outputs
     r = _command(n)
     over = r["cpu"] / (n * per_cpu) - 1
     print(f"the command, default cluster ({cores} workers), {n} candidates: {r['wall']:.1f} s wall "
           f"({n / r['wall']:.1f}/s), {r['cpu']:.1f} s CPU (command + workers); CPU over {n} in-process "
           f"candidates' {n * per_cpu:.1f} s: {100 * over:+.1f} % (start-up, serialisation, scheduling)")
-    if n != 10_000:
-        print(f"  10 000 candidates at this rate: ~{10_000 / n * r['wall']:.0f} s (extrapolated; target <= 180 s)")
-    else:
+    if n > 16:
+        rate = (n - 16) / max(r["wall"] - small["wall"], 1e-9)
+        marginal = (r["cpu"] - small["cpu"]) / ((n - 16) * per_cpu) - 1
+        print(f"  16 candidates: {small['wall']:.1f} s wall, {small['cpu']:.1f} s CPU (the fixed part); beyond it "
+              f"{rate:.1f} candidates/s and a CPU overhead of {100 * marginal:+.1f} % over the in-process evaluation")
+        if n != 10_000:
+            print(f"  10 000 candidates at these rates: ~{small['wall'] + (10_000 - 16) / rate:.0f} s "
+                  "(extrapolated; target <= 180 s)")
+    if n == 10_000:
         print(f"  target <= 180 s: {'met' if r['wall'] <= 180 else 'NOT met'}")
     print(f"  memory: peak {r['tree_mb']:.0f} MB summed over the command and its processes (largest one "
           f"{r['one_mb']:.0f} MB; target <= 1024 MB); {_load()}")

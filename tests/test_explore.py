@@ -271,7 +271,8 @@ def test_a_robot_space_evaluates_its_segments_and_writes_robot_design_files(tmp_
     robot = template("sec5_two_segment_nitinol")
     beta = robot["segments"][1]["target"]["beta"]
     s1 = {"name": "r", "base": robot, "variables": {"segments[1].target.beta": {"choices": [beta, beta - 0.05]}},
-          "sampler": {"type": "grid"}, "objectives": [{"path": "workspace.volume_mm3.convex_hull"}],
+          "sampler": {"type": "grid"}, "objectives": [{"path": "workspace.volume_mm3.convex_hull"},
+                                                       {"path": "stiffness.tip_N_mm"}],
           "workspace_samples": 256}
     out = tmp_path / "o"
     assert main(["explore", _write(tmp_path, s1), "-o", str(out), "--workers", "0", "-q"]) == 0
@@ -281,6 +282,7 @@ def test_a_robot_space_evaluates_its_segments_and_writes_robot_design_files(tmp_
     assert sorted(r["var.segments[1].target.beta"] for r in rows) == sorted([beta, beta - 0.05])
     own = [r for r in rows if r["hash"] == design_hash(robot)]
     assert len(own) == 1 and own[0]["status"] in ("pass", "warn")
+    assert all(r["obj.stiffness.tip_N_mm"] > 0 for r in rows)  # asked for: computed for every robot
     # the innermost bore, independently from the file: the last segment's inner tube
     inner = robot["segments"][-1]["inner_tube"]
     assert own[0]["obj.tubes_stock.inner.lumen_mm"] == pytest.approx(inner["od"] - 2 * inner["wall"], abs=1e-12)
@@ -370,3 +372,27 @@ def test_the_capacity_objectives_are_the_stiffness_commands_smallest(tmp_path, c
     assert got["stiffness.capacity_N"] == min(c["fail_N"] for c in caps if c["fail_N"] is not None)
     assert got["stiffness.capacity_warn_N"] == min(c["warn_N"] for c in caps if c["warn_N"] is not None)
     assert got["stiffness.tip_N_mm"] is None and got["laser.beam_on_time_s"] is None
+
+
+def test_a_robots_tip_stiffness_is_the_softest_of_the_builds_samples_by_the_stiffness_command(tmp_path, capsys):
+    from cppr_fab.app.explore_eval import robot_tip_stiffness
+    from cppr_fab.app.robot_file import parse_robot
+    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.model.workspace import workspace
+
+    robot = template("sec5_two_segment_nitinol")
+    rr = resolve_robot(parse_robot(robot))
+    ws = workspace(rr, samples=256)
+    got = robot_tip_stiffness(rr, ws)  # what evaluate gives a robot (wired: the robot space test's column)
+    # the robot build's 16 joint sets, evenly through the workspace's sample sequence
+    # (checks.stiffness.ROBOT_SAMPLES), handed to `cppr-fab stiffness --joints` as a joints file
+    j = ws.joints
+    idx = np.unique(np.linspace(0, j.z0.shape[0] - 1, 16).round().astype(int))
+    sets = [{"z0_mm": float(j.z0[i]), "segments": [{"q_mm": float(j.q[i][k]), "theta_deg": math.degrees(j.theta[i][k])}
+                                                   for k in range(rr.m)]} for i in idx]
+    (tmp_path / "r.json").write_text(json.dumps(robot))
+    (tmp_path / "j.json").write_text(json.dumps(sets))
+    assert main(["stiffness", str(tmp_path / "r.json"), "--joints", str(tmp_path / "j.json"), "--json"]) == 0
+    softest = min(r["principal_stiffness_N_mm"][0] for r in json.loads(capsys.readouterr().out)["results"])
+    # θ goes through degrees in the joints file: a few ulps of the angle, far below 1e-9 of the stiffness
+    assert got == pytest.approx(softest, rel=1e-9) and softest > 0

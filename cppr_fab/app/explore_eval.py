@@ -293,11 +293,17 @@ def _evaluate_robot(design: dict, row: dict, region: Region | None, workspace_sa
            "q_range.peak_strain": max(checks.q_range_to_json(s.resolved)["peak_strain"] for s in rr.segments),
            "tubes_stock.inner.lumen_mm": float(lumen(rr))}
     if "stiffness" in costly:
-        from cppr_fab.checks.stiffness import robot_stiffness_summary
-
-        out["stiffness.tip_N_mm"] = robot_stiffness_summary(rr, ws.joints)["softest_N_mm"]["min"]
+        out["stiffness.tip_N_mm"] = robot_tip_stiffness(rr, ws)
     row["objectives"] = {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
     return row
+
+
+def robot_tip_stiffness(rr, ws) -> float:
+    """The softest principal tip stiffness (N/mm) over the robot build's samples of the workspace
+    ``ws`` (report.json ``stiffness.softest_N_mm.min``)."""
+    from cppr_fab.checks.stiffness import robot_stiffness_summary
+
+    return robot_stiffness_summary(rr, ws.joints)["softest_N_mm"]["min"]
 
 
 def evaluate_batch(base: dict, batch: list[tuple[int, dict]], region: Region | None,
