@@ -4,7 +4,7 @@ worker against two, and the whole command on N candidates on the default local c
 of the command and its workers, and their memory. Prints the load average first: other work on
 the machine changes every number (say so when quoting them).
 
-    PYTHONPATH=. python bench/bench_explore.py [--candidates 10000] [--batches 1,2,4,8,16] [--speedup 160]
+    PYTHONPATH=. python bench/bench_explore.py [--candidates 10000] [--batches 1,2,4,8,16,32] [--speedup 320]
 
 ``--candidates N`` sizes the command's run (the issue's 10 000 by default; fewer for a quick
 measurement on a loaded machine: the time for 10 000 is then extrapolated and labelled so).
@@ -70,11 +70,12 @@ def _cluster(workers: int):
 
 def _throughput(space, workers: int, batch: int) -> float:
     """Candidates per second through the command's engine, the cluster up and warm before timing."""
-    from cppr_fab.app.explore_cli import _Dask
+    from cppr_fab.app.explore_cli import _Dask, batch_size
     from cppr_fab.app.explore_eval import evaluate_batch
     from cppr_fab.app.explore_samplers import candidates
 
     cands = list(enumerate(candidates(space)))
+    batch = batch_size(batch, len(cands), workers)  # as the command cuts them
     batches = [cands[k:k + batch] for k in range(0, len(cands), batch)]
     cluster, client = _cluster(workers)
     with cluster, client:
@@ -173,8 +174,8 @@ def main() -> None:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--candidates", type=int, default=10_000, help="candidates of the command's run (10 000)")
-    ap.add_argument("--batches", default="1,2,4,8,16", help="batch sizes whose scheduling cost is measured")
-    ap.add_argument("--speedup", type=int, default=160, help="candidates of the one- against two-worker runs")
+    ap.add_argument("--batches", default="1,2,4,8,16,32", help="batch sizes whose scheduling cost is measured")
+    ap.add_argument("--speedup", type=int, default=320, help="candidates of the one- against two-worker runs")
     ap.add_argument("--skip-costly", action="store_true", help="skip the costly objectives' per-candidate cost")
     a = ap.parse_args()
     cores = os.cpu_count() or 1
@@ -207,7 +208,7 @@ def main() -> None:
     t1 = _throughput(sp, 1, DEFAULT_BATCH)
     print(f"{_load()}")
     t2 = _throughput(sp, 2, DEFAULT_BATCH)
-    print(f"batch {DEFAULT_BATCH}, {a.speedup} candidates: 1 worker {t1:.2f}/s, 2 workers {t2:.2f}/s: "
+    print(f"batch <= {DEFAULT_BATCH}, {a.speedup} candidates: 1 worker {t1:.2f}/s, 2 workers {t2:.2f}/s: "
           f"speed-up {t2 / t1:.2f}x (target >= 1.7x; {_load()})")
 
     n = a.candidates

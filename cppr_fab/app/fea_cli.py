@@ -53,7 +53,7 @@ def add_fea_parser(sub) -> None:
     f.add_argument("--scheduler", metavar="ADDRESS", help="solve the cells as tasks on a running Dask scheduler, "
                    "e.g. tcp://10.0.0.5:8786 (extra 'explore')")
     f.add_argument("--workers", type=int, metavar="N", help="solve the cells as tasks on a local Dask cluster of N "
-                   "worker processes (extra 'explore'; default: one by one in this process)")
+                   "worker processes (extra 'explore'; default, or 0: one by one in this process)")
 
 
 def _cells_on_dask(args, stack, label):
