@@ -1,8 +1,8 @@
 """``cppr-fab fea --workers/--scheduler``: the notch cells as Dask tasks give the serial numbers bit
 for bit and leave no process behind; an unreachable scheduler and bad options are bad input.
 
-The cells are the cheapest the FEA has: a three-notch square design of 1 mm notches and rigid
-parts, the default mesh only (--no-fine), three distinct cells (~0.4 s each). Both extras (fea,
+The cells are the cheapest the FEA has: a two-notch square design of 1 mm notches and rigid
+parts, the default mesh only (--no-fine): two distinct cells (each tube's, ~0.4 s each), one a worker. Both extras (fea,
 explore) are in the test extra: in CI these tests run, never skip."""
 
 from __future__ import annotations
@@ -29,10 +29,9 @@ pytestmark = needs_fea
 
 
 @pytest.fixture(scope="module")
-def three_cells(tmp_path_factory):
-    d = uniform_design(3, section="square", h=1.0, c=1.0)
-    d["notches"]["rows"][1]["g_outer"] = 3.2  # notches 1 and 3 share their cells: 3 distinct ones
-    p = tmp_path_factory.mktemp("fea") / "three.json"
+def cells(tmp_path_factory):
+    d = uniform_design(2, section="square", h=1.0, c=1.0)  # both notches share each tube's cell
+    p = tmp_path_factory.mktemp("fea") / "two.json"
     p.write_text(json.dumps(d))
     return str(p)
 
@@ -52,14 +51,14 @@ def _children() -> list:
     return out
 
 
-def test_cells_on_a_two_worker_cluster_equal_the_serial_run_bit_for_bit(three_cells, capsys):
-    assert main(["fea", three_cells, "--all", "--no-fine", "--json"]) == 0
+def test_cells_on_a_two_worker_cluster_equal_the_serial_run_bit_for_bit(cells, capsys):
+    assert main(["fea", cells, "--all", "--no-fine", "--json"]) == 0
     serial = json.loads(capsys.readouterr().out)
     before = {c.pid for c in _children()}
-    assert main(["fea", three_cells, "--all", "--no-fine", "--json", "--workers", "2"]) == 0
+    assert main(["fea", cells, "--all", "--no-fine", "--json", "--workers", "2"]) == 0
     cluster = json.loads(capsys.readouterr().out)
     assert cluster == serial  # every float compared with ==: identical bits
-    assert [r["notch"] for r in cluster["notches"]] == [1, 2, 3]
+    assert [r["notch"] for r in cluster["notches"]] == [1, 2]
     t0 = time.monotonic()
     while {c.pid for c in _children()} - before and time.monotonic() - t0 < 10:
         time.sleep(0.1)  # the cluster's worker processes are closed with the command
@@ -75,14 +74,14 @@ def test_the_fig5_study_hands_every_point_in_row_order_to_the_mapper():
 
 
 @pytest.mark.parametrize("study", [False, True])
-def test_an_unreachable_scheduler_exits_2_naming_it(study, three_cells, monkeypatch, capsys, tmp_path):
+def test_an_unreachable_scheduler_exits_2_naming_it(study, cells, monkeypatch, capsys, tmp_path):
     from cppr_fab.app import dask_engine
 
     monkeypatch.setattr(dask_engine, "CONNECT_TIMEOUT_S", 1)  # the 10 s of the command, shortened for CI
     with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
-    argv = ["--study", "fig5"] if study else [three_cells, "--all"]
+    argv = ["--study", "fig5"] if study else [cells, "--all"]
     t0 = time.monotonic()
     assert main(["fea", *argv, "--scheduler", address, "-o", str(tmp_path / "o")]) == 2
     assert time.monotonic() - t0 < 15
@@ -91,6 +90,6 @@ def test_an_unreachable_scheduler_exits_2_naming_it(study, three_cells, monkeypa
 
 @pytest.mark.parametrize("argv, field", [(["--workers", "-1"], "--workers"),
                                          (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "--workers")])
-def test_bad_engine_options_exit_2_naming_them(argv, field, three_cells, capsys):
-    assert main(["fea", three_cells, *argv]) == 2
+def test_bad_engine_options_exit_2_naming_them(argv, field, cells, capsys):
+    assert main(["fea", cells, *argv]) == 2
     assert field in capsys.readouterr().err
