@@ -143,7 +143,11 @@ def _explore(args, space, engine) -> int:
     from cppr_fab.app.explore_results import PartWriter, flat_row, read_rows
 
     folder = args.out / "results.parquet"
-    known = {r["hash"]: r for r in read_rows(folder)} if args.resume else {}
+    # what the outputs read of a row (the front, the figure, the table, the counts): about a third of
+    # the written row, kept for every candidate of the run
+    needed = {"index", "hash", "name", "status", "failed", *(f"obj.{o.path}" for o in space.objectives)}
+    kept = lambda r: {k: v for k, v in r.items() if k in needed or k.startswith("var.")}  # noqa: E731
+    known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume else {}
     writer = PartWriter(folder, space)
     from cppr_fab.app.explore_eval import groups
 
@@ -168,7 +172,7 @@ def _explore(args, space, engine) -> int:
             for rows in engine.run(evaluate_batch, batches, space.base, *extra):
                 for r in rows:
                     flat = flat_row(space, by_index[r["index"]], r)
-                    out[r["hash"]] = known[r["hash"]] = flat
+                    out[r["hash"]] = known[r["hash"]] = kept(flat)
                     buffer.append(flat)
                 progress.count(len(rows), "candidates")
                 if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
@@ -208,4 +212,4 @@ def _eval_view(space, flat: dict) -> dict:
     """A parquet row seen as :func:`evaluate`'s row (objectives by path), for Optuna's ``tell``."""
     from cppr_fab.app.explore_eval import OBJECTIVES
 
-    return {"objectives": {p: flat[f"obj.{p}"] for p in OBJECTIVES}, "failed": flat["failed"]}
+    return {"objectives": {p: flat.get(f"obj.{p}") for p in OBJECTIVES}, "failed": flat["failed"]}
