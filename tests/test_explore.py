@@ -46,6 +46,10 @@ BAD = {
     "range end the design refuses": (dict(variables={"strain_design": {"range": [0.01, 0.2]}}),
                                      "variables.strain_design.range[1]"),
     "unknown objective": (dict(objectives=[{"path": "workspace.reach"}]), "objectives[0].path"),
+    "unknown stiffness objective": (dict(objectives=[{"path": "stiffness.capacity"}]), "objectives[0].path"),
+    "laser time of a printed base": (dict(base=template("design2_circle_tip_first"),
+                                          variables={"base_length": {"choices": [10.0]}},
+                                          objectives=[{"path": "laser.beam_on_time_s"}]), "objectives[0].path"),
     "coverage without a region": (dict(objectives=[{"path": "workspace.target_coverage"}]), "objectives[0].path"),
     "target variable on a notch table": (dict(variables={"target.beta": {"range": [0.4, 0.6]}}),
                                          "variables.target.beta"),
@@ -267,7 +271,8 @@ def test_a_robot_space_evaluates_its_segments_and_writes_robot_design_files(tmp_
     robot = template("sec5_two_segment_nitinol")
     beta = robot["segments"][1]["target"]["beta"]
     s1 = {"name": "r", "base": robot, "variables": {"segments[1].target.beta": {"choices": [beta, beta - 0.05]}},
-          "sampler": {"type": "grid"}, "objectives": [{"path": "workspace.volume_mm3.convex_hull"}],
+          "sampler": {"type": "grid"}, "objectives": [{"path": "workspace.volume_mm3.convex_hull"},
+                                                       {"path": "stiffness.tip_N_mm"}],
           "workspace_samples": 256}
     out = tmp_path / "o"
     assert main(["explore", _write(tmp_path, s1), "-o", str(out), "--workers", "0", "-q"]) == 0
@@ -277,6 +282,7 @@ def test_a_robot_space_evaluates_its_segments_and_writes_robot_design_files(tmp_
     assert sorted(r["var.segments[1].target.beta"] for r in rows) == sorted([beta, beta - 0.05])
     own = [r for r in rows if r["hash"] == design_hash(robot)]
     assert len(own) == 1 and own[0]["status"] in ("pass", "warn")
+    assert all(r["obj.stiffness.tip_N_mm"] > 0 for r in rows)  # asked for: computed for every robot
     # the innermost bore, independently from the file: the last segment's inner tube
     inner = robot["segments"][-1]["inner_tube"]
     assert own[0]["obj.tubes_stock.inner.lumen_mm"] == pytest.approx(inner["od"] - 2 * inner["wall"], abs=1e-12)
@@ -322,3 +328,71 @@ def test_a_target_region_box_is_a_grid_of_points_and_coverage_is_a_share_of_them
     surely_in, surely_out = int(np.sum(d <= 3.0)), int(np.sum(d > 3.3))
     assert surely_in + surely_out >= 60  # few points within the cloud's error of the tolerance
     assert surely_in <= round(cov * 64) <= 64 - surely_out and 0 < cov < 1
+
+
+# --------------------------------------------------------------------------- costly objectives
+
+
+def test_laser_time_and_tip_stiffness_are_what_build_reports_and_only_computed_when_asked(tmp_path):
+    from cppr_fab.app.explore_eval import COSTLY, groups
+
+    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q",
+                 "--no-figures"]) == 0
+    report = json.loads((tmp_path / "table1_nitinol" / "report.json").read_text())
+    asked = ["laser.beam_on_time_s", "stiffness.tip_N_mm", "stiffness.tip_design_N_mm", "workspace.volume_mm3.voxel"]
+    got = evaluate(TABLE1, {}, workspace_samples=4096, costly=groups(asked))["objectives"]  # the build's samples
+    laser = report["laser"]["tubes"]
+    for t in ("outer", "inner"):  # the same numbers the build wrote (JSON keeps a float's every bit)
+        assert got[f"laser.tubes.{t}.beam_on_time_s"] == laser[t]["beam_on_time_s"] > 0
+    assert got["laser.beam_on_time_s"] == laser["outer"]["beam_on_time_s"] + laser["inner"]["beam_on_time_s"]
+    at = report["stiffness"]["at"]
+    assert [a["q_mm"] for a in at] == [0.0, report["q_design"]]
+    assert got["stiffness.tip_N_mm"] == min(at[0]["principal_stiffness_N_mm"]) > 0
+    assert got["stiffness.tip_design_N_mm"] == min(at[1]["principal_stiffness_N_mm"]) > 0
+    volume = report["workspace"]["volume_mm3"]
+    assert (got["workspace.volume_mm3.voxel"], got["workspace.volume_mm3.convex_hull"]) == (
+        volume["voxel"], volume["convex_hull"])
+    assert got["stiffness.capacity_N"] is None  # its group was not asked for: not computed
+    plain = evaluate(TABLE1, {}, workspace_samples=4096)["objectives"]
+    assert all(plain[p] is None for p in COSTLY)
+    assert {k: v for k, v in plain.items() if k not in COSTLY} == {k: v for k, v in got.items() if k not in COSTLY}
+
+
+def test_the_capacity_objectives_are_the_stiffness_commands_smallest(tmp_path, capsys):
+    from cppr_fab.app.explore_eval import groups
+    from helpers import uniform_design
+
+    d = uniform_design(2, section="square")  # two notches: the cheapest capacity searches (~2 s each way)
+    f = tmp_path / "d.json"
+    f.write_text(json.dumps(d))
+    assert main(["stiffness", str(f), "--q", "0", "--json"]) == 0
+    caps = json.loads(capsys.readouterr().out)["capacity"]
+    assert len(caps) == 6
+    got = evaluate(d, {}, workspace_samples=256, costly=groups(["stiffness.capacity_N"]))["objectives"]
+    assert got["stiffness.capacity_N"] == min(c["fail_N"] for c in caps if c["fail_N"] is not None)
+    assert got["stiffness.capacity_warn_N"] == min(c["warn_N"] for c in caps if c["warn_N"] is not None)
+    assert got["stiffness.tip_N_mm"] is None and got["laser.beam_on_time_s"] is None
+
+
+def test_a_robots_tip_stiffness_is_the_softest_of_the_builds_samples_by_the_stiffness_command(tmp_path, capsys):
+    from cppr_fab.app.explore_eval import robot_tip_stiffness
+    from cppr_fab.app.robot_file import parse_robot
+    from cppr_fab.model.robot import resolve_robot
+    from cppr_fab.model.workspace import workspace
+
+    robot = template("sec5_two_segment_nitinol")
+    rr = resolve_robot(parse_robot(robot))
+    ws = workspace(rr, samples=256)
+    got = robot_tip_stiffness(rr, ws)  # what evaluate gives a robot (wired: the robot space test's column)
+    # the robot build's 16 joint sets, evenly through the workspace's sample sequence
+    # (checks.stiffness.ROBOT_SAMPLES), handed to `cppr-fab stiffness --joints` as a joints file
+    j = ws.joints
+    idx = np.unique(np.linspace(0, j.z0.shape[0] - 1, 16).round().astype(int))
+    sets = [{"z0_mm": float(j.z0[i]), "segments": [{"q_mm": float(j.q[i][k]), "theta_deg": math.degrees(j.theta[i][k])}
+                                                   for k in range(rr.m)]} for i in idx]
+    (tmp_path / "r.json").write_text(json.dumps(robot))
+    (tmp_path / "j.json").write_text(json.dumps(sets))
+    assert main(["stiffness", str(tmp_path / "r.json"), "--joints", str(tmp_path / "j.json"), "--json"]) == 0
+    softest = min(r["principal_stiffness_N_mm"][0] for r in json.loads(capsys.readouterr().out)["results"])
+    # θ goes through degrees in the joints file: a few ulps of the angle, far below 1e-9 of the stiffness
+    assert got == pytest.approx(softest, rel=1e-9) and softest > 0

@@ -17,15 +17,16 @@ import time
 from pathlib import Path
 from typing import Iterator
 
+from cppr_fab.app.cli_common import Progress
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_OK
 
-#: candidates per Dask task, by measurement (bench/bench_explore.py, docs/benchmarks.md): a task's bare
-#: round trip was 39-55 ms on the loaded 2-core machine (load 9.5) against 0.07-0.3 s per candidate,
-#: 10 % of a 4-candidate task and 2.6 % of a 16-candidate one; 8 keeps it near 5 % there (~1 % idle)
-#: while a lost worker or the run's tail costs at most 8 candidates' time
-DEFAULT_BATCH = 8
+#: most candidates per Dask task, by measurement (bench/bench_explore.py, docs/benchmarks.md): a task's
+#: bare round trip was 24-36 ms on the loaded 2-core machine (load 5-7) against 27 ms CPU per notch-table
+#: candidate (0.3 s for a target design), 16 % of an 8-candidate task; 32 keeps it near 4 % while a lost
+#: worker or the run's tail costs at most 32 candidates' time. A run of few candidates is cut into at
+#: least two tasks per worker thread (:func:`batch_size`), so that every worker has work.
+DEFAULT_BATCH = 32
 FLUSH_ROWS, FLUSH_SECONDS = 64, 2.0
-CONNECT_TIMEOUT_S = 10
 
 
 def add_explore_parser(sub) -> None:
@@ -39,7 +40,8 @@ def add_explore_parser(sub) -> None:
     e.add_argument("--workers", type=int, help="local worker processes (default: one per core; 0: evaluate in "
                    "this process without Dask)")
     e.add_argument("--resume", action="store_true", help="continue DIR/results.parquet: skip candidates already in it")
-    e.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"candidates per task (default {DEFAULT_BATCH})")
+    e.add_argument("--batch", type=int, default=DEFAULT_BATCH, help=f"most candidates per task (default {DEFAULT_BATCH}; "
+                   "fewer when the run has fewer than two tasks' worth per worker)")
     e.add_argument("-q", "--quiet", action="store_true", help="no progress or summary on stderr")
 
 
@@ -49,17 +51,20 @@ def _fail(message: str) -> int:
 
 
 def _missing_extra() -> str | None:
-    try:
-        import dask.distributed  # noqa: F401
-        import optuna  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError as e:
-        return f"explore needs the optional extra 'explore' ({e.name} is missing): pip install -e '.[explore]'"
-    return None
+    from cppr_fab.app.dask_engine import missing_extra
+
+    return missing_extra("explore", ("dask.distributed", "optuna", "pyarrow"))
+
+
+def batch_size(most: int, todo: int, threads: int) -> int:
+    """Candidates per task: at most ``most``, and small enough for two tasks per worker thread."""
+    return max(1, min(most, -(-todo // (2 * threads))))
 
 
 class _Serial:
     """The engine with no Dask: each batch evaluated here, in order."""
+
+    threads = 1
 
     def run(self, fn, batches, *args) -> Iterator[list[dict]]:
         for b in batches:
@@ -69,8 +74,8 @@ class _Serial:
 class _Dask:
     """Batches as Dask tasks on a client, at most ``window`` in flight, yielded as they finish."""
 
-    def __init__(self, client, window: int):
-        self.client, self.window = client, window
+    def __init__(self, client, window: int, threads: int = 1):
+        self.client, self.window, self.threads = client, window, threads
 
     def run(self, fn, batches, *args) -> Iterator[list[dict]]:
         from dask.distributed import as_completed
@@ -92,53 +97,14 @@ class _Dask:
             yield rows
 
 
-class _Progress:
-    def __init__(self, total: int, show: bool):
-        self.total, self.show, self.done, self.t0 = total, show, 0, time.monotonic()
-
-    def step(self, n: int) -> None:
-        self.done += n
-        if self.show:
-            rate = self.done / max(time.monotonic() - self.t0, 1e-9)
-            print(f"\r{self.done}/{self.total} candidates ({rate:.1f}/s)", end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.show:
-            print(file=sys.stderr)
-
-
-def _client(args):
-    """The Dask client and cluster as context managers (both closed on leaving, whatever happens)."""
-    import contextlib
-    import os
-
-    from dask.distributed import Client, LocalCluster
-
-    stack = contextlib.ExitStack()
-    if args.scheduler:
-        try:
-            client = stack.enter_context(Client(args.scheduler, timeout=f"{CONNECT_TIMEOUT_S}s"))
-        except (OSError, TimeoutError, ValueError) as e:
-            stack.close()
-            raise ConnectionError(f"--scheduler {args.scheduler}: no Dask scheduler answered within "
-                                  f"{CONNECT_TIMEOUT_S} s ({type(e).__name__})") from None
-        return stack, client
-    n = args.workers or os.cpu_count() or 1
-    # one BLAS thread per worker (as the CLI runs itself): the arrays are small, the cores few
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=50))
-    client = stack.enter_context(Client(cluster))
-    return stack, client
-
-
 def cmd_explore(args) -> int:
     from cppr_fab.app.space_file import load_space
 
-    if args.workers is not None and (args.workers < 0 or args.workers > 256):
-        return _fail(f"--workers: expected 0 ... 256, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        return _fail("--workers sizes the local cluster; a --scheduler cluster has its own workers")
+    from cppr_fab.app import dask_engine as engine
+
+    problem = engine.workers_problem(args.workers, args.scheduler)
+    if problem:
+        return _fail(problem)
     if not 1 <= args.batch <= 1000:
         return _fail(f"--batch: expected 1 ... 1000 candidates per task, got {args.batch}")
     space = load_space(args.space)  # a SpaceError exits 2 naming the field
@@ -156,15 +122,15 @@ def cmd_explore(args) -> int:
     if args.workers == 0:
         return _explore(args, space, _Serial())
     try:
-        stack, client = _client(args)
+        stack, client = engine.open_client(args.scheduler, args.workers)
     except ConnectionError as e:
         return _fail(str(e))
     with stack:
         threads = sum(client.nthreads().values()) or 1
         try:
-            return _explore(args, space, _Dask(client, window=4 * threads))
+            return _explore(args, space, _Dask(client, window=4 * threads, threads=threads))
         except Exception as e:  # the cluster's own failures (every worker lost, a batch killed its workers)
-            if type(e).__module__.split(".")[0] != "distributed":
+            if not engine.is_cluster_failure(e):
                 raise
             return _fail(f"the Dask cluster failed ({type(e).__name__}: {e}); the rows finished so far are in "
                          f"{args.out / 'results.parquet'} (--resume continues)")
@@ -177,12 +143,17 @@ def _explore(args, space, engine) -> int:
     from cppr_fab.app.explore_results import PartWriter, flat_row, read_rows
 
     folder = args.out / "results.parquet"
-    known = {r["hash"]: r for r in read_rows(folder)} if args.resume else {}
+    # what the outputs read of a row (the front, the figure, the table, the counts): about a third of
+    # the written row, kept for every candidate of the run
+    needed = {"index", "hash", "name", "status", "failed", *(f"obj.{o.path}" for o in space.objectives)}
+    kept = lambda r: {k: v for k, v in r.items() if k in needed or k.startswith("var.")}  # noqa: E731
+    known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume else {}
     writer = PartWriter(folder, space)
-    show = not args.quiet and sys.stderr.isatty()
-    extra = (space.region, space.workspace_samples)
+    from cppr_fab.app.explore_eval import groups
 
-    def evaluate_all(cands: list[tuple[int, dict]], progress: _Progress) -> dict[str, dict]:
+    extra = (space.region, space.workspace_samples, groups(o.path for o in space.objectives))
+
+    def evaluate_all(cands: list[tuple[int, dict]], progress: Progress) -> dict[str, dict]:
         """Rows by hash of ``cands`` (index, values): known ones read, the rest evaluated and written."""
         out, todo = {}, []
         for i, values in cands:
@@ -192,17 +163,18 @@ def _explore(args, space, engine) -> int:
             elif h not in out:  # a repeated candidate (Optuna may ask one twice) is evaluated once
                 todo.append((i, values))
                 out[h] = None
-        progress.step(len(cands) - len(todo))
+        progress.count(len(cands) - len(todo), "candidates")
         by_index = dict(todo)
-        batches = [todo[k:k + args.batch] for k in range(0, len(todo), args.batch)]
+        size = batch_size(args.batch, len(todo), engine.threads)
+        batches = [todo[k:k + size] for k in range(0, len(todo), size)]
         buffer, last = [], time.monotonic()
         try:
             for rows in engine.run(evaluate_batch, batches, space.base, *extra):
                 for r in rows:
                     flat = flat_row(space, by_index[r["index"]], r)
-                    out[r["hash"]] = known[r["hash"]] = flat
+                    out[r["hash"]] = known[r["hash"]] = kept(flat)
                     buffer.append(flat)
-                progress.step(len(rows))
+                progress.count(len(rows), "candidates")
                 if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
                     writer.write(buffer)
                     buffer, last = [], time.monotonic()
@@ -214,7 +186,7 @@ def _explore(args, space, engine) -> int:
     if space.sampler["type"] == "nsga2":
         study = samplers.nsga2_study(space)
         total = space.sampler["trials"]
-        progress, rows = _Progress(total, show), {}
+        progress, rows = Progress(args.quiet, total), {}
         while len(study.trials) < total:
             base_i = len(study.trials)
             asked = [samplers.ask(study, space) for _ in range(min(space.sampler["population"], total - base_i))]
@@ -225,7 +197,7 @@ def _explore(args, space, engine) -> int:
                 rows[r["hash"]] = r
     else:
         cands = samplers.candidates(space)
-        progress = _Progress(len(cands), show)
+        progress = Progress(args.quiet, len(cands))
         rows = evaluate_all(list(enumerate(cands)), progress)
     progress.close()
     elapsed = time.monotonic() - t0
@@ -240,4 +212,4 @@ def _eval_view(space, flat: dict) -> dict:
     """A parquet row seen as :func:`evaluate`'s row (objectives by path), for Optuna's ``tell``."""
     from cppr_fab.app.explore_eval import OBJECTIVES
 
-    return {"objectives": {p: flat[f"obj.{p}"] for p in OBJECTIVES}, "failed": flat["failed"]}
+    return {"objectives": {p: flat.get(f"obj.{p}") for p in OBJECTIVES}, "failed": flat["failed"]}
