@@ -145,13 +145,15 @@ def _explore(args, space, engine) -> int:
     folder = args.out / "results.parquet"
     # what the outputs read of a row (the front, the figure, the table, the counts): about a third of
     # the written row, kept for every candidate of the run
-    needed = {"index", "hash", "name", "status", "failed", *(f"obj.{o.path}" for o in space.objectives)}
+    paths = [*(o.path for o in space.objectives), *(c.path for c in space.constraints)]
+    needed = {"index", "hash", "name", "status", "failed", "feasible", *(f"obj.{p}" for p in paths),
+              *(f"con.{c.path}" for c in space.constraints)}
     kept = lambda r: {k: v for k, v in r.items() if k in needed or k.startswith("var.")}  # noqa: E731
     known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume else {}
     writer = PartWriter(folder, space)
     from cppr_fab.app.explore_eval import groups
 
-    extra = (space.region, space.workspace_samples, groups(o.path for o in space.objectives))
+    extra = (space.region, space.workspace_samples, groups(paths))  # a constraint's costly group too
 
     def evaluate_all(cands: list[tuple[int, dict]], progress: Progress) -> dict[str, dict]:
         """Rows by hash of ``cands`` (index, values): known ones read, the rest evaluated and written."""

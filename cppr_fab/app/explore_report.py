@@ -8,7 +8,7 @@ from collections import Counter
 from pathlib import Path
 
 from cppr_fab.app.explore_eval import OBJECTIVES, candidate_design
-from cppr_fab.app.explore_results import pareto_front, values_of
+from cppr_fab.app.explore_results import broken, feasible, pareto_front, values_of
 from cppr_fab.app.space_file import Space
 
 
@@ -34,7 +34,7 @@ def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bo
     import matplotlib.pyplot as plt
 
     objs = [o.path for o in space.objectives]
-    ok = [r for r in rows if r["status"] in ("pass", "warn") and all(r[f"obj.{p}"] is not None for p in objs)]
+    ok = [r for r in rows if feasible(space, r) and all(r[f"obj.{p}"] is not None for p in objs)]
     if not ok:
         return False
     pairs = [(a, b) for i, a in enumerate(objs) for b in objs[i + 1:]] or [("index", objs[0])]
@@ -46,7 +46,7 @@ def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bo
         return r["index"] if p == "index" else r[f"obj.{p}"]
 
     for ax, (a, b) in zip(axes.flat, pairs):
-        ax.scatter([val(r, a) for r in ok], [val(r, b) for r in ok], s=8, c="0.7", label="passes the checks")
+        ax.scatter([val(r, a) for r in ok], [val(r, b) for r in ok], s=8, c="0.7", label="feasible")
         ax.scatter([val(r, a) for r in front], [val(r, b) for r in front], s=18, c="tab:red", label="Pareto front")
         ax.set_xlabel(a if a == "index" else f"{a} [{OBJECTIVES[a][0]}]", fontsize=8)
         ax.set_ylabel(f"{b} [{OBJECTIVES[b][0]}]", fontsize=8)
@@ -54,7 +54,7 @@ def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bo
     for ax in list(axes.flat)[len(pairs):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7)
-    fig.suptitle(f"{space.name}: {len(ok)} candidates that pass every check, {len(front)} on the front", fontsize=9)
+    fig.suptitle(f"{space.name}: {len(ok)} feasible candidates, {len(front)} on the front", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110, metadata={"Software": None})  # no version stamp: same rows, same bytes
     plt.close(fig)
@@ -76,6 +76,23 @@ def _table(space: Space, front: list[dict], top: int) -> list[str]:
         obj = [f"{r[f'obj.{o.path}']:.6g}" for o in space.objectives]
         lines.append(f"| [{r['name']}](pareto/{r['name']}.json) | " + " | ".join(var + obj) + f" | {r['status']} |")
     return lines
+
+
+def _feasibility(space: Space, rows: list[dict]) -> list[str]:
+    """The infeasible candidates counted: in all, by failed check code, by broken constraint (among
+    the designed candidates; one may count under several codes and constraints), and those that could
+    not be designed."""
+    bad = [r for r in rows if not feasible(space, r)]
+    by_code = Counter(c for r in bad for c in r["failed"])
+    designed = [r for r in rows if r["status"] not in ("infeasible", "invalid")]
+    by_con = Counter(c.describe() for r in designed for c in broken(space, r))
+    undesigned = len(rows) - len(designed)
+    parts = [f"check {c} fails × {k}" for c, k in sorted(by_code.items())]
+    parts += [f"`{c}` broken × {k}" for c, k in sorted(by_con.items())]
+    if undesigned:
+        parts.append(f"not designable (infeasible or invalid) × {undesigned}")
+    head = f"Feasible (every check passes or warns, every constraint holds): {len(rows) - len(bad)} of {len(rows)}"
+    return [head + (f"; infeasible {len(bad)}: " + ", ".join(parts) if bad else "") + ".", ""]
 
 
 def write_outputs(out: Path, space: Space, rows: list[dict], evaluated: int, elapsed_s: float) -> str:
@@ -101,13 +118,18 @@ def write_outputs(out: Path, space: Space, rows: list[dict], evaluated: int, ela
           + (f", seed {space.sampler['seed']}" if space.sampler["type"] != "grid" else "") + ".", "",
           "Objectives: " + ", ".join(f"`{o.path}` ({o.goal}, {OBJECTIVES[o.path][0]}: {OBJECTIVES[o.path][1]})"
                                      for o in space.objectives) + ".", ""]
+    if space.constraints:
+        md += ["Constraints: " + ", ".join(f"`{c.describe()}` ({OBJECTIVES[c.path][0]})" for c in space.constraints)
+               + ".", ""]
     if codes:
         md += ["Failed checks among the candidates: " + ", ".join(f"{c} × {k}" for c, k in sorted(codes.items())) + ".",
                ""]
+    md += _feasibility(space, rows)
     if drawn:
         md += ["![Pareto front](fig_pareto.png)", ""]
     md += [f"## The front: {len(front)} non-dominated candidates (top {min(space.top, len(front))})", "",
            "Each is a complete design file in pareto/ (`cppr-fab build pareto/<name>.json`).", "",
            *_table(space, front, space.top), ""]
     write_file_atomic(out / "explore.md", "\n".join(md).encode("utf-8"))
-    return f"explore: {counts}; {len(front)} on the Pareto front; {evaluated} evaluated in {elapsed_s:.1f} s"
+    n_ok = sum(feasible(space, r) for r in rows)
+    return f"explore: {counts}; {n_ok} feasible; {len(front)} on the Pareto front; {evaluated} evaluated in {elapsed_s:.1f} s"

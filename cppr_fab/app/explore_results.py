@@ -9,7 +9,9 @@ Columns: ``index`` (the candidate's place in the sampler's sequence), ``hash`` (
 design file without the name), ``name``, ``var.<path>`` per variable (the tube pair as
 ``var.tubes`` = its choice index plus ``var.tubes.outer.od`` … in mm), ``obj.<path>`` per
 objective (null where it does not apply or the candidate could not be designed), ``status``,
-``failed`` and ``warned`` (check codes), ``problem`` (why an invalid/infeasible design is one).
+``failed`` and ``warned`` (check codes), ``problem`` (why an invalid/infeasible design is one),
+``con.<path>`` per constraint (whether the value ``obj.<path>`` keeps its bounds) and ``feasible``
+(every check passes or warns and every constraint holds: :func:`feasible`).
 """
 
 from __future__ import annotations
@@ -38,7 +40,25 @@ def arrow_schema(space: Space):
     fields += [pa.field(f"obj.{p}", pa.float64()) for p in OBJECTIVES]
     fields += [pa.field("status", pa.string()), pa.field("failed", pa.list_(pa.string())),
                pa.field("warned", pa.list_(pa.string())), pa.field("problem", pa.string())]
+    fields += [pa.field(f"con.{c.path}", pa.bool_()) for c in space.constraints]
+    fields.append(pa.field("feasible", pa.bool_()))
     return pa.schema(fields)
+
+
+def passes_checks(row: dict) -> bool:
+    """Designed, and no check fails (status pass or warn)."""
+    return row["status"] in ("pass", "warn")
+
+
+def broken(space: Space, row: dict) -> list:
+    """The constraints a parquet row does not keep (its ``obj.<path>`` values against the bounds)."""
+    return [c for c in space.constraints if not c.holds(row.get(f"obj.{c.path}"))]
+
+
+def feasible(space: Space, row: dict) -> bool:
+    """A parquet row's verdict: every check passes or warns, and every constraint holds. Computed from
+    the row's own status and values, so a row read back (``--resume``) is judged as a new one."""
+    return passes_checks(row) and not broken(space, row)
 
 
 def variable_columns(space: Space, values: dict[str, Any]) -> dict[str, Any]:
@@ -68,10 +88,14 @@ def values_of(space: Space, row: dict) -> dict[str, Any]:
 
 def flat_row(space: Space, values: dict[str, Any], row: dict) -> dict[str, Any]:
     """One parquet row from a candidate and its :func:`~cppr_fab.app.explore_eval.evaluate` row."""
-    return {"index": row["index"], "hash": row["hash"], "name": f"{space.name}-{row['hash'][:12]}",
+    flat = {"index": row["index"], "hash": row["hash"], "name": f"{space.name}-{row['hash'][:12]}",
             **variable_columns(space, values), **{f"obj.{p}": row["objectives"].get(p) for p in OBJECTIVES},
             "status": row["status"], "failed": list(row["failed"]), "warned": list(row["warned"]),
             "problem": row["problem"]}
+    for c in space.constraints:
+        flat[f"con.{c.path}"] = c.holds(flat[f"obj.{c.path}"])
+    flat["feasible"] = feasible(space, flat)
+    return flat
 
 
 class PartWriter:
@@ -115,11 +139,12 @@ def _dominates(a: list[float], b: list[float]) -> bool:
 
 
 def pareto_front(space: Space, rows: list[dict]) -> list[dict]:
-    """The non-dominated rows among those that pass every check (status pass or warn) with every
-    objective, each objective turned to "larger is better"; in order of the first objective's goal,
-    then hash. Equal objective vectors: the lowest hash stands for them."""
+    """The non-dominated rows among the feasible ones (every check passes or warns, every constraint
+    holds: :func:`feasible`) with every objective, each objective turned to "larger is better"; in
+    order of the first objective's goal, then hash. Equal objective vectors: the lowest hash stands
+    for them."""
     signs = [1.0 if o.goal == "max" else -1.0 for o in space.objectives]
-    ok = [r for r in rows if r["status"] in ("pass", "warn")
+    ok = [r for r in rows if feasible(space, r)
           and all(r[f"obj.{o.path}"] is not None for o in space.objectives)]
     vecs = [[s * r[f"obj.{o.path}"] for s, o in zip(signs, space.objectives)] for r in ok]
     # in descending lexicographic order a dominating vector always comes first, and whatever

@@ -95,9 +95,11 @@ def ask(study, space: Space) -> tuple[Any, dict[str, Any]]:
 
 
 def tell(study, space: Space, trial, row: dict) -> None:
-    """Report a row to the study: its objectives, and as NSGA-II's constraint the count of failed
-    checks (≤ 0 is feasible: a failing candidate ranks behind every passing one); a candidate that
-    could not be designed (no objectives) is a failed trial."""
+    """Report a row to the study: its objectives, and as NSGA-II's constraints (Optuna's
+    ``Trial.set_constraint``, > 0 violated) the count of failed checks and each space constraint's
+    relative violation (:meth:`~cppr_fab.app.space_file.Constraint.violation`), so that an infeasible
+    candidate ranks behind every feasible one and a less infeasible one before a more infeasible one;
+    a candidate that could not be designed (no objectives) is a failed trial."""
     import optuna
 
     values = [row["objectives"].get(o.path) for o in space.objectives]
@@ -105,4 +107,6 @@ def tell(study, space: Space, trial, row: dict) -> None:
         study.tell(trial, state=optuna.trial.TrialState.FAIL)
         return
     trial.set_constraint("failed_checks", float(len(row["failed"])))
+    for c in space.constraints:
+        trial.set_constraint(c.path, c.violation(row["objectives"].get(c.path)))
     study.tell(trial, values)

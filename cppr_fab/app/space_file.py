@@ -5,8 +5,9 @@ Loading checks the structure against the schema, then what the schema cannot say
 valid single-segment design, each variable applies to it (``target.*`` needs a target base,
 ``notches.c`` a notch table, ``target.curve.tip_angle_deg`` an arc), each range is not empty and
 its ends (and each choice) are values the design file accepts at that path, the tube stock holds a
-nesting pair, and the objectives can be computed for this base. Every problem is collected into
-one :class:`SpaceError` naming the field (``variables.target.beta.range``); nothing is clamped.
+nesting pair, the objectives and constraints can be computed for this base, and each constraint's
+bounds are ordered (min ≤ max). Every problem is collected into one :class:`SpaceError` naming the
+field (``variables.target.beta.range``, ``constraints[0].min``); nothing is clamped.
 """
 
 from __future__ import annotations
@@ -64,6 +65,40 @@ class Objective:
 
 
 @dataclass(frozen=True)
+class Constraint:
+    """A bound a feasible candidate keeps: ``min`` ≤ the value at ``path`` ≤ ``max`` (either may be
+    None), in the path's units (:data:`~cppr_fab.app.explore_eval.OBJECTIVES`)."""
+
+    path: str
+    min: float | None = None
+    max: float | None = None
+
+    def holds(self, value: float | None) -> bool:
+        """Whether ``value`` keeps the bounds; a null value (not computed, does not apply) never does."""
+        return value is not None and (self.min is None or value >= self.min) and (self.max is None or value <= self.max)
+
+    def violation(self, value: float | None) -> float:
+        """How far ``value`` is outside the bounds, relative to the bound's size (0 when it holds, 1
+        for a null value): (min − v) / max(|min|, 1e-12) or (v − max) / max(|max|, 1e-12)."""
+        if value is None:
+            return 1.0
+        out = 0.0
+        if self.min is not None and value < self.min:
+            out = (self.min - value) / max(abs(self.min), 1e-12)
+        if self.max is not None and value > self.max:
+            out = (value - self.max) / max(abs(self.max), 1e-12)
+        return out
+
+    def describe(self) -> str:
+        """``path ≥ min``, ``path ≤ max`` or ``min ≤ path ≤ max``."""
+        if self.max is None:
+            return f"{self.path} ≥ {self.min:g}"
+        if self.min is None:
+            return f"{self.path} ≤ {self.max:g}"
+        return f"{self.min:g} ≤ {self.path} ≤ {self.max:g}"
+
+
+@dataclass(frozen=True)
 class Space:
     name: str
     base: dict
@@ -73,6 +108,7 @@ class Space:
     region: Region | None
     workspace_samples: int
     top: int
+    constraints: tuple[Constraint, ...] = ()
 
 
 @lru_cache(maxsize=1)
@@ -88,6 +124,9 @@ def _schema_problems(data: Any) -> list[Problem]:
     validator = jsonschema.Draft202012Validator(schema())
     out = []
     for err in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
+        if err.validator == "anyOf" and "errorMessage" in err.schema:  # the schema's own words
+            out.append(Problem(field_path(err.absolute_path), err.schema["errorMessage"]))
+            continue
         if err.validator == "oneOf" and err.context:
             err = _branch_error(err)
         if err.validator == "additionalProperties":
@@ -210,17 +249,19 @@ def parse_space(data: Any) -> Space:
         path = o["path"]
         if path in [x.path for x in objectives]:
             problems.append(Problem(f"objectives[{k}].path", "repeats an earlier objective", path))
-        if path == "workspace.target_coverage" and "target_region" not in data:
-            problems.append(Problem(f"objectives[{k}].path", "needs a target_region to cover", path))
-        if path in _SINGLE_ONLY and "segments" in base:
-            problems.append(Problem(f"objectives[{k}].path", "is defined for a single tube pair, not a robot", path))
-        if (path.startswith("laser.") and "segments" not in base
-                and base.get("fabrication", {}).get("method") != "laser"):
-            problems.append(Problem(f"objectives[{k}].path", "needs a laser-cut base design "
-                                    '(fabrication.method "laser"): a printed one has no laser job', path))
-        if path == "target_fit.max_position_error_mm" and "target" not in base and "segments" not in base:
-            problems.append(Problem(f"objectives[{k}].path", "needs a target base design (a curve to fit)", path))
+        problems += _path_problems(path, f"objectives[{k}].path", data, base)
         objectives.append(Objective(path, o.get("goal", OBJECTIVES[path][2])))
+    constraints = []
+    for k, c in enumerate(data.get("constraints", [])):
+        path = c["path"]
+        if path in [x.path for x in constraints]:
+            problems.append(Problem(f"constraints[{k}].path", "repeats an earlier constraint's path (give min and "
+                                    "max in one)", path))
+        problems += _path_problems(path, f"constraints[{k}].path", data, base)
+        if "min" in c and "max" in c and not c["min"] <= c["max"]:
+            problems.append(Problem(f"constraints[{k}].min", f"must not be above max ({c['max']}): nothing could "
+                                    "be feasible", c["min"]))
+        constraints.append(Constraint(path, c.get("min"), c.get("max")))
     sampler = {**{"seed": 0, "population": 20}, **data["sampler"]}
     if sampler["type"] == "grid" and not problems:
         total = 1
@@ -237,7 +278,23 @@ def parse_space(data: Any) -> Space:
         raise SpaceError(problems)
     return Space(name=data["name"], base=base, variables=tuple(variables), sampler=sampler,
                  objectives=tuple(objectives), region=region, workspace_samples=data.get("workspace_samples", 1024),
-                 top=data.get("top", 10))
+                 top=data.get("top", 10), constraints=tuple(constraints))
+
+
+def _path_problems(path: str, field: str, data: dict, base: dict) -> list[Problem]:
+    """Why an objective's or constraint's ``path`` cannot be computed for this space (none: [])."""
+    out = []
+    if path == "workspace.target_coverage" and "target_region" not in data:
+        out.append(Problem(field, "needs a target_region to cover", path))
+    if path in _SINGLE_ONLY and "segments" in base:
+        out.append(Problem(field, "is defined for a single tube pair, not a robot", path))
+    if (path.startswith("laser.") and "segments" not in base
+            and base.get("fabrication", {}).get("method") != "laser"):
+        out.append(Problem(field, "needs a laser-cut base design "
+                           '(fabrication.method "laser"): a printed one has no laser job', path))
+    if path == "target_fit.max_position_error_mm" and "target" not in base and "segments" not in base:
+        out.append(Problem(field, "needs a target base design (a curve to fit)", path))
+    return out
 
 
 def _region(spec: dict) -> tuple[Region | None, list[Problem]]:
