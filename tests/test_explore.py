@@ -396,3 +396,104 @@ def test_a_robots_tip_stiffness_is_the_softest_of_the_builds_samples_by_the_stif
     softest = min(r["principal_stiffness_N_mm"][0] for r in json.loads(capsys.readouterr().out)["results"])
     # θ goes through degrees in the joints file: a few ulps of the angle, far below 1e-9 of the stiffness
     assert got == pytest.approx(softest, rel=1e-9) and softest > 0
+
+
+# --------------------------------------------------------------------------- constraints
+
+
+BAD_CONSTRAINTS = {
+    "unknown path": ([{"path": "workspace.reach", "min": 1.0}], "constraints[0].path"),
+    "min above max": ([{"path": "workspace.reach_mm", "min": 20.0, "max": 10.0}], "constraints[0].min"),
+    "no bound": ([{"path": "workspace.reach_mm"}], "constraints[0]"),
+    "NaN bound": ([{"path": "workspace.reach_mm", "max": float("nan")}], "constraints[0].max"),
+    "infinite bound": ([{"path": "q_design", "min": 1.0}, {"path": "workspace.reach_mm", "min": float("-inf")}],
+                       "constraints[1].min"),
+    "unknown key": ([{"path": "workspace.reach_mm", "min": 1.0, "above": 2.0}], "constraints[0].above"),
+    "repeated path": ([{"path": "q_design", "min": 1.0}, {"path": "q_design", "max": 9.0}], "constraints[1].path"),
+    "needs a region": ([{"path": "workspace.target_coverage", "min": 0.5}], "constraints[0].path"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_CONSTRAINTS))
+def test_a_bad_constraint_exits_2_naming_it_and_writes_nothing(case, tmp_path, capsys):
+    cons, field = BAD_CONSTRAINTS[case]
+    out = tmp_path / "out"
+    assert main(["explore", _write(tmp_path, space(constraints=cons)), "-o", str(out), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert f": {field}:" in err, err
+    assert not out.exists()
+
+
+REACH_MIN = 13.0  # mm: between the reaches of c = 3.125 and 3.25 (12.6 ... 13.8 mm over c = 3.0 ... 3.5)
+
+
+def _constrained(steps: int) -> dict:
+    # the reach grows with c and is minimised: without the constraint the front would be c = 3.0,
+    # with it the smallest c that reaches 13 mm; the laser constraint always holds and must bring
+    # its costly group in
+    return space(variables={"notches.c": {"range": [3.0, 3.5], "steps": steps}},
+                 objectives=[{"path": "workspace.reach_mm", "goal": "min"}, {"path": "q_range.peak_strain"}],
+                 constraints=[{"path": "workspace.reach_mm", "min": REACH_MIN},
+                              {"path": "laser.beam_on_time_s", "max": 1e6}])
+
+
+@pytest.fixture(scope="module")
+def resumed_constrained_run(tmp_path_factory):
+    """A 3-candidate run, resumed as a 5-candidate one (three rows read back, two evaluated)."""
+    tmp = tmp_path_factory.mktemp("constrained")
+    out = tmp / "o"
+    assert main(["explore", _write(tmp, _constrained(3)), "-o", str(out), "--workers", "0", "-q"]) == 0
+    first = sorted(p.stem for p in (out / "pareto").glob("*.json"))
+    assert main(["explore", _write(tmp, _constrained(5)), "-o", str(out), "--workers", "0", "-q", "--resume"]) == 0
+    return out, first
+
+
+def test_a_constraint_leaves_exactly_the_feasible_candidates_on_the_front(resumed_constrained_run):
+    from cppr_fab.app.explore_results import read_rows
+
+    out, first = resumed_constrained_run
+    rows = read_rows(out / "results.parquet")
+    assert sorted(r["var.notches.c"] for r in rows) == [3.0, 3.125, 3.25, 3.375, 3.5]
+    for r in rows:  # the columns: each constraint's verdict on the row's own value, and their conjunction
+        assert r["obj.laser.beam_on_time_s"] > 0  # a constraint's costly group is computed
+        assert r["con.workspace.reach_mm"] == (r["obj.workspace.reach_mm"] >= REACH_MIN)
+        assert r["con.laser.beam_on_time_s"] is True
+        assert r["feasible"] == (r["status"] in ("pass", "warn") and r["obj.workspace.reach_mm"] >= REACH_MIN)
+    keep = {r["name"] for r in rows if r["status"] in ("pass", "warn") and r["obj.workspace.reach_mm"] >= REACH_MIN}
+    cut = {r["name"] for r in rows} - keep
+    # the known part of the grid removed: c = 3.0 and 3.125 reach less than 13.2 mm, c >= 3.25 more
+    assert len(keep) == 3 and len(cut) == 2
+
+    def front(names):  # brute force: the non-dominated of ``names``, equal vectors the lowest hash
+        vec = {r["name"]: (-r["obj.workspace.reach_mm"], -r["obj.q_range.peak_strain"]) for r in rows if r["name"] in names}
+        return {n for n, v in vec.items()
+                if not any(all(a >= b for a, b in zip(w, v)) and (w != v or m < n) for m, w in vec.items())}
+    got = sorted(p.stem for p in (out / "pareto").glob("*.json"))
+    assert got == sorted(front(keep)) and len(got) == 1
+    assert front(keep | cut) != front(keep)  # the constraint did move the front
+    assert len(first) == 1 and first[0] in keep  # the 3-candidate run's front: c = 3.25
+    md = (out / "explore.md").read_text()
+    assert f"2 evaluated in this run" in md and "Feasible (every check passes or warns, every constraint holds): " \
+        f"3 of 5; infeasible 2: `workspace.reach_mm ≥ {REACH_MIN:g}` broken × 2." in md
+
+
+def test_nsga2_tells_each_constraints_violation_and_is_seeded():
+    strain_max = 0.01  # the fake strain (c - 3.2)²: feasible for c in [3.1, 3.3]
+
+    def run(seed):
+        s = parse_space(space(sampler={"type": "nsga2", "trials": 24, "population": 6, "seed": seed},
+                              variables={"notches.c": {"range": [3.0, 3.5]}},
+                              objectives=[{"path": "workspace.reach_mm"}, {"path": "q_range.peak_strain"}],
+                              constraints=[{"path": "q_range.peak_strain", "max": strain_max}]))
+        study = samplers.nsga2_study(s)
+        while len(study.trials) < 24:
+            for trial, values in [samplers.ask(study, s) for _ in range(6)]:
+                samplers.tell(study, s, trial, _fake_row(values))
+        return study.trials
+    a, b = run(5), run(5)
+    assert [t.params for t in a] == [t.params for t in b] and [t.params for t in run(6)] != [t.params for t in a]
+    for t in a:  # the violation recomputed here: relative excess over the bound, 0 inside it
+        x = t.params["notches.c"]
+        want = max(0.0, ((x - 3.2) ** 2 - strain_max) / strain_max)
+        assert t.constraints["q_range.peak_strain"] == pytest.approx(want, rel=1e-12, abs=1e-15)
+        assert t.constraints["failed_checks"] == (1.0 if x > 3.45 else 0.0)
