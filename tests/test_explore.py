@@ -497,3 +497,22 @@ def test_nsga2_tells_each_constraints_violation_and_is_seeded():
         want = max(0.0, ((x - 3.2) ** 2 - strain_max) / strain_max)
         assert t.constraints["q_range.peak_strain"] == pytest.approx(want, rel=1e-12, abs=1e-15)
         assert t.constraints["failed_checks"] == (1.0 if x > 3.45 else 0.0)
+
+
+def test_nsga2_steers_away_from_what_the_constraints_forbid():
+    # minimise an analytic reach = c (and area = base length) under a bound reach >= 3.3: unconstrained,
+    # most of the last three generations lie below 3.3; told the violations, most keep to the bound
+    # (seeded, so these shares are fixed; over seeds 0-5 they were 0.11-0.28 against 0.50-0.83)
+    def late_feasible_share(constraints):
+        s = parse_space(space(sampler={"type": "nsga2", "trials": 60, "population": 6, "seed": 2},
+                              variables={"notches.c": {"range": [3.0, 3.5]}, "base_length": {"range": [6.0, 14.0]}},
+                              objectives=[{"path": "workspace.reach_mm", "goal": "min"},
+                                          {"path": "workspace.area_mm2", "goal": "min"}], constraints=constraints))
+        study = samplers.nsga2_study(s)
+        while len(study.trials) < 60:
+            for trial, v in [samplers.ask(study, s) for _ in range(6)]:
+                samplers.tell(study, s, trial, {"objectives": {"workspace.reach_mm": v["notches.c"],
+                                                               "workspace.area_mm2": v["base_length"]}, "failed": []})
+        return float(np.mean([t.params["notches.c"] >= 3.3 for t in study.trials[-18:]]))
+    free, bound = late_feasible_share([]), late_feasible_share([{"path": "workspace.reach_mm", "min": 3.3}])
+    assert bound >= 0.5 and free <= 0.3, (bound, free)
