@@ -136,7 +136,7 @@ def _planar_tip_path(rr, q: np.ndarray) -> np.ndarray:
 
 
 def groups(paths) -> frozenset[str]:
-    """The :data:`COSTLY` groups the objective ``paths`` need."""
+    """The :data:`COSTLY` groups the objective and constraint ``paths`` need."""
     return frozenset(COSTLY[p] for p in paths if p in COSTLY)
 
 
