@@ -161,16 +161,12 @@ def _capacity(design) -> dict[str, float | None]:
     ``cppr-fab stiffness DESIGN --q 0`` lists them (no gravity, rigid actuator, its default elements);
     None when every direction is beyond the search's cap."""
     from cppr_fab.checks import load_capacity as lc
-    from cppr_fab.model import compliance as cp
-    from cppr_fab.model import loads as ld
     from cppr_fab.model import statics as stx
 
-    ch = stx.chain(design, 0.0)
-    tip = stx.solve(ch, ld.LoadCase()).tip
-    caps = [lc.capacity(design, ch, np.concatenate([s * a, np.zeros(3)]))
-            for a in cp.tip_axes(float(tip[2])).values() for s in (1, -1)]
+    rows, _ = lc.tip_frame_capacities(design, stx.chain(design, 0.0))  # the stiffness command's own rows
+    caps = [(r["fail_N"], r["warn_N"]) for r in rows]
     low = lambda vs: min((v for v in vs if v is not None), default=None)  # noqa: E731
-    return {"stiffness.capacity_N": low(c.fail for c in caps), "stiffness.capacity_warn_N": low(c.warn for c in caps)}
+    return {"stiffness.capacity_N": low(f for f, _ in caps), "stiffness.capacity_warn_N": low(w for _, w in caps)}
 
 
 def objectives(resolved, sw, region: Region | None, workspace_samples: int,
