@@ -1,10 +1,9 @@
 """Torsion of a transmission pattern by FEA, against the closed form (docs/loads.md, "Torsion").
 
-The robot model gives each transmission cell (two opposite cuts of size g and length h between
-uncut rings) the torsional stiffness of :func:`cppr_fab.model.robot_statics.cell_torsional_stiffness`
-— the two bridges' Saint-Venant twist plus the couple they carry as fixed-guided beams between
-rings taken as rigid — and the pattern the series average over a period, cell and gap
-(:func:`pattern_GJ` there: GJ_eff, N·mm², torque × length / twist).
+The robot model gives each tube's transmission pattern (cells of two opposite cuts of size g and
+length h, rings of width gap between them) the closed form of :mod:`cppr_fab.model.transmission_torsion`
+— the bridges as fixed-guided beams with elastic roots, in series with the rings' in-plane bending
+between bridges (:func:`robot_statics.tube_pattern_GJ`: GJ_eff, N·mm², torque × length / twist).
 
 The FEA check: a straight run of ``cells`` consecutive cells of one tube of the pattern (the cut
 axis of cell j at j·step, as the pattern turns), with half a gap of ring at each end, meshed as the
@@ -74,14 +73,14 @@ class TorsionResult:
         return self.fea / self.closed
 
 
-def closed_form_GJ(tube, cut: str, g: float, h: float, gap: float) -> tuple[float, float]:
-    """The robot model's GJ_eff of one tube's pattern and its Saint-Venant-only part, N·mm²
-    (series average over a period h + gap, :func:`robot_statics.pattern_GJ` for one tube)."""
+def closed_form_GJ(tube, cut: str, g: float, h: float, gap: float, step: float) -> tuple[float, float]:
+    """The robot model's GJ_eff of one tube's pattern (:func:`robot_statics.tube_pattern_GJ`) and the
+    bridges' Saint-Venant-only part with rigid rings (a lower bound), N·mm²."""
     from cppr_fab.model import robot_statics as rs
 
     G = torsion.shear_modulus(tube.E)
     ring = gap / (G * torsion.closed_J(tube.section))
-    full = (h + gap) / (1.0 / rs.cell_torsional_stiffness(tube, cut, g, h) + ring)
+    full = rs.tube_pattern_GJ(tube, cut, g, h, gap, step)
     sv = (h + gap) / (h / (G * rs.cell_J(tube, cut, g)) + ring)
     return float(full), float(sv)
 
@@ -184,7 +183,7 @@ def transmission_torsion(tube, cut: str, g: float, h: float, gap: float, step: f
     T, dphi, dofs = _twist(tm, tube.E, nu)
     if not (math.isfinite(T) and dphi > 0):
         raise RuntimeError(f"the torsion solve gave torque {T!r} N·mm and twist {dphi!r} rad")
-    closed, sv = closed_form_GJ(tube, cut, g, h, gap)
+    closed, sv = closed_form_GJ(tube, cut, g, h, gap, step)
     return TorsionResult(fea=T * (tm.z_b - tm.z_a) / dphi, closed=closed, saint_venant=sv,
                          uncut=torsion.shear_modulus(tube.E, nu) * torsion.closed_J(tube.section), torque=T,
                          dofs=dofs, cells=cells, mesh=dict(opts))

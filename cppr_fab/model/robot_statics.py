@@ -14,8 +14,9 @@ whole robot is a chain of serial springs:
 * **torsion**: the tubes are not bonded except at their own tips and turn freely in each other's
   bore, so a torque about the local axis anywhere proximal to pair m is carried by pair m's tubes
   alone — through its own notches (G J of the notch pair, :mod:`torsion`) and every cell of its
-  transmission (:func:`cell_torsional_stiffness`: the two bridges' Saint-Venant twist plus their
-  fixed-guided bending and shear, in series with the uncut gaps over the pattern).
+  transmission (:func:`pattern_GJ`: the two bridges' Saint-Venant twist plus their fixed-guided
+  bending, shear and root rotation, in series with the rings' in-plane bending between bridges,
+  :mod:`transmission_torsion`).
   Rigid, uncut stretches are torsionally rigid, as they are in bending (the paper's rigid parts).
 Units: mm, N, N·mm, rad.
 """
@@ -33,6 +34,7 @@ from cppr_fab.model import loads as ld
 from cppr_fab.model import statics as stx
 from cppr_fab.model import torsion
 from cppr_fab.model import transmission as tx
+from cppr_fab.model import transmission_torsion as tt
 from cppr_fab.model.robot import ResolvedRobot, pairs_at
 
 
@@ -59,31 +61,31 @@ def _bridge_width(tube, cut: str, g: float) -> float:
 
 
 def cell_torsional_stiffness(tube, cut: str, g: float, h: float) -> float:
-    """Torque per twist of one cell of length h (two opposite cuts), N·mm/rad. The rings on either
-    side hold the bridges' ends, so besides their Saint-Venant twist (G J / h, free warping, a lower
-    bound) the two bridges carry the torque as a couple of tangential forces: each is a fixed-guided
-    beam of length h, depth b (tangential) and thickness t, its bending h³/(E t b³) in series with its
-    shear h/(G t b), at the midline radius r_m: k = G J / h + 2 r_m² / (h³/(E t b³) + h/(G t b))
-    (issue 20's estimate, bridges as fixed-guided beams, with their shear added)."""
+    """Torque per twist of one cell of length h (two opposite cuts), N·mm/rad: the two bridges'
+    Saint-Venant twist G J / h in parallel with the couple they carry as fixed-guided beams of depth
+    b (tangential) and thickness t at the midline radius r_m — bending h³/(E t b³), shear h/(G t b)
+    and their roots' rotation (:func:`transmission_torsion.bridge_compliance`). The rings' flexure
+    is in :func:`pattern_GJ`."""
     if g == 0:
         return torsion.shear_modulus(tube.E) * torsion.closed_J(tube.section) / h
-    E, G, t = tube.E, torsion.shear_modulus(tube.E), tube.wall
-    b = _bridge_width(tube, cut, g)
-    rm = (tube.od - tube.wall) / 2 if tube.section.shape == "circle" else tube.section.half_extent - t / 2
-    beam = 0.0 if b <= 0 else 2.0 * rm * rm / (h**3 / (E * t * b**3) + h / (G * t * b))
-    return G * cell_J(tube, cut, g) / h + beam
+    return 1.0 / tt.bridge_compliance(tube, _bridge_width(tube, cut, g), cell_J(tube, cut, g), h)
+
+
+def tube_pattern_GJ(tube, cut: str, g: float, h: float, gap: float, step: float) -> float:
+    """Equivalent G J (torque × length / twist) of one tube's transmission, N·mm²: a period's cell
+    and ring in series (:func:`transmission_torsion.period_compliance`: the bridges, their roots and
+    the ring's in-plane bending between bridges turned by the step), averaged over h + gap."""
+    G = torsion.shear_modulus(tube.E)
+    if g == 0:
+        return G * torsion.closed_J(tube.section)
+    c = tt.period_compliance(tube, _bridge_width(tube, cut, g), cell_J(tube, cut, g), h, gap, step)
+    return (h + gap) / c
 
 
 def pattern_GJ(design, pattern: tx.Pattern) -> float:
-    """Equivalent G J (torque × length / twist) of both tubes' transmission, averaged in series over
-    one period (a cell of :func:`cell_torsional_stiffness` and an uncut gap), N·mm²."""
-    out = 0.0
-    for tube, g in ((design.outer, pattern.g_outer), (design.inner, pattern.g_inner)):
-        G = torsion.shear_modulus(tube.E)
-        comp = (1.0 / cell_torsional_stiffness(tube, pattern.cut, g, pattern.h)
-                + pattern.gap / (G * torsion.closed_J(tube.section))) / (pattern.h + pattern.gap)
-        out += 1.0 / comp
-    return out
+    """Equivalent G J of both tubes' transmission (:func:`tube_pattern_GJ` each, in parallel), N·mm²."""
+    return sum(tube_pattern_GJ(tube, pattern.cut, g, pattern.h, pattern.gap, pattern.step)
+               for tube, g in ((design.outer, pattern.g_outer), (design.inner, pattern.g_inner)))
 
 
 def _frame_pts(F, x, z, th, b):
