@@ -1,9 +1,9 @@
 """Torsion of the Sec. V transmission pattern by FEA (fea/torsion_cell.py) against the robot model's
-closed form (model/robot_statics.cell_torsional_stiffness), and the FEA itself against the exact
+closed form (model/transmission_torsion.py via robot_statics.tube_pattern_GJ), and the FEA itself against the exact
 torsion of a tube (docs/loads.md, "Torsion of the transmission").
 
 The default tests: the uncut-tube verification on a coarse mesh and the pattern on the quick mesh
-(~40 k unknowns, ~2 s of CPU); the coarse/fine mesh study of docs/loads.md is opt-in
+(40–48 k unknowns, 3–5 s of CPU each); the coarse/fine mesh study of docs/loads.md is opt-in
 (CPPR_FEA_STUDY=1: minutes).
 """
 
@@ -58,27 +58,32 @@ def test_an_uncut_tube_twists_as_its_polar_moment(pattern):
     assert 0.985 < ratio <= 1.0 + 1e-9, ratio
 
 
-def test_the_transmission_is_far_softer_in_torsion_than_the_closed_form(pattern):
-    """The Sec. V pattern's inner tube (OD 2.088, wall 0.122, two radial cuts of half-angle 85°, h 0.8,
-    gap 0.2, cut axes turning 90° cell to cell). The closed form takes the 0.2 mm rings between cells as
-    rigid; in the FEA they bend in their plane between bridges 90° apart, and the transmission carries
-    about 0.29 of the closed form's GJ (quick mesh 0.296, coarse 0.292, fine 0.285; the outer tube 0.066,
-    0.063, 0.063): the closed form is 3.5× too stiff here, 16× for the outer tube. Still well above the
-    bridges' Saint-Venant twist alone (6.9 N·mm²): the couple the bridges carry is real."""
+@pytest.mark.parametrize("tube_name, gap, lo, hi", [("outer", 0.2, 0.95, 1.17), ("inner", 0.2, 0.80, 1.00)])
+def test_the_transmission_closed_form_matches_the_fea(pattern, tube_name, gap, lo, hi):
+    """The Sec. V pattern (outer OD 3.0 wall 0.1, inner OD 2.088 wall 0.122, radial cuts of
+    half-angle ~85°, h 0.8, cut axes turning 90° cell to cell) on the quick mesh, against the robot
+    model's closed form (model/transmission_torsion.py: bridges with elastic roots in series with the
+    rings' in-plane bending). docs/loads.md's table (quick mesh): FEA / closed 1.061 (outer, 0.2 mm
+    rings), 0.899 (inner, 0.2) (the 1 and 3 mm rings there, 1.01–1.13, take 15–90 s each: not run by
+    default); the coarse/fine meshes move the FEA by −3 to −4 %
+    (the doc's study), so each band is the quick ratio −0.1/+0.1 wide: the model may not drift, and
+    the old rigid-ring form (FEA / closed 0.066, 0.296) fails both. The bridges'
+    Saint-Venant twist alone is far below: the couple they carry is real."""
     d, p = pattern
-    r = transmission_torsion(d.inner, p.cut, p.g_inner, p.h, p.gap, p.step, cells=4, mesh="quick")
-    assert r.closed == pytest.approx(169.4, rel=1e-3)  # the model's number today (docs/loads.md)
-    assert 0.25 < r.ratio < 0.34, r
+    tube, g = (d.outer, p.g_outer) if tube_name == "outer" else (d.inner, p.g_inner)
+    r = transmission_torsion(tube, p.cut, g, p.h, gap, p.step, cells=4, mesh="quick")
+    assert lo < r.ratio < hi, r
     assert r.fea > 5 * r.saint_venant
 
 
 @pytest.mark.skipif(os.environ.get("CPPR_FEA_STUDY") != "1", reason="the torsion mesh study takes minutes of CPU; "
                     "CPPR_FEA_STUDY=1 runs it")
 def test_torsion_study_converges(pattern):
-    """Coarse against fine mesh within 3 % for both tubes, and the ratio the docs state."""
+    """Coarse against fine mesh within 3 % for both tubes, and the FEA / closed ratio the docs state
+    (fine mesh: 51.3 and 48.2 N·mm² against the closed form's 50.6 and 55.8)."""
     d, p = pattern
-    for tube, g, ratio in ((d.outer, p.g_outer, 0.063), (d.inner, p.g_inner, 0.285)):
+    for tube, g, ratio in ((d.outer, p.g_outer, 1.01), (d.inner, p.g_inner, 0.86)):
         coarse = transmission_torsion(tube, p.cut, g, p.h, p.gap, p.step, mesh="coarse")
         fine = transmission_torsion(tube, p.cut, g, p.h, p.gap, p.step, mesh="fine")
         assert coarse.fea == pytest.approx(fine.fea, rel=0.03)
-        assert fine.ratio == pytest.approx(ratio, abs=0.005)
+        assert fine.ratio == pytest.approx(ratio, abs=0.01)

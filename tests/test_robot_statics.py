@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -138,24 +140,35 @@ def test_two_segment_symmetric_when_bent(sec5):
     assert np.all(np.linalg.eigvalsh(0.5 * (C + C.T)) > 0)
 
 
-def test_transmission_torsion_against_an_independent_estimate(sec5):
-    """Issue 20 estimated the Sec. V template's transmission independently (its bridges as
-    fixed-guided beams): about 7.6 N·mm/rad (outer tube) + 1.6 (inner) over the pattern, against
-    474 + 180 uncut. The model adds the bridges' shear and Saint-Venant twist: within 10 % of it,
-    and the uncut tubes' G J / L to the three digits quoted."""
+def test_transmission_ring_bending_against_a_hand_solution(sec5):
+    """The rings' in-plane bending (model/transmission_torsion.py) for bridges 90° apart, against a
+    hand solution that uses the loading's antisymmetry about each bridge instead of the model's
+    mean-subtracted redundant: the moment per F R on [0, π/4] from a bridge is
+    m(φ) = (√2 − 1)/2 − (1 − cos(π/4 − φ))/√2 (zero at the bridge, the statics of the eighth ring), and
+    Castigliano gives the twist per torque 2 R ∫₀^{π/4} m² dφ / (E w t³/12). With vanishing bridges
+    the bridge-torsion redundant drops out; to 1e-9 (48-point Gauss against quad). This replaces the
+    old check against issue 20's fixed-guided estimate (7.6 + 1.6 N·mm/rad), which the FEA showed
+    to be 3.5–16× too stiff (tests/test_fea_torsion.py holds the new form against the FEA)."""
+    from scipy.integrate import quad
+
+    from cppr_fab.model import transmission_torsion as tt
+
     s2 = sec5.segments[1]
     pat, d = s2.pattern, s2.design
+    for t in (d.outer, d.inner):
+        R = (t.od - t.wall) / 2
+        m = lambda f: (math.sqrt(2) - 1) / 2 - (1 - math.cos(math.pi / 4 - f)) / math.sqrt(2)
+        hand = 2 * R * quad(lambda f: m(f) ** 2, 0, math.pi / 4)[0] / (t.E * pat.gap * t.wall**3 / 12)
+        assert tt.ring_compliance(t, 1e-12, pat.h, pat.gap, math.pi / 2) == pytest.approx(hand, rel=1e-9)
+        # the bridges' torsion only stiffens the ring
+        assert tt.ring_compliance(t, 0.2, pat.h, pat.gap, math.pi / 2) < hand
+        # aligned bridges (step 0 or 180°) pass the forces straight on
+        assert tt.ring_compliance(t, 0.2, pat.h, pat.gap, math.pi) == 0.0
+    # the uncut tubes' G J / L to the three digits issue 20 quotes (474, 180 N·mm/rad)
     L = pat.s_end - pat.s_start
-    got = []
-    for t, g, est, uncut in ((d.outer, pat.g_outer, 7.6, 474), (d.inner, pat.g_inner, 1.6, 180)):
-        G = torsion.shear_modulus(t.E)
-        comp = pat.n / rs.cell_torsional_stiffness(t, pat.cut, g, pat.h) + (pat.n - 1) * pat.gap / (
-            G * torsion.closed_J(t.section))
-        assert 1 / comp == pytest.approx(est, rel=0.1)
-        assert G * torsion.closed_J(t.section) / L == pytest.approx(uncut, abs=1.0)
-        got.append(1 / comp)
-    # the series pattern stiffness of both tubes is what pattern_GJ averages per length
-    assert rs.pattern_GJ(d, pat) * (pat.h + pat.gap) == pytest.approx(
-        sum(1 / (1 / rs.cell_torsional_stiffness(t, pat.cut, g, pat.h) + pat.gap / (
-            torsion.shear_modulus(t.E) * torsion.closed_J(t.section))) for t, g in
-            ((d.outer, pat.g_outer), (d.inner, pat.g_inner))), rel=1e-12)
+    for t, uncut in ((d.outer, 474), (d.inner, 180)):
+        assert torsion.shear_modulus(t.E) * torsion.closed_J(t.section) / L == pytest.approx(uncut, abs=1.0)
+    # both tubes in parallel, each a period's cell and ring in series averaged over h + gap
+    per = [tt.period_compliance(t, rs._bridge_width(t, pat.cut, g), rs.cell_J(t, pat.cut, g), pat.h, pat.gap, pat.step)
+           for t, g in ((d.outer, pat.g_outer), (d.inner, pat.g_inner))]
+    assert rs.pattern_GJ(d, pat) == pytest.approx(sum((pat.h + pat.gap) / c for c in per), rel=1e-12)
