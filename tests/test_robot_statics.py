@@ -172,3 +172,42 @@ def test_transmission_ring_bending_against_a_hand_solution(sec5):
     per = [tt.period_compliance(t, rs._bridge_width(t, pat.cut, g), rs.cell_J(t, pat.cut, g), pat.h, pat.gap, pat.step)
            for t, g in ((d.outer, pat.g_outer), (d.inner, pat.g_inner))]
     assert rs.pattern_GJ(d, pat) == pytest.approx(sum((pat.h + pat.gap) / c for c in per), rel=1e-12)
+
+
+@pytest.mark.parametrize("step_deg", [30.0, 60.0, 90.0, 120.0])
+def test_transmission_ring_bending_against_the_whole_ring(sec5, step_deg):
+    """The ring's in-plane bending for any step, against the whole ring solved without its symmetry:
+    cut once, its three redundants (moment and force at the cut) by least squares of ∫ M² dφ
+    (Menabrea), the four tangential bridge forces (+F at 0 and π, −F at α and π + α) carried round by
+    statics; c = R ∫ m² dφ / (4 E I) per T = 2 F R. The model cuts on mirror lines and keeps one
+    redundant; to 1e-6 (the midpoint rule on 4 × 50 000 points against 48-point Gauss; vanishing bridges)."""
+    from cppr_fab.model import transmission_torsion as tt
+
+    t = sec5.segments[1].design.inner
+    gap, h = 0.2, 0.8
+    a = math.radians(step_deg)
+    loads = sorted([(0.0, 1.0), (math.pi, 1.0), (a % math.pi, -1.0), (a % math.pi + math.pi, -1.0)])
+    cut = 0.5 * (loads[0][0] + loads[1][0])
+    knots = [cut] + [p for p, _ in loads if p > cut] + [p + 2 * math.pi for p, _ in loads if p <= cut] + [cut + 2 * math.pi]
+    # the midpoint rule on each smooth stretch between load points (M jumps in slope there)
+    edges = [np.linspace(lo, hi, 50_001) for lo, hi in zip(knots[:-1], knots[1:])]
+    phi = np.concatenate([0.5 * (e[1:] + e[:-1]) for e in edges])
+    w = np.concatenate([np.diff(e) for e in edges])
+    P = np.stack([np.cos(phi), np.sin(phi)], -1)
+
+    def moment_of(point, force):  # z-moment about P(φ) of a force at point (unit radius)
+        return (point[0] - P[:, 0]) * force[1] - (point[1] - P[:, 1]) * force[0]
+
+    pc = np.array([math.cos(cut), math.sin(cut)])
+    basis = np.stack([np.ones_like(phi), moment_of(pc, (1.0, 0.0)), moment_of(pc, (0.0, 1.0))], -1)
+    m0 = np.zeros_like(phi)
+    for p, sgn in loads:
+        pk = p if p > cut else p + 2 * math.pi
+        e_t = (-math.sin(p) * sgn, math.cos(p) * sgn)
+        m0 += np.where(phi > pk, moment_of((math.cos(p), math.sin(p)), e_t), 0.0)
+    sw = np.sqrt(w)
+    x = np.linalg.lstsq(basis * sw[:, None], -m0 * sw, rcond=None)[0]
+    m = m0 + basis @ x
+    R = (t.od - t.wall) / 2
+    whole = R * np.sum(w * m * m) / (4 * t.E * gap * t.wall**3 / 12)
+    assert tt.ring_compliance(t, 1e-12, h, gap, a) == pytest.approx(whole, rel=1e-6)
