@@ -9,9 +9,10 @@ in series (each term a compliance, rad/(N·mm)):
 1. the cell's bridges, :func:`bridge_compliance`: their Saint-Venant twist in parallel with the
    couple they carry as fixed-guided beams (bending h³/(E t b³) and shear h/(G t b) each), as
    before, **plus their roots' rotation**: a beam of depth b built into an elastic body turns at the
-   root by θ = c_r M / (E t b²), c_r = 16.67/π (O'Donnell, "Deflection of a cantilever beam with
-   an elastic support", J. Appl. Mech. 27 (1960); the root correction used for gear teeth), so each
-   bridge (end moments F h/2 at both ends) adds δ/F = h² c_r / (2 E t b²);
+   root by θ = c_r M / (E t b²), c_r = 16.67/π (W. J. O'Donnell, "The additional deflection of a
+   cantilever due to the elasticity of the support", J. Appl. Mech. 27 (1960); the root correction
+   of gear-tooth models; the coefficient as recalled, not re-read from the paper), so each bridge
+   (end moments F h/2 at both ends) adds δ/F = h² c_r / (2 E t b²);
 2. the ring's in-plane bending, :func:`ring_compliance`: the ring takes F at the two bridges of the
    cell on one side and gives it back at the two of the next cell, turned by α (the pattern's step,
    folded to [0, π/2]); a thin circular curved beam (EI = E w t³/12) loaded by these four tangential
