@@ -269,23 +269,32 @@ def test_robot_transmission_cuts_are_in_the_step(tmp_path):
     assert props.Mass() == pytest.approx(_laser_volume(d, "inner"), rel=1e-6)
 
 
-def test_build_writes_step_and_says_so(tmp_path):
+def test_build_writes_step_by_default_and_says_so(tmp_path):
+    """With the extra installed a plain build writes the STEP files (the Python API's default as the
+    command's); ``--no-step`` skips them and report.md says why."""
     import json
 
+    from cppr_fab.app import cli
     from cppr_fab.app.build import build
 
-    r = build(load_template("design2_circle_tip_first"), tmp_path, figures=False, step=True)
+    r = build(load_template("design2_circle_tip_first"), tmp_path, figures=False)
     for f in ("outer.step", "inner.step", "assembly.step"):
         assert f in r.files and (r.folder / f).stat().st_size > 0
     rep = json.loads((r.folder / "report.json").read_text())
     assert rep["step"]["written"] and rep["step"]["model"] == {"outer": "print", "inner": "print"}
-    assert "STEP solids" in (r.folder / "report.md").read_text()
-    r2 = build(load_template("design2_circle_tip_first"), tmp_path / "b", figures=False, step=False)
-    assert not any(f.endswith(".step") for f in r2.files)
+    assert "| STEP solids | outer.step, inner.step, assembly.step: exact B-rep" in (r.folder / "report.md").read_text()
+    out = tmp_path / "b"
+    assert cli.main(["build", str(TEMPLATES / "design2_circle_tip_first.json"), "-q", "--no-figures", "--no-step",
+                     "-o", str(out)]) == 0
+    folder = out / "design2_circle_tip_first"
+    assert not list(folder.glob("*.step"))
+    assert json.loads((folder / "report.json").read_text())["step"] == {"written": False, "reason": "--no-step"}
+    assert "| STEP solids | not written (--no-step) |" in (folder / "report.md").read_text()
 
 
-def test_build_step_without_the_extra_exits_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
+def test_without_the_extra_build_says_so_and_build_step_exits_2(tmp_path, monkeypatch, capsys):
     from cppr_fab.app import cli
+    from cppr_fab.app.build import build
 
     monkeypatch.setattr(step, "step_available", lambda: False)
     out = tmp_path / "o"
@@ -293,3 +302,6 @@ def test_build_step_without_the_extra_exits_2_and_writes_nothing(tmp_path, monke
     assert code == 2
     assert "'step'" in capsys.readouterr().err
     assert not out.exists()
+    r = build(load_template("design2_circle_tip_first"), tmp_path / "plain", figures=False)
+    assert not any(f.endswith(".step") for f in r.files)
+    assert "| STEP solids | not written: install cppr-fab[step]" in (r.folder / "report.md").read_text()

@@ -118,8 +118,9 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
     ``figures=False`` skips the report's PNG figures and report.html (batch sweeps): report.md then
     says so and links none, and matplotlib is never imported. ``fea``: also the FEA check of these notches
     ("benchmark", "all" or a 1-based list "1,4,7"; needs the ``fea`` extra): report.json's ``fea``,
-    C508 among the checks and a section of report.md. ``step``: also write the exact STEP solids
-    (the ``step`` extra). Raises DesignError /
+    C508 among the checks and a section of report.md. ``step``: write the exact STEP solids (True;
+    needs the ``step`` extra), skip them (False) or write them when the extra is installed (None).
+    Raises DesignError /
     InfeasibleDesign before anything is written.
     """
     progress("designing" if design.notches is None else "resolving the notch table")
@@ -128,7 +129,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
         from cppr_fab.app.fea_check import build_notches
 
         fea = build_notches(resolved, fea)
-    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=want_step(step))
+    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=step)
     failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
                 for c in results if c.status == "fail"]
     return BuildResult(folder=out_dir / resolved.design.name, files=report["files"], failures=failures, report=report)
@@ -142,15 +143,17 @@ def tracking_qs(resolved: Resolved, q_range: dict, count: int = 9) -> np.ndarray
 
 
 def want_step(step: bool | None) -> bool:
-    """Whether a build writes STEP files: only when asked (``--step``). Importing OpenCASCADE alone
-    takes 1.5-4 s on the 2-core machine (the whole build's budget is 2 s) and a robot segment with
-    two hundred transmission cuts adds ~10 s of solids and ~25 MB of files, so having the extra
-    installed does not make every build pay for them."""
+    """Whether a build writes STEP files: ``True`` (``--step``: the caller has checked the extra is
+    there), ``False`` (``--no-step``), ``None``: whenever the ``step`` extra imports."""
+    if step is None:
+        from cppr_fab.fabrication.step import step_available
+
+        return step_available()
     return bool(step)
 
 
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,
-                fea: list[int] | None = None, folder=StagingFolder, step: bool = False,
+                fea: list[int] | None = None, folder=StagingFolder, step: bool | None = False,
                 stiffness_curves: bool = True) -> tuple[dict, list, object]:
     """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder
     (``folder=PlainFolder``: written in place, inside a robot's staging folder). ``fea``: the 0-based
@@ -259,7 +262,8 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
                 report["laser"]["flat_to_radial"] = conversion
         else:
             progress("laser jobs: not a laser design")
-        report["step"] = _write_step(d, put) if step else {"written": False}
+        report["step"] = (_write_step(d, put) if want_step(step) else
+                          {"written": False, "reason": "--no-step" if step is False else "the step extra is not installed"})
         progress("writing the report")
         from cppr_fab.report.markdown import write_report
 

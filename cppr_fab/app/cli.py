@@ -49,8 +49,10 @@ def _parser() -> argparse.ArgumentParser:
                    "sweeps); report.md says they were skipped")
     b.add_argument("--r12", action="store_true", help="laser designs: also write <tube>.r12.dxf (plain polylines, "
                    "no bulges) for older laser software")
-    b.add_argument("--step", action="store_true", help="also write the exact STEP solids (outer.step, inner.step, "
-                   "assembly.step; extra 'step': exit 2 without it)")
+    st = b.add_mutually_exclusive_group()
+    st.add_argument("--step", action="store_true", default=None, help="insist on the exact STEP solids (outer.step, "
+                    "inner.step, assembly.step; written by default when the extra 'step' is installed): exit 2 without it")
+    st.add_argument("--no-step", dest="step", action="store_false", help="skip the STEP solids (faster)")
     add_build_options(b)
 
     d = sub.add_parser("design", help="turn a target curve into a notch-table design",

@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from cppr_fab.app.build import BuildResult, _build_into, _jsonable, want_step
+from cppr_fab.app.build import BuildResult, _build_into, _jsonable
 from cppr_fab.app.output import PlainFolder, StagingFolder
 from cppr_fab.app.prepare import validate_resolved
 from cppr_fab.model.robot import ResolvedRobot, Robot, coupling_report, resolve_robot, transmission_strain
@@ -147,7 +147,6 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
     w = workspace(rr, samples=workspace_samples)
     failures = []
     dest = out_dir / robot.name
-    step = want_step(step)
     with StagingFolder(dest) as stage:
         files, seg_reports, meshes, rows, tube_meshes = [], [], [], [], []
         for k, s in enumerate(rr.segments):

@@ -158,7 +158,8 @@ def report_markdown(resolved: Resolved, report: dict, checks: Sequence[Check], f
         rows.append(("STEP solids", "outer.step, inner.step, assembly.step: exact B-rep (AP214, mm, design frame); "
                      + ("cuts as the laser removes them" if "laser" in st.get("model", {}).values() else
                         "the print model's cuts and ridges") if st.get("written") else
-                     "not written (build --step writes them; extra 'step': pip install -e '.[step]')"))
+                     ("not written (--no-step)" if st.get("reason") == "--no-step" else
+                      "not written: install cppr-fab[step] (pip install -e '.[step]')")))
     L += ["## Summary", ""] + _table(("", ""), rows) + [""]
     for note in qr.get("notes", []):
         L += [f"> Note: {note}", ""]
