@@ -44,6 +44,11 @@ _TOL = 1e-9
 # thousandth of a laser's kerf variation and keeps a fillet to a few dozen poles (at 1e-9 the
 # files are twice as large for no change a reader or a machine can see).
 _CURVE_TOL = 1e-7
+# Features (cutters, ridges) per chunk of a printed tube: a boolean's cost grows faster than its
+# tool count on long faces, and each chunk costs a glue and a face merge (bench/bench_step.py).
+_CHUNK = 8
+# The least gap between features a chunk boundary goes in, mm.
+_GAP = 1e-6
 
 
 def step_available() -> bool:
@@ -85,18 +90,15 @@ def _prism(poly: np.ndarray, z0: float, z1: float, hole: np.ndarray | None = Non
     return BRepPrimAPI_MakePrism(face.Face(), gp_Vec(0.0, 0.0, float(z1 - z0))).Shape()
 
 
-def _stock(design: Design, which: str):
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
-    from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder
-    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+def _stock(design: Design, which: str, z0: float, z1: float):
+    """The uncut tube from z0 to z1: the section's outline with its bore, extruded (a circle's walls
+    are true cylinders)."""
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
+    from OCP.gp import gp_Vec
 
     sec = (design.outer if which == "outer" else design.inner).section
-    z0, z1 = tube_span(design, which)
     if sec.shape == "circle":
-        ax = gp_Ax2(gp_Pnt(0.0, 0.0, z0), gp_Dir(0.0, 0.0, 1.0), gp_Dir(1.0, 0.0, 0.0))
-        full = BRepPrimAPI_MakeCylinder(ax, sec.od / 2, z1 - z0).Shape()
-        bore = BRepPrimAPI_MakeCylinder(ax, sec.od / 2 - sec.wall, z1 - z0).Shape()
-        return BRepAlgoAPI_Cut(full, bore).Shape()
+        return BRepPrimAPI_MakePrism(_annulus(sec.od / 2, sec.od / 2 - sec.wall, z0), gp_Vec(0.0, 0.0, z1 - z0)).Shape()
     return _prism(outer_polygon(sec, 1.0), z0, z1, hole=inner_polygon(sec, 1.0))
 
 
@@ -119,7 +121,8 @@ def _turned(poly: np.ndarray, a: float) -> np.ndarray:
     return poly @ np.array([[c, s], [-s, c]])
 
 
-def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list:
+def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list[tuple[float, float, object]]:
+    """The print model's cutters as (z_lo, z_hi, solid)."""
     margin = max(1.0, (design.outer if which == "outer" else design.inner).section.od)
     out = []
     zb, h, g, s = notch_cuts(design, which)
@@ -127,13 +130,13 @@ def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list:
         if gj > 0:
             lo = z0 - margin if zj <= z0 else zj
             hi = z1 + margin if zj + hj >= z1 else zj + hj
-            out.append(_prism(_cutter_polygon(design, which, gj, sj), lo, hi))
+            out.append((lo, hi, _prism(_cutter_polygon(design, which, gj, sj), lo, hi)))
     pat = design.extras.get("transmission")
     gt = 0.0 if pat is None else (pat.g_outer if which == "outer" else pat.g_inner)
     if gt > 0:
         for zj, a in zip(pat.z_bases(), pat.angles()):
             for sj in (-1.0, 1.0):  # the cut centred on +x turned to a_j, and the one opposite
-                out.append(_prism(_turned(_cutter_polygon(design, which, gt, sj), a), zj, zj + pat.h))
+                out.append((zj, zj + pat.h, _prism(_turned(_cutter_polygon(design, which, gt, sj), a), zj, zj + pat.h)))
     return out
 
 
@@ -316,7 +319,8 @@ def _annulus(ro: float, ri: float, z: float):
     return face.Face()
 
 
-def _ridges(design: Design) -> list:
+def _ridges(design: Design) -> list[tuple[float, float, object]]:
+    """The outer tube's ridges as (z_lo, z_hi, solid)."""
     spans = ridge_spans(design)
     prof = ridge_profile(design)
     if not spans or prof is None:
@@ -324,7 +328,48 @@ def _ridges(design: Design) -> list:
     w = prof.width / 2
     up = np.array([[-w, prof.y_floor], [w, prof.y_floor], [w, prof.y_top], [-w, prof.y_top]])
     down = np.array([[-w, -prof.y_top], [w, -prof.y_top], [w, -prof.y_floor], [-w, -prof.y_floor]])
-    return [_prism(p, a, b) for a, b in spans for p in (up, down)]
+    return [(a, b, _prism(p, a, b)) for a, b in spans for p in (up, down)]
+
+
+def _chunks(z0: float, z1: float, features: list, per: int) -> list[tuple[float, float]]:
+    """Split [z0, z1] into z ranges of about ``per`` features (cutters, ridges) each, cut only midway
+    through a gap that no feature spans, so every boundary meets the uncut stock section."""
+    bounds, count, reach = [z0], 0, -math.inf
+    for lo, hi, _ in sorted(features, key=lambda f: f[0]):
+        cut = 0.5 * (reach + lo)
+        if count >= per and lo > reach + _GAP and z0 + _GAP < cut < z1 - _GAP:
+            bounds.append(cut)
+            count = 0
+        count += 1
+        reach = max(reach, hi)
+    return list(zip(bounds, bounds[1:] + [z1]))
+
+
+def _print_tube(design: Design, which: str):
+    """A printed tube: (stock − cutters) ∪ ridges, as the mesh. OpenCASCADE's booleans grow faster
+    than the tool count on one long face (a 200-notch tube took a minute), so the tube is built in
+    axial chunks of a few features each, glued at their boundaries (full stock sections, which
+    coincide exactly) and its faces merged back across them."""
+    from OCP.BOPAlgo import BOPAlgo_GlueFull
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
+    from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
+
+    z0, z1 = tube_span(design, which)
+    cutters = _print_cutters(design, which, z0, z1)
+    ridges = _ridges(design) if which == "outer" else []
+    pieces = []
+    for za, zb in _chunks(z0, z1, cutters + ridges, _CHUNK):
+        piece = _boolean(BRepAlgoAPI_Cut(), _stock(design, which, za, zb),
+                         [c for lo, hi, c in cutters if lo < zb and hi > za])
+        pieces.append(_boolean(BRepAlgoAPI_Fuse(), piece, [r for lo, hi, r in ridges if lo < zb and hi > za]))
+    glue = BRepAlgoAPI_Fuse()
+    glue.SetGlue(BOPAlgo_GlueFull)
+    shape = _boolean(glue, pieces[0], pieces[1:])
+    # the booleans leave the stock's faces split along the cutters' planes and the chunks' ends:
+    # merge them back
+    unify = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
+    unify.Build()
+    return unify.Shape()
 
 
 def _boolean(op, shape, tools: list):
@@ -352,22 +397,15 @@ def _boolean(op, shape, tools: list):
 
 def tube_shape(design: Design, which: str):
     """The tube ``which`` ("outer"/"inner") as one exact OpenCASCADE solid, design frame, mm."""
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
-    from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Fuse
 
-    z0, z1 = tube_span(design, which)
-    if tube_model(design, which) == "laser":
-        # built face by face, already minimal; merging its bands' cylinder faces would make one
-        # face whose holes run past its parametric seam
-        shape = _laser_tube(design, which)
-    else:
-        shape = _boolean(BRepAlgoAPI_Cut(), _stock(design, which), _print_cutters(design, which, z0, z1))
-        # the boolean leaves the stock's faces split along the cutters' planes: merge them back
-        unify = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
-        unify.Build()
-        shape = unify.Shape()
+    if tube_model(design, which) != "laser":
+        return _print_tube(design, which)
+    # built face by face, already minimal; merging its bands' cylinder faces would make one
+    # face whose holes run past its parametric seam
+    shape = _laser_tube(design, which)
     if which == "outer":
-        shape = _boolean(BRepAlgoAPI_Fuse(), shape, _ridges(design))
+        shape = _boolean(BRepAlgoAPI_Fuse(), shape, [r for _, _, r in _ridges(design)])
     return shape
 
 
