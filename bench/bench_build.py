@@ -436,8 +436,8 @@ def _commands(path: Path, out: Path, joints: Path) -> dict[str, list[str]]:
                                                                   for s in range(k)]}]))
     run = ["-m", "cppr_fab"]
     return {
-        "build": run + ["build", str(path), "-q", "-o", str(out)],
-        "build --no-figures": run + ["build", str(path), "-q", "--no-figures", "-o", str(out)],
+        "build": run + ["build", "--no-step", str(path), "-q", "-o", str(out)],
+        "build --no-figures": run + ["build", "--no-step", str(path), "-q", "--no-figures", "-o", str(out)],
         "check": run + ["check", str(path)],
         "simulate": run + ["simulate", str(path)] + (["--joints", str(joints)] if robot else ["--q=-1,0,1"]),
     }

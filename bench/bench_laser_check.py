@@ -79,7 +79,7 @@ def main(argv=None) -> int:
     data = json.loads((REPO / "templates" / "sec5_two_segment_nitinol.json").read_text())
     with tempfile.TemporaryDirectory(prefix="bench-laser-") as tmp:
         t, c = time.perf_counter(), time.process_time()
-        build_robot(parse_robot(data), Path(tmp), figures=False)
+        build_robot(parse_robot(data), Path(tmp), figures=False, step=False)
         wall, cpu = time.perf_counter() - t, time.process_time() - c
     share = robot_check / cpu
     print(f"robot build (no figures): {cpu:.2f} s CPU, {wall:.2f} s wall; C611 on its four tubes {robot_check:.3f} s "

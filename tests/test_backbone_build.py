@@ -67,7 +67,7 @@ def test_design4_meshes_match_the_section_model_past_the_bore(design4):
 
 
 def test_design4_builds_and_passes_its_backbone_checks(design4, tmp_path):
-    result = build(design4, tmp_path, figures=False)
+    result = build(design4, tmp_path, figures=False, step=False)
     report = json.loads((result.folder / "report.json").read_text())
     by = {(c["code"], c["notch"]): c for c in report["checks"]}
     for j in range(1, design4.notches.n + 1):
@@ -88,7 +88,7 @@ def test_uncut_inner_tube_meshes_and_checks(tmp_path):
     inner = trimesh.Trimesh(meshes.inner.vertices, meshes.inner.faces, process=False)
     sec = d.inner.section
     assert inner.volume == pytest.approx(float(notch_section(sec, "flat", 0.0).area) * d.inner_length, rel=1e-12)
-    result = build(d, tmp_path, figures=False)
+    result = build(d, tmp_path, figures=False, step=False)
     report = json.loads((result.folder / "report.json").read_text())
     c503 = [c for c in report["checks"] if c["code"] == "C503"]
     assert [c["status"] for c in c503] == ["pass"] * 3 and all("uncut" in c["message"] for c in c503)
@@ -119,7 +119,7 @@ def test_a_tube_with_no_notch_at_all_gets_an_empty_job(tmp_path):
     d = _laser_with_uncut_inner(range(10))
     job = laser_job(d, "inner")
     assert job.notches == () or list(job.notches) == []
-    result = build(d, tmp_path, figures=False)
+    result = build(d, tmp_path, figures=False, step=False)
     gcode = (result.folder / "inner.nc").read_text()
     assert "then 0 notches" in gcode
     assert "M3" in gcode  # the marks (mark_tubes: both) are still cut

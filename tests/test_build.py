@@ -27,14 +27,14 @@ def _earlier_build(tmp_path, data):
     """Build ``data`` into tmp_path/out: (design file, out folder, snapshot of the build's files)."""
     f = _write(tmp_path, data)
     out = tmp_path / "out"
-    assert main(["build", str(f), "-o", str(out), "-q"]) == 0
+    assert main(["build", "--no-step", str(f), "-o", str(out), "-q"]) == 0
     return f, out, _snapshot(out / data["name"])
 
 
 @pytest.fixture(scope="module")
 def table1_build(tmp_path_factory):
     out = tmp_path_factory.mktemp("out")
-    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
     return out / "table1_nitinol"
 
 
@@ -74,14 +74,14 @@ def test_report_json_validates_and_agrees_with_the_model(table1_build):
 
 def test_resolved_design_is_a_valid_design_that_builds_the_same(table1_build, tmp_path):
     resolved = table1_build / "design.resolved.json"
-    assert main(["build", str(resolved), "-o", str(tmp_path), "-q"]) == 0
+    assert main(["build", "--no-step", str(resolved), "-o", str(tmp_path), "-q"]) == 0
     again = tmp_path / "table1_nitinol"
     for name in ("outer.stl", "inner.stl", "assembly.3mf", "outer.nc", "outer.dxf"):
         assert (again / name).read_bytes() == (table1_build / name).read_bytes(), name
 
 
 def test_same_design_gives_byte_identical_folders(table1_build, tmp_path):
-    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q"]) == 0
     assert _snapshot(tmp_path / "table1_nitinol") == _snapshot(table1_build)
 
 
@@ -118,7 +118,7 @@ def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
     data["inner_tube"]["od"] = 6.54  # Table II's own inner tube: it spins in the bore (C102 fails)
     f = _write(tmp_path, data)
     out = tmp_path / "out"
-    assert main(["build", str(f), "-o", str(out)]) == 1
+    assert main(["build", "--no-step", str(f), "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert "FAIL C102 clearance.rotation" in err
     assert "[1/6]" in err and "[6/6]" in err  # progress shown without -q
@@ -130,7 +130,7 @@ def test_a_failing_check_exits_1_but_writes_the_files(tmp_path, capsys):
 
 @pytest.mark.parametrize("name", ["nitinol_radial_s_curve", "table1_nitinol"])
 def test_laser_templates_build_with_their_laser_files(name, tmp_path):
-    assert main(["build", str(ROOT / "templates" / f"{name}.json"), "-o", str(tmp_path), "-q", "--r12"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / f"{name}.json"), "-o", str(tmp_path), "-q", "--r12"]) == 0
     folder = tmp_path / name
     report = json.loads((folder / "report.json").read_text())
     for tube in ("outer", "inner"):
@@ -143,7 +143,7 @@ def test_laser_templates_build_with_their_laser_files(name, tmp_path):
 
 
 def test_quiet_build_prints_no_progress(tmp_path, capsys):
-    assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q"]) == 0
     assert capsys.readouterr().err == ""
 
 
@@ -166,7 +166,7 @@ def test_byte_identical_across_processes_and_hash_seeds(tmp_path):
     for seed in ("1", "4"):
         out = tmp_path / f"seed{seed}"
         env = {**os.environ, "PYTHONHASHSEED": seed}
-        subprocess.run([sys.executable, "-m", "cppr_fab", "build", str(ROOT / "templates" / "table1_nitinol.json"),
+        subprocess.run([sys.executable, "-m", "cppr_fab", "build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"),
                         "-o", str(out), "-q", "--r12"], check=True, env=env, capture_output=True)
         snaps.append(_snapshot(out / "table1_nitinol"))
     assert snaps[0].keys() == snaps[1].keys()
@@ -189,7 +189,7 @@ def test_outputs_get_ordinary_permissions(tmp_path):
     old = os.umask(0o022)
     try:
         assert main(["design", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path)]) == 0
-        assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path),
+        assert main(["build", "--no-step", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path),
                      "-q"]) == 0
     finally:
         os.umask(old)
@@ -212,7 +212,7 @@ def test_default_ridge_and_mark_lengths_fit_short_rigid_parts(tmp_path):
     data["target"]["n"], data["target"]["beta"] = 30, 0.2  # c = 1 mm < the 1.5 mm default ridge
     r = resolve(parse_design(data))
     assert r.design.ridges.length == pytest.approx(0.5 * r.design.notches.c)
-    assert main(["build", str(_write(tmp_path, data)), "-o", str(tmp_path / "out"), "-q"]) == 0
+    assert main(["build", "--no-step", str(_write(tmp_path, data)), "-o", str(tmp_path / "out"), "-q"]) == 0
     # a length the file gives is kept, and reported when it does not fit
     data["ridges"] = {"length": 1.5}
     assert resolve(parse_design(data)).design.ridges.length == 1.5
@@ -277,7 +277,7 @@ def test_progress_counts_every_stage_of_a_laser_build(tmp_path, capsys):
     ends at its total ([7/6] was printed once)."""
     import re
 
-    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "--no-figures"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "--no-figures"]) == 0
     stages = re.findall(r"^\[(\d+)/(\d+)\]", capsys.readouterr().err, re.M)
     assert stages and all(t == stages[0][1] for _, t in stages)
     assert [int(k) for k, _ in stages] == list(range(1, int(stages[0][1]) + 1))

@@ -73,11 +73,12 @@ def test_version():
 # What each command may import: `check`, `simulate` and `design` never draw or mesh, so they load
 # neither matplotlib nor manifold3d nor trimesh (their geometry rules are fabrication.feasibility and
 # .placement, pure arithmetic); `build --no-figures` draws nothing, so it loads no matplotlib. No
-# command but explore loads its extra (dask, distributed, pyarrow, optuna): each is reported here.
+# command but explore loads its extra (dask, distributed, pyarrow, optuna), and `build --no-step`
+# not OpenCASCADE (OCP, the step extra): each is reported here.
 _IMPORTS = ("import json, sys; from cppr_fab.app.cli import main; rc = main(sys.argv[1:]); "
             "top = {m.split('.')[0] for m in sys.modules}; "
             "print(json.dumps({'rc': rc, 'heavy': sorted(top & {'matplotlib', 'manifold3d', 'trimesh', "
-            "'dask', 'distributed', 'pyarrow', 'optuna'})}))")
+            "'dask', 'distributed', 'pyarrow', 'optuna', 'OCP'})}))")
 
 
 def _heavy_imports(*argv) -> dict:
@@ -100,7 +101,7 @@ def test_commands_that_draw_and_mesh_nothing_import_neither(command, name, tmp_p
 
 
 def test_build_without_figures_imports_no_matplotlib(tmp_path):
-    out = _heavy_imports("build", TABLE1, "-q", "--no-figures", "-o", tmp_path)
+    out = _heavy_imports("build", "--no-step", TABLE1, "-q", "--no-figures", "-o", tmp_path)
     assert out == {"rc": 0, "heavy": ["manifold3d", "trimesh"]}  # the meshes, but nothing drawn
     assert not list((tmp_path / "table1_nitinol").glob("*.png"))
 
@@ -150,14 +151,14 @@ def test_check_ends_with_a_summary_and_problems_prints_only_warnings_and_failure
 def test_quiet_build_prints_only_failures_and_the_folder(tmp_path, capsys):
     f = _spinning_hexagon(tmp_path)
     out = tmp_path / "out"
-    assert main(["build", str(f), "-o", str(out), "-q", "--no-figures"]) == 1
+    assert main(["build", "--no-step", str(f), "-o", str(out), "-q", "--no-figures"]) == 1
     cap = capsys.readouterr()
     err = cap.err.splitlines()
     assert err and all(ln.startswith("FAIL ") for ln in err)
     assert any(ln.startswith("FAIL C102 clearance.rotation") for ln in err)
     assert cap.out.splitlines() == [f"wrote {out / 'design3_hexagon_arc160'}"]
     # without -q: progress, the same failures and the summary line as well
-    assert main(["build", str(f), "-o", str(out), "--no-figures"]) == 1
+    assert main(["build", "--no-step", str(f), "-o", str(out), "--no-figures"]) == 1
     err2 = capsys.readouterr().err.splitlines()
     assert [ln for ln in err2 if ln.startswith("FAIL ")] == err
     assert any(ln.startswith("[1/6]") for ln in err2)
@@ -228,7 +229,7 @@ def test_the_last_command_of_a_process_leaves_the_collector_off(monkeypatch):
         gc.enable()
 
 
-@pytest.mark.parametrize("argv", [["build", str(TABLE1), "-q", "--no-figures"], ["check", str(TABLE1)]])
+@pytest.mark.parametrize("argv", [["build", "--no-step", str(TABLE1), "-q", "--no-figures"], ["check", str(TABLE1)]])
 def test_the_executable_exits_with_nothing_on_stderr(argv, tmp_path):
     """A whole process with the collector off to the end: the interpreter's last pass still frees
     every cycle, so manifold3d's bindings report no leaked objects (they did when the objects were

@@ -46,9 +46,9 @@ def _print_design(tmp_path):
 
 def test_r12_on_a_print_design_says_it_does_nothing(tmp_path, capsys):
     path = _print_design(tmp_path)
-    plain = main(["build", str(path), "--out", str(tmp_path / "a"), "--no-figures"])
+    plain = main(["build", "--no-step", str(path), "--out", str(tmp_path / "a"), "--no-figures"])
     assert "--r12" not in capsys.readouterr().err
-    r12 = main(["build", str(path), "--out", str(tmp_path / "b"), "--no-figures", "--r12"])
+    r12 = main(["build", "--no-step", str(path), "--out", str(tmp_path / "b"), "--no-figures", "--r12"])
     err = capsys.readouterr().err
     assert r12 == plain  # exit code unchanged
     notes = [ln for ln in err.splitlines() if "--r12" in ln]

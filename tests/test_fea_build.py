@@ -34,7 +34,7 @@ def _design(tmp: Path, name: str, *, h: float, c: float, g_o: float, g_i: float,
 
 def _build(tmp: Path, design: Path, *extra: str) -> tuple[int, Path]:
     out = tmp / "out"
-    code = main(["build", str(design), "-o", str(out), "-q", "--no-figures", *extra])
+    code = main(["build", "--no-step", str(design), "-o", str(out), "-q", "--no-figures", *extra])
     return code, out / design.stem
 
 
@@ -108,7 +108,7 @@ def test_build_refuses_a_bad_notch_list_of_a_designed_target_before_any_mesh(not
     assert n == 10
     _no_meshes(monkeypatch)
     with pytest.raises(OptionError) as e:
-        build(design, tmp_path / "out", figures=False, fea=notches)
+        build(design, tmp_path / "out", figures=False, fea=notches, step=False)
     (problem,) = e.value.problems
     assert problem.field == "--fea-notches" and f"1..{n} or 'all'" in problem.message
     assert not (tmp_path / "out").exists()

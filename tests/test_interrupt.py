@@ -54,7 +54,7 @@ def _wait_for(proc, stage: str, timeout: float = 120) -> None:
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("built") / "out"
-    first = subprocess.run([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-q", "-o", str(out)],
+    first = subprocess.run([sys.executable, "-m", "cppr_fab", "build", "--no-step", str(TABLE1), "-q", "-o", str(out)],
                            capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
     return out
@@ -68,7 +68,7 @@ def test_an_interrupted_build_says_so_exits_128_plus_the_signal_and_changes_noth
     shutil.copytree(built, out, symlinks=True)  # an earlier complete build
     before = (os.lstat(out / NAME).st_ino, _digest(out / NAME))
     # its own session: the signal goes to the build alone, and the group shows whatever it started
-    proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", "--no-step", str(TABLE1), "-o", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         _wait_for(proc, stage)
@@ -126,7 +126,7 @@ def test_a_build_interrupted_while_it_waits_for_the_lock_changes_nothing(sig, co
     holder = os.open(out / ".cppr-fab" / f"{NAME}@lock", os.O_RDWR)  # another build of the name holds the lock
     fcntl.flock(holder, fcntl.LOCK_EX)
     try:
-        proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-o", str(out)],
+        proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "build", "--no-step", str(TABLE1), "-o", str(out)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
         try:
             _wait_for(proc, "running checks")  # the stage before the one that takes the lock

@@ -46,7 +46,7 @@ def _content(folder) -> dict[str, str]:
 
 
 def _argv(design, out):
-    return ["build", str(design), "-q", "--no-figures", "-o", str(out)]
+    return ["build", "--no-step", str(design), "-q", "--no-figures", "-o", str(out)]
 
 
 @pytest.fixture(scope="module")

@@ -404,7 +404,7 @@ def test_the_unfixed_job_would_fail(cases, monkeypatch):
 @pytest.fixture(scope="module")
 def robot_build(tmp_path_factory):
     out = tmp_path_factory.mktemp("crosscheck")
-    res = build_robot(parse_robot(template(ROBOT)), out, figures=False, workspace_samples=512)
+    res = build_robot(parse_robot(template(ROBOT)), out, figures=False, workspace_samples=512, step=False)
     return out / ROBOT, res
 
 

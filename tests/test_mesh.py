@@ -221,7 +221,7 @@ def test_a_wrong_mesh_fails_the_build_with_c610(monkeypatch, tmp_path):
 
     d = load_design(TEMPLATES[[p.stem for p in TEMPLATES].index("table1_nitinol")])
     _shift_cutter(monkeypatch, 10, 3, dz=0.2)
-    result = build(d, tmp_path)
+    result = build(d, tmp_path, step=False)
     assert any(f.startswith("C610 fab.mesh_verified notch 4") for f in result.failures), result.failures
     report = json.loads((tmp_path / "table1_nitinol" / "report.json").read_text())
     for tube in ("outer", "inner"):

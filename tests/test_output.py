@@ -130,11 +130,11 @@ def _as_older_version(dest, layout: str) -> None:
 @pytest.mark.parametrize("layout", ["real folder", "link layout"])
 def test_an_older_cppr_fab_output_is_migrated_to_a_real_folder(layout, tmp_path, mode, capsys):
     out = tmp_path / "out"
-    assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
+    assert main(["build", "--no-step", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
     dest = out / NAME
     _as_older_version(dest, layout)
     assert dest.is_symlink() == (layout == "link layout")
-    assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
+    assert main(["build", "--no-step", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == 0
     assert not dest.is_symlink() and (dest / "report.json").is_file()
     assert _entries(out) == output_entries(out, NAME)  # the link layout's version folders and lock are gone
 
@@ -147,13 +147,13 @@ def test_an_older_robot_output_directory_is_replaced_and_one_with_a_stray_file_r
     path = ROBOT_TEMPLATES[0]
     name = json.loads(path.read_text())["name"]
     out = tmp_path / "out"
-    assert main(["build", str(path), "-q", "--no-figures", "-o", str(out)]) == 0
+    assert main(["build", "--no-step", str(path), "-q", "--no-figures", "-o", str(out)]) == 0
     dest = out / name
     _as_older_version(dest, "real folder")
     segment = next(p for p in dest.iterdir() if p.is_dir())
     if stray:
         (segment / stray).write_text("mine")
-    code = main(["build", str(path), "-q", "--no-figures", "-o", str(out)])
+    code = main(["build", "--no-step", str(path), "-q", "--no-figures", "-o", str(out)])
     if stray is None:
         assert code == 0 and (dest / segment.name / "report.json").is_file()
         assert _entries(out) == output_entries(out, name)
@@ -168,7 +168,7 @@ def test_an_older_robot_output_directory_is_replaced_and_one_with_a_stray_file_r
 def test_only_the_folder_asked_for_is_made(given, made, tmp_path, monkeypatch, capsys):
     """``..`` after a folder that does not exist cancels it: nothing is made only to be left."""
     monkeypatch.chdir(tmp_path)
-    assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", given]) == 0
+    assert main(["build", "--no-step", str(TABLE1), "-q", "--no-figures", "-o", given]) == 0
     assert capsys.readouterr().out == f"wrote {os.path.join(made, NAME)}\n"
     top = made.split("/")[0]
     assert _entries(tmp_path) == [top]
@@ -195,7 +195,7 @@ def test_write_file_atomic_names_the_path_on_an_io_error(tmp_path):
 
 def test_a_full_disk_names_the_file_and_keeps_the_earlier_output(tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
-    assert main(["build", str(TABLE1), "-q", "-o", str(out)]) == 0
+    assert main(["build", "--no-step", str(TABLE1), "-q", "-o", str(out)]) == 0
     before = os.lstat(out / NAME).st_ino
     real = StagingFolder.write
 
@@ -216,7 +216,7 @@ def test_a_full_disk_names_the_file_and_keeps_the_earlier_output(tmp_path, monke
 def test_stdout_to_a_full_device_after_every_file_is_written_is_exit_3_not_2(tmp_path):
     out = tmp_path / "out"
     with open("/dev/full", "w") as full:
-        r = subprocess.run([sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-q", "-o", str(out)],
+        r = subprocess.run([sys.executable, "-m", "cppr_fab", "build", "--no-step", str(TABLE1), "-q", "-o", str(out)],
                            stdout=full, stderr=subprocess.PIPE, text=True)
     assert r.returncode == 3, r.stderr
     assert "could not write to standard output: No space left on device" in r.stderr
@@ -233,7 +233,7 @@ def test_a_reader_closing_the_pipe_changes_nothing():
 
 def test_concurrent_builds_of_one_name_both_succeed_and_leave_one_complete_output(tmp_path):
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "cppr_fab", "build", str(TABLE1), "-q", "-o", str(out)]
+    cmd = [sys.executable, "-m", "cppr_fab", "build", "--no-step", str(TABLE1), "-q", "-o", str(out)]
     procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(3)]
     results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
     assert [r[2] for r in results] == [0, 0, 0], [r[1] for r in results]

@@ -50,7 +50,7 @@ sys.exit(cli.main())
 
 
 def _build(design, out, stage=None, mode="exchange") -> subprocess.CompletedProcess:
-    args = ["build", str(design), "-q", "--no-figures", "-o", str(out)]
+    args = ["build", "--no-step", str(design), "-q", "--no-figures", "-o", str(out)]
     cmd = [sys.executable, "-c", KILLER, mode, stage, *args] if stage else [sys.executable, "-m", "cppr_fab", *args]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
 

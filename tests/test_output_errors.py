@@ -62,7 +62,7 @@ def test_an_unwritable_file_is_named_under_the_output_folder_and_the_earlier_out
     out = tmp_path / "out"
     name = design.stem
     figures = [] if rel.endswith(".png") else ["--no-figures"]
-    args = ["build", str(design), "-q", *figures, "-o", str(out)]
+    args = ["build", "--no-step", str(design), "-q", *figures, "-o", str(out)]
     assert main(args) == 0
     dest = out / name
     inode, before = os.lstat(dest).st_ino, _contents(dest)
@@ -94,7 +94,7 @@ def test_an_output_folder_that_cannot_take_the_lock_is_named_not_the_lock_file(t
         return real(path, *a, **k)
 
     monkeypatch.setattr(os, "open", refuse_lock)
-    assert main(["build", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == EXIT_BAD_INPUT
+    assert main(["build", "--no-step", str(TABLE1), "-q", "--no-figures", "-o", str(out)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert err.strip() == f"cppr-fab: {REFUSED}: {out / TABLE1.stem}", err
     assert sorted(p.name for p in out.iterdir()) == []  # the hidden folder it made is removed again

@@ -49,7 +49,7 @@ def built(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("refusals")
     design = tmp / "design.json"
     design.write_text(json.dumps(DESIGN))
-    assert main(["build", str(design), "-q", "--no-figures", "-o", str(tmp / "out")]) in (0, 1)
+    assert main(["build", "--no-step", str(design), "-q", "--no-figures", "-o", str(tmp / "out")]) in (0, 1)
     return design, tmp / "out"
 
 
@@ -210,6 +210,6 @@ def test_links_among_what_a_build_removes_are_removed_as_links(case, built, vict
     shutil.copytree(built_out, out, symlinks=True)
     _plant_removable(case, out, victim)
     victim_before = tree(victim)
-    assert main(["build", str(design), "-q", "--no-figures", "-o", str(out)]) in (0, 1)
+    assert main(["build", "--no-step", str(design), "-q", "--no-figures", "-o", str(out)]) in (0, 1)
     assert sorted(os.listdir(out)) == output_entries(out, NAME)  # the links are gone
     assert tree(victim) == victim_before

@@ -172,7 +172,7 @@ def test_filament_figures():
 
 
 def test_report_has_the_print_section_and_the_picture(tmp_path):
-    assert main(["build", str(ARC), "-o", str(tmp_path), "-q"]) == 0
+    assert main(["build", "--no-step", str(ARC), "-o", str(tmp_path), "-q"]) == 0
     folder = tmp_path / "design3_hexagon_arc160"
     report = json.loads((folder / "report.json").read_text())
     md = (folder / "report.md").read_text()

@@ -114,7 +114,7 @@ def test_build_writes_the_plate_and_c605_names_the_pose(bed, pose, tmp_path):
     data["fabrication"]["printer"] = {"bed_mm": bed}
     f = tmp_path / "d.json"
     f.write_text(json.dumps(data))
-    assert main(["build", str(f), "-o", str(tmp_path), "-q", "--no-figures"]) == 0
+    assert main(["build", "--no-step", str(f), "-o", str(tmp_path), "-q", "--no-figures"]) == 0
     folder = tmp_path / data["name"]
     report = json.loads((folder / "report.json").read_text())
     assert report["plate"]["pose"] == pose and report["plate"]["bed_mm"] == bed

@@ -31,7 +31,7 @@ def builds(tmp_path_factory):
     for name in ("table1_nitinol", "design3_hexagon_arc160"):
         err = io.StringIO()
         with contextlib.redirect_stderr(err):
-            assert main(["build", str(ROOT / "templates" / f"{name}.json"), "-o", str(out), "--no-figures"]) == 0
+            assert main(["build", "--no-step", str(ROOT / "templates" / f"{name}.json"), "-o", str(out), "--no-figures"]) == 0
         logs[name] = err.getvalue()
     return out, logs
 

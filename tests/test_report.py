@@ -128,7 +128,7 @@ def test_figures_are_identical_in_a_fresh_process(table1, tmp_path):
 def test_build_without_figures_writes_no_png_and_says_so(tmp_path, table1):
     from cppr_fab.app.build import build
 
-    res = build(parse_design(template("table1_nitinol")), tmp_path, figures=False)
+    res = build(parse_design(template("table1_nitinol")), tmp_path, figures=False, step=False)
     assert not list(res.folder.glob("*.png")) and not [f for f in res.files if f.endswith(".png")]
     text = (res.folder / "report.md").read_text("utf-8")
     assert "Figures were skipped" in text and "![" not in text and "fig_" not in text

@@ -120,14 +120,14 @@ def no_errors(messages, blocked):
 @pytest.fixture(scope="module")
 def pair_build(tmp_path_factory):
     out = tmp_path_factory.mktemp("html")
-    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
     return out / "table1_nitinol"
 
 
 @pytest.fixture(scope="module")
 def robot_build(tmp_path_factory):
     out = tmp_path_factory.mktemp("html-robot")
-    assert main(["build", str(ROOT / "templates" / "sec5_two_segment_nitinol.json"), "-o", str(out), "-q"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "sec5_two_segment_nitinol.json"), "-o", str(out), "-q"]) == 0
     return out / "sec5_two_segment_nitinol"
 
 
@@ -245,12 +245,12 @@ def test_split_at_planes_cuts_every_crossing_triangle_and_keeps_the_surface():
 
 def test_page_bytes_are_deterministic(pair_build, tmp_path):
     out = tmp_path / "again"
-    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
+    assert main(["build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(out), "-q"]) == 0
     assert (out / "table1_nitinol" / "report.html").read_bytes() == (pair_build / "report.html").read_bytes()
 
 
 def test_no_figures_build_writes_no_page(tmp_path):
-    assert main(["build", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q",
+    assert main(["build", "--no-step", str(ROOT / "templates" / "design1_square_base_first.json"), "-o", str(tmp_path), "-q",
                  "--no-figures"]) == 0
     assert not (tmp_path / "design1_square_base_first" / "report.html").exists()
 

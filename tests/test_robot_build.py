@@ -28,7 +28,7 @@ NAME = "sec5_two_segment_nitinol"
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("robot")
-    res = build_robot(parse_robot(template(NAME)), out, figures=False, workspace_samples=2048)
+    res = build_robot(parse_robot(template(NAME)), out, figures=False, workspace_samples=2048, step=False)
     return out / NAME, res
 
 
@@ -170,7 +170,7 @@ def test_a_tube_given_g_zero_gets_no_transmission_cut_in_any_file(tmp_path):
     bare = dataclasses.replace(d, extras={k: v for k, v in d.extras.items() if k != "transmission"})
     got, want = geometry.tube_mesh(d, "outer"), geometry.tube_mesh(bare, "outer")
     assert np.array_equal(got.faces, want.faces) and np.array_equal(got.vertices, want.vertices)
-    result = build_robot(parse_robot(data), tmp_path, figures=False)
+    result = build_robot(parse_robot(data), tmp_path, figures=False, step=False)
     tx = result.report["segments"][1]["transmission"]
     assert tx["g_outer"] == 0.0 and tx["decided_by"]["outer"] == "design file"
 
@@ -212,7 +212,7 @@ def test_a_robot_build_counts_and_names_every_segments_check(tmp_path, capsys):
     assert [(c["code"], c["segment"]) for c in problems] == [("C501", 1)]  # the warning the issue saw
     assert main(["check", path, "--problems"]) == 0
     check_out = capsys.readouterr().out.splitlines()
-    assert main(["build", path, "-o", str(tmp_path), "--no-figures"]) == 0
+    assert main(["build", "--no-step", path, "-o", str(tmp_path), "--no-figures"]) == 0
     build_err = capsys.readouterr().err.splitlines()
 
     summary = [ln for ln in build_err if ln.startswith("checks: ")]

@@ -60,8 +60,8 @@ def test_one_segment_file_builds_identical_files(tmp_path):
     a, b = tmp_path / "flat.json", tmp_path / "seg.json"
     a.write_text(json.dumps(flat))
     b.write_text(json.dumps({**shared, "segments": [own]}))
-    assert main(["build", str(a), "-o", str(tmp_path / "A"), "-q", "--no-figures"]) in (0, 1)
-    assert main(["build", str(b), "-o", str(tmp_path / "B"), "-q", "--no-figures"]) in (0, 1)
+    assert main(["build", "--no-step", str(a), "-o", str(tmp_path / "A"), "-q", "--no-figures"]) in (0, 1)
+    assert main(["build", "--no-step", str(b), "-o", str(tmp_path / "B"), "-q", "--no-figures"]) in (0, 1)
     # DIR/<name> is a link to a hidden version folder (random name): compare through the links
     fa, fb = ([p.relative_to(d) for link in sorted(d.iterdir()) if not link.name.startswith(".")
                for p in sorted(link.iterdir())] for d in (tmp_path / "A", tmp_path / "B"))

@@ -79,7 +79,7 @@ def test_a_printed_polygon_robot_builds_and_checks_without_fail(shape, tmp_path,
     d = printed_robot(shape)
     f = tmp_path / "robot.json"
     f.write_text(json.dumps(d))
-    assert main(["build", str(f), "--no-figures", "-q", "-o", str(tmp_path / "out")]) == 0
+    assert main(["build", "--no-step", str(f), "--no-figures", "-q", "-o", str(tmp_path / "out")]) == 0
     folder = tmp_path / "out" / d["name"]
     rep = json.loads((folder / "report.json").read_text())
     assert not [c for c in rep["checks"] if c["status"] == "fail"]
@@ -114,7 +114,7 @@ def test_a_transmission_the_uncut_tube_can_do_without_cuts_nothing(shape, tmp_pa
         assert len(transmission_planes(d, which)[0]) == 0
     f = tmp_path / "robot.json"
     f.write_text(json.dumps(data))
-    assert main(["build", str(f), "-q", "--no-figures", "-o", str(tmp_path / "out")]) == 0
+    assert main(["build", "--no-step", str(f), "-q", "--no-figures", "-o", str(tmp_path / "out")]) == 0
     rep = json.loads((tmp_path / "out" / data["name"] / "report.json").read_text())
     tx = rep["segments"][1]["transmission"]
     assert (tx["g_outer"], tx["g_inner"]) == (0.0, 0.0) and tx["decided_by"] == {"outer": "uncut", "inner": "uncut"}

@@ -214,7 +214,7 @@ def test_prusa_slicer_takes_the_bed_from_the_built_plate(slicer, tmp_path):
     sliced as it is, PrusaSlicer takes the design's bed; without the settings part it is on its
     200 × 200 mm default bed and the same parts do not fit (the control)."""
     name = "design3_hexagon_arc160"
-    assert main(["build", str(next(p for p in TEMPLATES if p.stem == name)), "-o", str(tmp_path / "out"),
+    assert main(["build", "--no-step", str(next(p for p in TEMPLATES if p.stem == name)), "-o", str(tmp_path / "out"),
                  "--no-figures", "-q"]) == 0
     built = (tmp_path / "out" / name / "plate.3mf").read_bytes()
     x, y, z = _load_template(next(p for p in TEMPLATES if p.stem == name)).fabrication.printer["bed_mm"]

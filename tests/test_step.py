@@ -288,7 +288,13 @@ def test_build_writes_step_by_default_and_says_so(tmp_path):
                      "-o", str(out)]) == 0
     folder = out / "design2_circle_tip_first"
     assert not list(folder.glob("*.step"))
-    assert json.loads((folder / "report.json").read_text())["step"] == {"written": False, "reason": "--no-step"}
+    rep2 = json.loads((folder / "report.json").read_text())
+    assert rep2["step"] == {"written": False, "reason": "--no-step"}
+    import jsonschema
+
+    schema = json.loads((ROOT / "cppr_fab" / "schema" / "report.schema.json").read_text())
+    for r_ in (rep, rep2):
+        jsonschema.Draft202012Validator(schema).validate(r_)
     assert "| STEP solids | not written (--no-step) |" in (folder / "report.md").read_text()
 
 

@@ -64,13 +64,13 @@ def test_summary_at_zero_and_the_design_point(table1):
 def test_build_reports_stiffness_and_draws_its_figure(tmp_path):
     from cppr_fab.app.build import build
 
-    r = build(parse_design(template("design2_circle_tip_first")), tmp_path, figures=True)
+    r = build(parse_design(template("design2_circle_tip_first")), tmp_path, figures=True, step=False)
     rep = json.loads((r.folder / "report.json").read_text())
     assert len(rep["stiffness"]["at"]) == 2 and "deflection" in rep["stiffness"]
     assert "fig_stiffness.png" in r.files and (r.folder / "fig_stiffness.png").stat().st_size > 0
     md = (r.folder / "report.md").read_text()
     assert "## Stiffness" in md and "](fig_stiffness.png)" in md
-    r2 = build(parse_design(template("design2_circle_tip_first")), tmp_path / "b", figures=False)
+    r2 = build(parse_design(template("design2_circle_tip_first")), tmp_path / "b", figures=False, step=False)
     rep2 = json.loads((r2.folder / "report.json").read_text())
     assert rep2["stiffness"]["at"] == rep["stiffness"]["at"], "the numbers do not depend on --no-figures"
     assert "deflection" not in rep2["stiffness"] and "fig_stiffness.png" not in r2.files
@@ -83,7 +83,7 @@ def test_robot_report_stiffness_over_the_workspace_matches_the_stiffness_command
     from helpers import ROOT
 
     design = str(ROOT / "templates" / "sec5_two_segment_nitinol.json")
-    assert main(["build", design, "-o", str(tmp_path), "-q", "--no-figures"]) == 0
+    assert main(["build", "--no-step", design, "-o", str(tmp_path), "-q", "--no-figures"]) == 0
     rep = json.loads((tmp_path / "sec5_two_segment_nitinol" / "report.json").read_text())["stiffness"]
     samples = rep["samples"][:3]
     joints = [{"z0_mm": s["z0_mm"], "segments": [{"q_mm": q, "theta_deg": float(np.degrees(t))}

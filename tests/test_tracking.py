@@ -197,7 +197,7 @@ def test_measured_csv_errors_are_design_errors():
 
 
 def test_build_writes_the_tracking_table(tmp_path):
-    assert main(["build", str(TABLE1), "-o", str(tmp_path), "-q", "--no-figures"]) == 0
+    assert main(["build", "--no-step", str(TABLE1), "-o", str(tmp_path), "-q", "--no-figures"]) == 0
     folder = tmp_path / "table1_nitinol"
     report = json.loads((folder / "report.json").read_text())
     d = _design()
