@@ -275,7 +275,9 @@ def _laser_tube(design: Design, which: str):
     edges_z = [z0] + [0.5 * (max(g[3] for g in a) + min(g[2] for g in b)) for a, b in zip(groups, groups[1:])] + [z1]
     if not groups:
         groups = [[]]
-    sew = BRepBuilderAPI_Sewing(_TOL * 100)
+    # sewing, no analysis of degenerated shapes (a tube has none: a third of the sewing's time),
+    # cutting free edges (the bands' circles meet at different seams), manifold
+    sew = BRepBuilderAPI_Sewing(_TOL * 100, True, False, True, False)
     for band, za, zb in zip(groups, edges_z, edges_z[1:]):
         u_seam = _free_angle([(c[0], c[1]) for c in band], seam)
         outlines = {}
