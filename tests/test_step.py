@@ -156,6 +156,9 @@ DESIGNS = _designs()
 def test_step_tube_read_back(label, design, which, tmp_path):
     d = design
     data = step.tube_step_bytes(d, which)
+    # the writer's options hold in every file, the first of a process too (OpenCASCADE resets them
+    # when its first writer is made): mm, edges without pcurves
+    assert b"SI_UNIT(.MILLI.,.METRE.)" in data and b"PCURVE(" not in data
     ents, solids, faces, _ = _read(data, tmp_path)
     assert [e[0] for e in ents] == [3], "one solid, nothing else at the top"
     (name, volume, bbox), = solids

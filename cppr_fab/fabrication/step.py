@@ -458,13 +458,14 @@ def _write_step(parts: list[tuple[str, object]], title: str) -> bytes:
     for name, shape in parts:
         label = tool.AddShape(shape, False)
         TDataStd_Name.Set_s(label, TCollection_ExtendedString(name))
+    # the first writer of a process sets the STEP options to their defaults: make it before setting them
+    writer = STEPCAFControl_Writer()
     Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
     Interface_Static.SetCVal_s("write.step.unit", "MM")
     # edges as 3D curves only, without their curves in each face's (u, v) parameters: half the file
     # and half the writing time; a reader computes those from the exact surfaces (gmsh's OCC import
     # reads the same volumes and face types, tests/test_step.py)
     Interface_Static.SetIVal_s("write.surfacecurve.mode", 0)
-    writer = STEPCAFControl_Writer()
     writer.SetNameMode(True)
     if not writer.Transfer(doc, STEPControl_AsIs):
         raise RuntimeError("OpenCASCADE could not transfer the solids to STEP")
