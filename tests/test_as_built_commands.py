@@ -116,7 +116,7 @@ def test_build_tracks_and_reports_the_robot_as_built(files, table1, tmp_path):
     from cppr_fab.app.build import build
     from cppr_fab.app.design_file import load_design as load
 
-    res = build(load(files["calibrated"]), tmp_path, figures=False)
+    res = build(load(files["calibrated"]), tmp_path, figures=False, step=False)
     folder = res.folder
     report = json.loads((folder / "report.json").read_text())
     jsonschema.validate(report, json.loads((ROOT / "cppr_fab" / "schema" / "report.schema.json").read_text()))

@@ -336,7 +336,7 @@ def test_a_target_region_box_is_a_grid_of_points_and_coverage_is_a_share_of_them
 def test_laser_time_and_tip_stiffness_are_what_build_reports_and_only_computed_when_asked(tmp_path):
     from cppr_fab.app.explore_eval import COSTLY, groups
 
-    assert main(["build", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q",
+    assert main(["build", "--no-step", str(ROOT / "templates" / "table1_nitinol.json"), "-o", str(tmp_path), "-q",
                  "--no-figures"]) == 0
     report = json.loads((tmp_path / "table1_nitinol" / "report.json").read_text())
     asked = ["laser.beam_on_time_s", "stiffness.tip_N_mm", "stiffness.tip_design_N_mm", "workspace.volume_mm3.voxel"]
