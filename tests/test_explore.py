@@ -392,7 +392,7 @@ def test_a_robots_tip_stiffness_is_the_softest_of_the_builds_samples_by_the_stif
                                                    for k in range(rr.m)]} for i in idx]
     (tmp_path / "r.json").write_text(json.dumps(robot))
     (tmp_path / "j.json").write_text(json.dumps(sets))
-    assert main(["stiffness", str(tmp_path / "r.json"), "--joints", str(tmp_path / "j.json"), "--json"]) == 0
+    assert main(["stiffness", str(tmp_path / "r.json"), "--joints", str(tmp_path / "j.json"), "--json", "--no-capacity"]) == 0
     softest = min(r["principal_stiffness_N_mm"][0] for r in json.loads(capsys.readouterr().out)["results"])
     # θ goes through degrees in the joints file: a few ulps of the angle, far below 1e-9 of the stiffness
     assert got == pytest.approx(softest, rel=1e-9) and softest > 0

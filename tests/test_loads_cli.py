@@ -96,7 +96,7 @@ def test_stiffness_of_a_robot_needs_joints(capsys, tmp_path):
     assert "--joints" in capsys.readouterr().err
     j = tmp_path / "j.json"
     j.write_text(json.dumps([{"z0_mm": 0, "segments": [{"q_mm": 0.5, "theta_deg": 0}, {"q_mm": 1, "theta_deg": 30}]}]))
-    assert main(["stiffness", robot, "--joints", str(j), "--json"]) == 0
+    assert main(["stiffness", robot, "--joints", str(j), "--json", "--no-capacity"]) == 0
     out = json.loads(capsys.readouterr().out)
     C = np.array(out["results"][0]["compliance"])
     assert C.shape == (6, 6) and np.allclose(C, C.T, rtol=0, atol=1e-6 * np.abs(C).max())

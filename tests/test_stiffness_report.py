@@ -112,7 +112,7 @@ def test_robot_report_stiffness_over_the_workspace_matches_the_stiffness_command
                                                 for q, t in zip(s["q_mm"], s["theta_rad"])]} for s in samples]
     (tmp_path / "j.json").write_text(json.dumps(joints))
     capsys.readouterr()
-    assert main(["stiffness", design, "--joints", str(tmp_path / "j.json"), "--json"]) == 0
+    assert main(["stiffness", design, "--joints", str(tmp_path / "j.json"), "--json", "--no-capacity"]) == 0
     got = json.loads(capsys.readouterr().out)["results"]
     for s, g in zip(samples, got):
         assert g["principal_stiffness_N_mm"] == pytest.approx(s["principal_stiffness_N_mm"], rel=1e-9)

@@ -48,8 +48,10 @@ def add_stiffness_parser(sub) -> None:
     s.add_argument("design", type=Path, help="design file (one segment)")
     s.add_argument("--q", default="0", help="one segment: actuation in mm (default 0)")
     s.add_argument("--joints", type=Path, help="robots: JOINTS.json as for simulate --joints; "
-                   "the compliance and principal stiffnesses at every joint set (no capacity)")
+                   "the compliance, principal stiffnesses and capacity at every joint set")
     s.add_argument("--gravity", metavar="GX,GY,GZ", help="gravity applied with every capacity load, m/s²")
+    s.add_argument("--no-capacity", action="store_true", help="robots (--joints): the compliance and principal "
+                   "stiffnesses alone (the capacity takes a nonlinear search per joint set)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     _common(s)
 
@@ -201,24 +203,42 @@ def stiffness_command(args, load_robot) -> int:
         return robot_stiffness(args, robot)
     if robot.m > 1:
         return _bad(f"--joints: the file has {robot.m} segments; give their joint sets with --joints FILE")
+    if args.no_capacity:
+        return _bad("--no-capacity: only with --joints (a single segment's capacity is fast)")
     return stiffness(args, resolve(robot.segments[0].design).design)
 
 
 def robot_stiffness(args, robot) -> int:
-    """The robot's tip compliance (:func:`robot_statics.robot_compliance`) at every joint set."""
+    """The robot's tip compliance (:func:`robot_statics.robot_compliance`) and its load capacity along
+    the tip frame (:func:`checks.robot_capacity.tip_frame_capacities`, --gravity a preload) at every
+    joint set."""
     from cppr_fab.app.joints_file import check_bounds, read_joints
+    from cppr_fab.checks import robot_capacity as rc
     from cppr_fab.model import compliance as cp
+    from cppr_fab.model import loads as ld
+    from cppr_fab.model import robot_loads as rl
     from cppr_fab.model import robot_statics as rs
     from cppr_fab.model import statics as stx
     from cppr_fab.model.robot import resolve_robot
 
+    rr = resolve_robot(robot)
     try:
         k = _int_option(args.elements, "--elements", 1, 64, stx.DEFAULT_K)
-        if args.gravity is not None or args.actuator_stiffness is not None:
-            raise BadOption("--gravity/--actuator-stiffness: not modelled for robots (--joints) yet")
+        if args.actuator_stiffness is not None:
+            raise BadOption("--actuator-stiffness: not modelled for robots (--joints) yet")
+        if args.no_capacity and args.gravity is not None:
+            raise BadOption("--gravity: a preload of the capacity; it has no effect with --no-capacity")
+        g = parse_gravity(args.gravity)
+        if g is not None and any(g):
+            for i, seg in enumerate(rr.segments):
+                for tube, name in ((seg.design.outer, "outer"), (seg.design.inner, "inner")):
+                    try:
+                        ld.density(tube.material, name)
+                    except ValueError as e:
+                        raise BadOption(f"--gravity: segment {i + 1}: {e}") from None
     except BadOption as e:
         return _bad(str(e))
-    rr = resolve_robot(robot)
+    base = ld.LoadCase(gravity=g)
     sets = read_joints(args.joints, rr.m)  # JSON, CSV or .npy, each joint within its bound, named
     check_bounds(rr, sets)
     z0, q, th = sets.arrays()
@@ -226,21 +246,39 @@ def robot_stiffness(args, robot) -> int:
     for i in range(z0.size):
         try:
             C = rs.robot_compliance(rr, float(z0[i]), q[i], th[i], k=k)
+            su = rl.setup(rr, float(z0[i]), q[i], th[i], k=k)
         except ValueError as e:
             return _bad(f"--joints: joint set {i}: {e}")
         K = cp.principal(C)
-        results.append({"z0_mm": float(z0[i]), "q_mm": q[i].tolist(), "theta_rad": th[i].tolist(),
-                        "compliance": C.tolist(), "principal_stiffness_N_mm": K.k_principal.tolist(),
-                        "principal_directions": K.directions.T.tolist()})
+        row = {"z0_mm": float(z0[i]), "q_mm": q[i].tolist(), "theta_rad": th[i].tolist(),
+               "compliance": C.tolist(), "principal_stiffness_N_mm": K.k_principal.tolist(),
+               "principal_directions": K.directions.T.tolist()}
+        if not args.no_capacity:
+            try:
+                row["capacity"] = rc.tip_frame_capacities(su, base)
+            except stx.EquilibriumLost:
+                return _fail_check(f"joint set {i}: no static equilibrium under gravity alone")
+        results.append(row)
     out = {"name": robot.name, "frame": FRAME, "elements_per_notch": k,
+           "gravity_m_s2": None if g is None else list(g), "capacity_rtol": rc.RTOL,
            "compliance_order": ["x", "y", "z", "rx", "ry", "rz"], "results": results}
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps(out, indent=2, allow_nan=False))
         return EXIT_OK
     for i, r in enumerate(results):
         print(f"joint set {i}: principal stiffness " + ", ".join(f"{v:.4g}" for v in r["principal_stiffness_N_mm"])
               + " N/mm; torsional compliance about z " + f"{r['compliance'][5][5]:.4g} rad/(N·mm)")
+        if "capacity" in r:
+            _print_capacity(r["capacity"])
     return EXIT_OK
+
+
+def _print_capacity(caps) -> None:
+    print("capacity along the tip frame's axes (N): warn at ε_FS / first failure (— : not before it)")
+    for c in caps:
+        w = ("beyond" if c["governing"] is None else "—") if c["warn_N"] is None else f"{c['warn_N']:.4g}"
+        f = "beyond" if c["fail_N"] is None else f"{c['fail_N']:.4g} ({c['governing']})"
+        print(f"  {c['direction']:>3}: {w:>10} / {f}")
 
 
 def stiffness(args, design) -> int:
@@ -284,9 +322,5 @@ def stiffness(args, design) -> int:
         print("  " + " ".join(f"{v:11.4g}" for v in row))
     for kv, d in zip(K.k_principal, K.directions.T):
         print(f"principal stiffness {kv:10.4g} N/mm along [{', '.join(f'{v:.4f}' for v in d)}]")
-    print("capacity along the tip frame's axes (N): warn at ε_FS / first failure (— : not before it)")
-    for c in caps:
-        w = ("beyond" if c["governing"] is None else "—") if c["warn_N"] is None else f"{c['warn_N']:.4g}"
-        f = "beyond" if c["fail_N"] is None else f"{c['fail_N']:.4g} ({c['governing']})"
-        print(f"  {c['direction']:>3}: {w:>10} / {f}")
+    _print_capacity(caps)
     return EXIT_OK
