@@ -40,10 +40,11 @@ def sec5_su():
     return rl.setup(rr, 2.0, [1.0, 1.0], [0.0, np.radians(60)])
 
 
-def test_two_segment_warning_load_is_where_the_peak_strain_reaches_eps_fs(sec5_su):
+@pytest.mark.parametrize("name", ["+x", "-x"])  # −x: the linear estimate overshoots onto another branch
+def test_two_segment_warning_load_is_where_the_peak_strain_reaches_eps_fs(sec5_su, name):
     """At the reported warning load a fresh robot solve's peak strain (every segment, its own ε_FS)
     is ε_FS to the search's tolerance; at 0.99 × it is below; the failure load follows it."""
-    (name, u), = [a for a in rc.tip_axes(sec5_su) if a[0] == "+x"]
+    (_, u), = [a for a in rc.tip_axes(sec5_su) if a[0] == name]
     c = rc.capacity(sec5_su, u)
     assert c.warn is not None and c.fail is not None and c.warn < c.fail
     # the ratio's slope is O(1) per share of the load: a bracket of RTOL of it moves the ratio ~RTOL
@@ -132,3 +133,15 @@ def test_robot_stiffness_gravity_needs_density_and_no_capacity_needs_joints(caps
     assert "density_g_cm3" in capsys.readouterr().err
     assert main(["stiffness", T1, "--no-capacity"]) == 2
     assert "--no-capacity" in capsys.readouterr().err
+
+
+def test_one_segment_robot_tip_pull_stays_on_its_branch(one_segment):
+    """A pull along the tip's +z: long march steps converge onto another branch of equilibria (the
+    strain jumps ×20 at ~27 N with the guards off); the search must stay on the path the single
+    pair's search follows (126.6 N warning, 1307 N strain_max on Table I at q = 1 mm)."""
+    rr, d, su = one_segment
+    want = {r["direction"]: r for r in lc.tip_frame_capacities(d, stx.chain(d, 1.0))[0]}["+z"]
+    c = rc.capacity(su, dict(rc.tip_axes(su))["+z"])
+    assert c.governing == want["governing"]
+    assert c.warn == pytest.approx(want["warn_N"], rel=AGREE)
+    assert c.fail == pytest.approx(want["fail_N"], rel=AGREE)

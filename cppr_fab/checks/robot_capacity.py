@@ -20,9 +20,10 @@ Search, one scalar magnitude per direction: from a linear estimate (the ratios' 
 probe load) the magnitude is marched by secant steps on the largest failure ratio (between 1.1× and
 2× per step) until a failure ratio reaches 1 or :data:`checks.load_capacity.F_CAP`; then every limit
 crossed below that is pinned by the Illinois variant of regula falsi between the stored states around
-it. Every solve starts from the converged state nearest its load, extrapolated linearly along the
-path (warm start). A crossing is accepted when its ratio is within :data:`RTOL` of 1 or its bracket
-is narrower than RTOL of the load. Units: N along the direction.
+it. Every solve starts from the converged states nearest its load, extrapolated linearly along the
+path (warm start); a march step is kept only when the state at its midpoint confirms it lies on a
+smooth path (:meth:`_Path.checked`: no jump to another branch of equilibria), else it is halved. A crossing is accepted when the secant through its bracket puts the root within
+:data:`RTOL` of the load, or the bracket is narrower than RTOL of the load. Units: N along the direction.
 """
 
 from __future__ import annotations
@@ -98,7 +99,8 @@ class _Path:
         lo = rl.loads(self.su, case)
         self.solves += 1
         start = self._start(f)
-        x, ok = (None, False) if start is None else rl._root(self.su, lo, start, _TOL)
+        # Newton alone from the prediction (hybr, slow, only in the short-step fallback below)
+        x, ok = (None, False) if start is None else rl._newton(self.su, lo, start, _TOL)
         if not ok and start is None:  # the first state (the base case): the solve's own continuation
             try:
                 x = rl.solve_x(self.su, lo, tol=_TOL)
@@ -131,6 +133,29 @@ class _Path:
         return rat
 
 
+    def checked(self, f: float, fl: float):
+        """:meth:`at` for a march step from the converged magnitude fl < f, verified to stay on the
+        path: the state at the midpoint (solved without f's) and f's must lie on a smooth path — f's
+        state within max|x_m − x_l| of the line through x_l and x_m (a second difference no larger
+        than the first). Otherwise f's state is dropped (a jump to another branch) and SOFT returned;
+        the midpoint stays, so the halved step is free."""
+        r = self.at(f)
+        if not isinstance(r, dict) or f <= fl:
+            return r
+        i = next(k for k, p in enumerate(self.pts) if p[0] == f)
+        item = self.pts.pop(i)
+        m = 0.5 * (fl + f)
+        if not isinstance(self.at(m), dict):
+            return SOFT
+        xl = next(p[1] for p in self.pts if p[0] == fl)
+        xm = next(p[1] for p in self.pts if p[0] == m)
+        if np.max(np.abs(item[1] - (2 * xm - xl))) <= np.max(np.abs(xm - xl)):
+            self.pts.append(item)
+            self.pts.sort(key=lambda p: p[0])
+            return r
+        return SOFT
+
+
 def _fail_g(r: dict) -> float:
     return max(r[k] for k in lc.FAIL_LIMITS if k in r) - 1.0
 
@@ -143,8 +168,8 @@ def _first_failure(path: _Path, f_lin: float):
     f = f_lin
     for _ in range(_MAX_ROUNDS):
         f = min(f, lc.F_CAP)
-        r = path.at(f)
-        if r is SOFT:  # a step too long: halve it
+        r = path.checked(f, fl)
+        if r is SOFT:  # a step too long, or off the path: halve it
             f = 0.5 * (fl + f)
             continue
         if r is None:  # no static state: bisect between fl and f on solvability
@@ -190,7 +215,7 @@ def _crossing(path: _Path, key: str, f_top: float) -> float:
         if r is None:  # below a converged state in practice never: keep the bracket's top
             break
         g = r[key] - 1.0
-        if abs(g) <= RTOL:
+        if abs(g) * (fh - fl) <= RTOL * f * abs(gh - gl):  # the secant's distance to the root ≤ RTOL of f
             return f
         if g < 0:
             fl, gl = f, g
