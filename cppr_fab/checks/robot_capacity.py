@@ -31,6 +31,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+from scipy.linalg import lu_factor, lu_solve
 
 from cppr_fab.checks import load_capacity as lc
 from cppr_fab.model import loads as ld
@@ -56,11 +57,30 @@ def ratios(su: rl.Setup, r: rresp.Response) -> dict:
     return out
 
 
-def _det(su: rl.Setup, lo: rl.Loads, x) -> tuple[float, float]:
-    """(sign, log|det|) of the exact (complex-step) tangent stiffness ∂R/∂X at x."""
+def _tangent(su: rl.Setup, lo: rl.Loads, x):
+    """(sign, log|det|, LU factors) of the exact (complex-step) tangent stiffness ∂R/∂X at x."""
     J = stx.jacobian(lambda X: rl.residual(su, lo, X), x)
     s, ld_ = np.linalg.slogdet(J)
-    return float(s), float(ld_)
+    return float(s), float(ld_), lu_factor(J)
+
+
+def _chord(su: rl.Setup, lo: rl.Loads, x0, lu, maxit: int = 10):
+    """The chord method from x0 with a nearby state's factored tangent stiffness ``lu``: a real
+    residual per step instead of Newton's complex-step Jacobian. (x, converged); gives up as soon as
+    a step does not halve the residual."""
+    x = np.array(x0, float)
+    prev = np.inf
+    with np.errstate(all="ignore"):
+        for _ in range(maxit):
+            R = rl.residual(su, lo, x[None])[0]
+            err = float(np.max(np.abs(R)))
+            if not np.isfinite(err) or err > 0.5 * prev:
+                return x, False
+            if err <= _TOL:
+                return x, True
+            x = x - lu_solve(lu, R)
+            prev = err
+    return x, False
 
 
 class _Path:
@@ -70,6 +90,7 @@ class _Path:
         self.su, self.u, self.base = su, np.asarray(u, float), base
         self.pts: list = []
         self.det0 = None
+        self.lu: dict = {}  # magnitude -> LU factors of the tangent stiffness there
         self.solves = 0
 
     def case(self, f: float) -> ld.LoadCase:
@@ -99,8 +120,12 @@ class _Path:
         lo = rl.loads(self.su, case)
         self.solves += 1
         start = self._start(f)
-        # Newton alone from the prediction (hybr, slow, only in the short-step fallback below)
-        x, ok = (None, False) if start is None else rl._newton(self.su, lo, start, _TOL)
+        x, ok = None, False
+        if start is not None:  # the chord method with the nearest state's tangent, then Newton alone
+            # (hybr, slow, only in the short-step fallback below)
+            x, ok = _chord(self.su, lo, start, self.lu[min(self.lu, key=lambda v: abs(v - f))])
+            if not ok:
+                x, ok = rl._newton(self.su, lo, start, _TOL)
         if not ok and start is None:  # the first state (the base case): the solve's own continuation
             try:
                 x = rl.solve_x(self.su, lo, tol=_TOL)
@@ -123,7 +148,7 @@ class _Path:
                 return None
         r = rresp.respond(self.su, case, start=x)
         rat = ratios(self.su, r)
-        s, l = _det(self.su, lo, r.x)
+        s, l, self.lu[float(f)] = _tangent(self.su, lo, r.x)
         if self.det0 is None:
             self.det0 = (s, l)
         # 1 − det J(f)/det J(0): 0 at f = 0, 1 where the tangent stiffness is singular
