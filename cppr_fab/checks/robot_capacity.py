@@ -282,9 +282,19 @@ def _capacity(path: _Path):
             f_lin = min(max(min(est), 2 * probe), lc.F_CAP)
     fl, fh, bad = _first_failure(path, f_lin)
     top = fh if fh is not None else fl
-    for k in RATIO_LIMITS:
-        if limits[k] is None and any(p[2][k] >= 1.0 for p in path.pts if p[0] <= top):
-            limits[k] = _crossing(path, k, top)
+
+    def first_over(k):
+        return min((p[0] for p in path.pts if p[2][k] >= 1.0 and p[0] <= top), default=None)
+
+    best = np.inf  # the lowest failure crossing so far: a limit whose bracket starts above it is not reached
+    todo = sorted((k for k in RATIO_LIMITS if limits[k] is None and first_over(k) is not None), key=first_over)
+    for k in todo:
+        hi = first_over(k)
+        if max(p[0] for p in path.pts if p[0] < hi) >= best:
+            continue
+        limits[k] = _crossing(path, k, top)
+        if k in lc.FAIL_LIMITS:
+            best = min(best, limits[k])
     if bad:
         limits["equilibrium"] = fl
     fails = {k: v for k, v in limits.items() if k in lc.FAIL_LIMITS and v is not None}
