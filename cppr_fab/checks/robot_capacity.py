@@ -152,7 +152,7 @@ class _Path:
         if self.det0 is None:
             self.det0 = (s, l)
         # 1 − det J(f)/det J(0): 0 at f = 0, 1 where the tangent stiffness is singular
-        rat["stability"] = 1.0 - s * self.det0[0] * np.exp(np.clip(l - self.det0[1], -700.0, 700.0))
+        rat["stability"] = float(1.0 - s * self.det0[0] * np.exp(np.clip(l - self.det0[1], -700.0, 700.0)))
         self.pts.append((float(f), r.x.copy(), rat))
         self.pts.sort(key=lambda p: p[0])
         return rat
@@ -295,6 +295,7 @@ def _capacity(path: _Path):
         limits[k] = _crossing(path, k, top)
         if k in lc.FAIL_LIMITS:
             best = min(best, limits[k])
+        limits[k] = float(limits[k])
     if bad:
         limits["equilibrium"] = fl
     fails = {k: v for k, v in limits.items() if k in lc.FAIL_LIMITS and v is not None}
@@ -315,15 +316,12 @@ def tip_axes(su: rl.Setup, base: ld.LoadCase | None = None) -> list[tuple[str, n
     return [(f"{'+' if s > 0 else '-'}{n}", s * R[:, i]) for i, n in enumerate("xyz") for s in (1, -1)]
 
 
-def tip_frame_capacities(su: rl.Setup, base: ld.LoadCase | None = None, names=None) -> list[dict]:
-    """The capacity along ±x, ±y, ±z of the robot's tip frame (or the ``names`` among them) as
-    JSON-ready rows, as :func:`checks.load_capacity.tip_frame_capacities`. Raises
+def tip_frame_capacities(su: rl.Setup, base: ld.LoadCase | None = None) -> list[dict]:
+    """The capacity along ±x, ±y, ±z of the robot's tip frame as JSON-ready rows, as :func:`checks.load_capacity.tip_frame_capacities`. Raises
     :class:`statics.EquilibriumLost` when the base case alone has no static state."""
     base = base if base is not None else ld.LoadCase()
     rows = []
     for name, a in tip_axes(su, base):
-        if names is not None and name not in names:
-            continue
         c, path = _capacity(_Path(su, a, base))
         rows.append({"direction": name, "vector": a.tolist(), "warn_N": c.warn, "fail_N": c.fail,
                      "governing": c.governing, "limits_N": c.limits, "solves": path.solves})
