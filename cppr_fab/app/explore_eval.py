@@ -87,9 +87,14 @@ def canonical_json(data: Any) -> str:
     return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
 
 
+def design_digest(design: dict) -> bytes:
+    """SHA-256 (32 bytes) of the canonical JSON of a design file without its name: equal designs, one digest."""
+    return hashlib.sha256(canonical_json({k: v for k, v in design.items() if k != "name"}).encode()).digest()
+
+
 def design_hash(design: dict) -> str:
-    """SHA-256 (hex) of the canonical JSON of a design file without its name: equal designs, one hash."""
-    return hashlib.sha256(canonical_json({k: v for k, v in design.items() if k != "name"}).encode()).hexdigest()
+    """:func:`design_digest` in hex (the rows' ``hash``)."""
+    return design_digest(design).hex()
 
 
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")

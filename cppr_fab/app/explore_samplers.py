@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -25,10 +25,17 @@ def _grid_values(v: Variable) -> list:
     return [float(x) for x in np.linspace(v.lo, v.hi, v.steps)]
 
 
-def grid(space: Space) -> list[dict[str, Any]]:
-    """Every combination, the first variable slowest (``itertools.product`` order)."""
+def iter_grid(space: Space) -> Iterator[dict[str, Any]]:
+    """Every combination, the first variable slowest (``itertools.product`` order), one at a time."""
     axes = [_grid_values(v) for v in space.variables]
-    return [dict(zip((v.path for v in space.variables), combo)) for combo in itertools.product(*axes)]
+    paths = [v.path for v in space.variables]
+    for combo in itertools.product(*axes):
+        yield dict(zip(paths, combo))
+
+
+def grid(space: Space) -> list[dict[str, Any]]:
+    """:func:`iter_grid` as a list."""
+    return list(iter_grid(space))
 
 
 def from_unit(space: Space, u: np.ndarray) -> dict[str, Any]:
@@ -45,8 +52,9 @@ def from_unit(space: Space, u: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def quasi_random(space: Space) -> list[dict[str, Any]]:
-    """``count`` scrambled Sobol or Latin-hypercube points, seeded (``sampler.seed``)."""
+def unit_points(space: Space) -> np.ndarray:
+    """The (count, d) points of a sobol or lhs sampler in [0, 1)^d, seeded (``sampler.seed``): drawn at
+    once (a Latin hypercube stratifies over all of them), 8 d bytes a candidate."""
     import warnings
 
     from scipy.stats import qmc
@@ -57,13 +65,34 @@ def quasi_random(space: Space) -> list[dict[str, Any]]:
     engine = qmc.Sobol(d, scramble=True, rng=rng) if s["type"] == "sobol" else qmc.LatinHypercube(d, rng=rng)
     with warnings.catch_warnings():  # Sobol's balance note for counts that are not powers of two
         warnings.simplefilter("ignore", UserWarning)
-        u = engine.random(s["count"])
-    return [from_unit(space, row) for row in u]
+        return engine.random(s["count"])
+
+
+def quasi_random(space: Space) -> list[dict[str, Any]]:
+    """``count`` scrambled Sobol or Latin-hypercube points, seeded (``sampler.seed``)."""
+    return [from_unit(space, row) for row in unit_points(space)]
+
+
+def count(space: Space) -> int:
+    """How many candidates a grid, sobol or lhs sampler gives."""
+    if space.sampler["type"] == "grid":
+        return math.prod(v.size for v in space.variables)
+    return int(space.sampler["count"])
+
+
+def iter_candidates(space: Space) -> Iterator[dict[str, Any]]:
+    """The candidates of a grid, sobol or lhs sampler one at a time, in :func:`candidates`' order: no
+    list of dicts is held (a quasi-random sampler holds its unit points, :func:`unit_points`)."""
+    if space.sampler["type"] == "grid":
+        yield from iter_grid(space)
+        return
+    for row in unit_points(space):
+        yield from_unit(space, row)
 
 
 def candidates(space: Space) -> list[dict[str, Any]]:
     """The candidates of a grid, sobol or lhs sampler (NSGA-II asks :func:`nsga2_study` instead)."""
-    return grid(space) if space.sampler["type"] == "grid" else quasi_random(space)
+    return list(iter_candidates(space))
 
 
 # --------------------------------------------------------------------------- Optuna NSGA-II
