@@ -4,11 +4,10 @@ the front marked) and DIR/explore.md (counts, the figure, the top candidates' ta
 
 from __future__ import annotations
 
-from collections import Counter
 from pathlib import Path
 
 from cppr_fab.app.explore_eval import OBJECTIVES, candidate_design
-from cppr_fab.app.explore_results import broken, feasible, pareto_front, values_of
+from cppr_fab.app.explore_results import values_of
 from cppr_fab.app.space_file import Space
 
 
@@ -26,7 +25,7 @@ def pareto_design_text(space: Space, row: dict) -> str:
     return dumps(resolve(parse_design(design)).design)
 
 
-def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bool:
+def _figure(path: Path, space: Space, summary, front: list[dict]) -> bool:
     """Pairwise scatter of the objectives (one objective: against the candidate index)."""
     import matplotlib
 
@@ -34,19 +33,22 @@ def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bo
     import matplotlib.pyplot as plt
 
     objs = [o.path for o in space.objectives]
-    ok = [r for r in rows if feasible(space, r) and all(r[f"obj.{p}"] is not None for p in objs)]
-    if not ok:
+    values, index = summary.points()
+    if not len(index):
         return False
     pairs = [(a, b) for i, a in enumerate(objs) for b in objs[i + 1:]] or [("index", objs[0])]
     cols = min(3, len(pairs))
     rows_n = -(-len(pairs) // cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.6 * rows_n), squeeze=False)
 
+    def all_of(p):
+        return index if p == "index" else values[:, objs.index(p)]
+
     def val(r, p):
         return r["index"] if p == "index" else r[f"obj.{p}"]
 
     for ax, (a, b) in zip(axes.flat, pairs):
-        ax.scatter([val(r, a) for r in ok], [val(r, b) for r in ok], s=8, c="0.7", label="feasible")
+        ax.scatter(all_of(a), all_of(b), s=8, c="0.7", label="feasible")
         ax.scatter([val(r, a) for r in front], [val(r, b) for r in front], s=18, c="tab:red", label="Pareto front")
         ax.set_xlabel(a if a == "index" else f"{a} [{OBJECTIVES[a][0]}]", fontsize=8)
         ax.set_ylabel(f"{b} [{OBJECTIVES[b][0]}]", fontsize=8)
@@ -54,7 +56,7 @@ def _figure(path: Path, space: Space, rows: list[dict], front: list[dict]) -> bo
     for ax in list(axes.flat)[len(pairs):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7)
-    fig.suptitle(f"{space.name}: {len(ok)} feasible candidates, {len(front)} on the front", fontsize=9)
+    fig.suptitle(f"{space.name}: {len(index)} feasible candidates, {len(front)} on the front", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110, metadata={"Software": None})  # no version stamp: same rows, same bytes
     plt.close(fig)
@@ -78,28 +80,33 @@ def _table(space: Space, front: list[dict], top: int) -> list[str]:
     return lines
 
 
-def _feasibility(space: Space, rows: list[dict]) -> list[str]:
+def _feasibility(summary) -> list[str]:
     """The infeasible candidates counted: in all, by failed check code, by broken constraint (among
     the designed candidates; one may count under several codes and constraints), and those that could
     not be designed."""
-    bad = [r for r in rows if not feasible(space, r)]
-    by_code = Counter(c for r in bad for c in r["failed"])
-    designed = [r for r in rows if r["status"] not in ("infeasible", "invalid")]
-    by_con = Counter(c.describe() for r in designed for c in broken(space, r))
-    undesigned = len(rows) - len(designed)
-    parts = [f"check {c} fails × {k}" for c, k in sorted(by_code.items())]
-    parts += [f"`{c}` broken × {k}" for c, k in sorted(by_con.items())]
+    bad = summary.rows - summary.feasible
+    undesigned = summary.rows - summary.designed
+    parts = [f"check {c} fails × {k}" for c, k in sorted(summary.bad_codes.items())]
+    parts += [f"`{c}` broken × {k}" for c, k in sorted(summary.by_con.items())]
     if undesigned:
         parts.append(f"not designable (infeasible or invalid) × {undesigned}")
-    head = f"Feasible (every check passes or warns, every constraint holds): {len(rows) - len(bad)} of {len(rows)}"
-    return [head + (f"; infeasible {len(bad)}: " + ", ".join(parts) if bad else "") + ".", ""]
+    head = f"Feasible (every check passes or warns, every constraint holds): {summary.feasible} of {summary.rows}"
+    return [head + (f"; infeasible {bad}: " + ", ".join(parts) if bad else "") + ".", ""]
 
 
-def write_outputs(out: Path, space: Space, rows: list[dict], evaluated: int, elapsed_s: float) -> str:
-    """Write the Pareto designs, the figure and explore.md; the one-line summary."""
+def write_outputs(out: Path, space: Space, rows, evaluated: int, elapsed_s: float) -> str:
+    """Write the Pareto designs, the figure and explore.md from the run's rows (a
+    :class:`~cppr_fab.app.explore_summary.Summary` of them, or a list); the one-line summary."""
+    from cppr_fab.app.explore_summary import Summary
     from cppr_fab.app.output import write_file_atomic
 
-    front = pareto_front(space, rows)
+    if not isinstance(rows, Summary):
+        summary = Summary(space, len(rows))
+        for place, r in enumerate(rows):
+            summary.add(place, r)
+    else:
+        summary = rows
+    front = summary.front()
     pareto = out / "pareto"
     pareto.mkdir(parents=True, exist_ok=True)
     names = {r["name"] for r in front}
@@ -108,12 +115,11 @@ def write_outputs(out: Path, space: Space, rows: list[dict], evaluated: int, ela
             old.unlink()
     for r in front:
         write_file_atomic(pareto / f"{r['name']}.json", pareto_design_text(space, r).encode("utf-8"))
-    drawn = _figure(out / "fig_pareto.png", space, rows, front)
-    status = Counter(r["status"] for r in rows)
-    codes = Counter(c for r in rows for c in r["failed"])
+    drawn = _figure(out / "fig_pareto.png", space, summary, front)
+    status, codes = summary.status, summary.codes
     counts = ", ".join(f"{status[s]} {s}" for s in ("pass", "warn", "fail", "infeasible", "invalid") if status[s])
     md = [f"# Design-space exploration: {space.name}", "",
-          f"{len(rows)} candidates ({counts}); {evaluated} evaluated in this run in {elapsed_s:.1f} s, "
+          f"{summary.rows} candidates ({counts}); {evaluated} evaluated in this run in {elapsed_s:.1f} s, "
           f"the others read from results.parquet. Sampler: `{space.sampler['type']}`"
           + (f", seed {space.sampler['seed']}" if space.sampler["type"] != "grid" else "") + ".", "",
           "Objectives: " + ", ".join(f"`{o.path}` ({o.goal}, {OBJECTIVES[o.path][0]}: {OBJECTIVES[o.path][1]})"
@@ -124,12 +130,11 @@ def write_outputs(out: Path, space: Space, rows: list[dict], evaluated: int, ela
     if codes:
         md += ["Failed checks among the candidates: " + ", ".join(f"{c} × {k}" for c, k in sorted(codes.items())) + ".",
                ""]
-    md += _feasibility(space, rows)
+    md += _feasibility(summary)
     if drawn:
         md += ["![Pareto front](fig_pareto.png)", ""]
     md += [f"## The front: {len(front)} non-dominated candidates (top {min(space.top, len(front))})", "",
            "Each is a complete design file in pareto/ (`cppr-fab build pareto/<name>.json`).", "",
            *_table(space, front, space.top), ""]
     write_file_atomic(out / "explore.md", "\n".join(md).encode("utf-8"))
-    n_ok = sum(feasible(space, r) for r in rows)
-    return f"explore: {counts}; {n_ok} feasible; {len(front)} on the Pareto front; {evaluated} evaluated in {elapsed_s:.1f} s"
+    return f"explore: {counts}; {summary.feasible} feasible; {len(front)} on the Pareto front; {evaluated} evaluated in {elapsed_s:.1f} s"
