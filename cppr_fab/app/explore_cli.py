@@ -149,7 +149,7 @@ def _explore(args, space, engine) -> int:
     needed = {"index", "hash", "name", "status", "failed", "feasible", *(f"obj.{p}" for p in paths),
               *(f"con.{c.path}" for c in space.constraints)}
     kept = lambda r: {k: v for k, v in r.items() if k in needed or k.startswith("var.")}  # noqa: E731
-    known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume else {}
+    known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume and space.sampler["type"] == "nsga2" else {}
     writer = PartWriter(folder, space)
     from cppr_fab.app.explore_eval import groups
 
@@ -197,17 +197,82 @@ def _explore(args, space, engine) -> int:
                 r = got[design_hash(candidate_design(space.base, values))]
                 samplers.tell(study, space, trial, _eval_view(space, r))
                 rows[r["hash"]] = r
+        rows = list(rows.values())
     else:
-        cands = samplers.candidates(space)
-        progress = Progress(args.quiet, len(cands))
-        rows = evaluate_all(list(enumerate(cands)), progress)
+        progress = Progress(args.quiet, samplers.count(space))
+        rows = _stream(args, space, engine, writer, extra, progress)
     progress.close()
     elapsed = time.monotonic() - t0
-    summary = write_outputs(args.out, space, list(rows.values()), writer.rows_written, elapsed)
+    summary = write_outputs(args.out, space, rows, writer.rows_written, elapsed)
     if not args.quiet:
         print(summary, file=sys.stderr)
     print(f"wrote {args.out}")
     return EXIT_OK
+
+
+def _stream(args, space, engine, writer, extra, progress):
+    """A grid, sobol or lhs run in memory bounded by the candidate count's compact arrays (about
+    70 bytes a candidate, docs/benchmarks.md): the candidates generated lazily, the 32-byte digests of
+    their designs in one array for ``--resume`` and repeats, the rows counted into a
+    :class:`~cppr_fab.app.explore_summary.Summary` as they arrive or are read back; a row's values
+    held only while its batch is in flight. The same rows, files and order as a list of every row."""
+    import numpy as np
+
+    from cppr_fab.app import explore_samplers as samplers
+    from cppr_fab.app.explore_eval import candidate_digest, evaluate_batch
+    from cppr_fab.app.explore_results import flat_row, iter_row_batches
+    from cppr_fab.app.explore_summary import Summary
+
+    n = samplers.count(space)
+    digests = np.empty(n, "S32")  # numpy compares fixed-width bytes as wholes: a digest's trailing NULs too
+    for i, values in enumerate(samplers.iter_candidates(space)):
+        digests[i] = candidate_digest(space.base, values)
+    uniq, first = np.unique(digests, return_index=True)  # a repeated design is the place it first took
+    del digests
+    fresh = np.zeros(n, bool)
+    fresh[first] = True
+    summary = Summary(space, n)
+    if args.resume:
+        for batch in iter_row_batches(args.out / "results.parquet"):
+            got = np.array([bytes.fromhex(r["hash"]) for r in batch], "S32")
+            pos = np.minimum(np.searchsorted(uniq, got), len(uniq) - 1)
+            for r, p, hit in zip(batch, pos, uniq[pos] == got):
+                if hit and fresh[first[p]]:  # a candidate of this space, not yet counted
+                    fresh[first[p]] = False
+                    summary.add(int(first[p]), r)
+    del uniq, first
+    todo = int(fresh.sum())
+    progress.count(n - todo, "candidates")  # read back or repeated
+    size = batch_size(args.batch, todo, engine.threads)
+    pending: dict[int, dict] = {}  # values of the candidates in flight, by place
+
+    def batches():
+        b = []
+        for i, values in enumerate(samplers.iter_candidates(space)):
+            if fresh[i]:
+                b.append((i, values))
+                if len(b) == size:
+                    pending.update(b)
+                    yield b
+                    b = []
+        if b:
+            pending.update(b)
+            yield b
+
+    buffer, last = [], time.monotonic()
+    try:
+        for rows in engine.run(evaluate_batch, batches(), space.base, *extra):
+            for r in rows:
+                flat = flat_row(space, pending.pop(r["index"]), r)
+                summary.add(r["index"], flat)
+                buffer.append(flat)
+            progress.count(len(rows), "candidates")
+            if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
+                writer.write(buffer)
+                buffer, last = [], time.monotonic()
+    finally:  # also when interrupted: what arrived is kept
+        writer.write(buffer)
+    return summary
 
 
 def _eval_view(space, flat: dict) -> dict:

@@ -97,6 +97,11 @@ def design_hash(design: dict) -> str:
     return design_digest(design).hex()
 
 
+def candidate_digest(base: dict, values: dict[str, Any]) -> bytes:
+    """:func:`design_digest` of a candidate's design (:func:`candidate_design`)."""
+    return design_digest(candidate_design(base, values))
+
+
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
 

@@ -134,6 +134,15 @@ def read_rows(folder: Path) -> list[dict]:
     return rows
 
 
+def iter_row_batches(folder: Path, batch_rows: int = 4096):
+    """The rows of :func:`read_rows` a batch (a list of at most ``batch_rows`` dicts) at a time."""
+    import pyarrow.parquet as pq
+
+    for p in sorted(folder.glob("part-*.parquet")) if folder.is_dir() else []:
+        for b in pq.ParquetFile(p).iter_batches(batch_size=batch_rows):
+            yield b.to_pylist()
+
+
 def _dominates(a: list[float], b: list[float]) -> bool:
     return all(x >= y for x, y in zip(a, b)) and any(x > y for x, y in zip(a, b))
 
