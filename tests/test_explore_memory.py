@@ -86,7 +86,8 @@ def test_the_commands_peak_memory_grows_by_compact_arrays_only(tmp_path, monkeyp
     fails = len(range(0, N_LARGE, 7))
     assert rows.column("status").to_pylist().count("fail") == fails
     assert f"{N_LARGE} candidates ({N_LARGE - fails} pass, {fails} fail)" in (out / "explore.md").read_text()
-    assert [p.stem for p in (out / "pareto").glob("*.json")] == [f"mem-{_digest(None, {'notches.c': 3.5, 'base_length': 15.0}).hex()[:12]}"]
+    best = _digest(None, {"notches.c": 3.5, "base_length": 15.0}).hex()  # the largest reach, the least strain
+    assert [p.stem for p in (out / "pareto").glob("*.json")] == [f"mem-{best[:12]}"]
     per = (large - small) / (N_LARGE - N_SMALL)
     print(f"peak {small / 1e6:.2f} MB at {N_SMALL}, {large / 1e6:.2f} MB at {N_LARGE}: {per:.0f} B a candidate")
     assert per < PER_CANDIDATE_BYTES, per
@@ -123,4 +124,5 @@ def test_the_summarys_front_built_row_by_row_is_the_brute_force_front_of_all(poi
     assert summary.designed == sum(p[2] != "invalid" for p in points)
     values, index = summary.points()  # in place order, whatever the arrival order
     assert list(index) == [r["index"] for r in rows if r["hash"] in ok]
-    assert values.tolist() == [[r["obj.workspace.reach_mm"], r["obj.q_range.peak_strain"]] for r in rows if r["hash"] in ok]
+    want_values = [[r["obj.workspace.reach_mm"], r["obj.q_range.peak_strain"]] for r in rows if r["hash"] in ok]
+    assert values.tolist() == want_values

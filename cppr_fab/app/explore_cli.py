@@ -6,7 +6,9 @@ worker processes (one per core, one thread each) that the command starts and clo
 ``--scheduler tcp://HOST:PORT`` a running cluster; with ``--workers 0`` in this process, no Dask.
 Rows stream into DIR/results.parquet as batches finish (:mod:`explore_results`), at most
 :data:`FLUSH_ROWS` rows or :data:`FLUSH_SECONDS` after they arrived; ``--resume`` skips candidates
-whose design hash is already there. At the end: DIR/pareto/*.json and DIR/explore.md
+whose design hash is already there. A grid, Sobol or LHS run holds no row per candidate
+(:func:`_stream`, :mod:`explore_summary`): its memory does not grow with the count beyond compact
+arrays (docs/benchmarks.md). At the end: DIR/pareto/*.json and DIR/explore.md
 (:mod:`explore_report`). Dask, pyarrow and Optuna (the extra ``explore``) are imported only here.
 """
 
@@ -144,12 +146,14 @@ def _explore(args, space, engine) -> int:
 
     folder = args.out / "results.parquet"
     # what the outputs read of a row (the front, the figure, the table, the counts): about a third of
-    # the written row, kept for every candidate of the run
+    # the written row, kept for every trial of an NSGA-II run (at most ``trials``); the other samplers
+    # stream (:func:`_stream`)
     paths = [*(o.path for o in space.objectives), *(c.path for c in space.constraints)]
     needed = {"index", "hash", "name", "status", "failed", "feasible", *(f"obj.{p}" for p in paths),
               *(f"con.{c.path}" for c in space.constraints)}
     kept = lambda r: {k: v for k, v in r.items() if k in needed or k.startswith("var.")}  # noqa: E731
-    known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume and space.sampler["type"] == "nsga2" else {}
+    nsga2 = space.sampler["type"] == "nsga2"
+    known = {r["hash"]: kept(r) for r in read_rows(folder)} if args.resume and nsga2 else {}
     writer = PartWriter(folder, space)
     from cppr_fab.app.explore_eval import groups
 
@@ -185,7 +189,7 @@ def _explore(args, space, engine) -> int:
         return out
 
     t0 = time.monotonic()
-    if space.sampler["type"] == "nsga2":
+    if nsga2:
         study = samplers.nsga2_study(space)
         total = space.sampler["trials"]
         progress, rows = Progress(args.quiet, total), {}
@@ -211,8 +215,8 @@ def _explore(args, space, engine) -> int:
 
 
 def _stream(args, space, engine, writer, extra, progress):
-    """A grid, sobol or lhs run in memory bounded by the candidate count's compact arrays (about
-    70 bytes a candidate, docs/benchmarks.md): the candidates generated lazily, the 32-byte digests of
+    """A grid, sobol or lhs run in memory bounded by the candidate count's compact arrays (~105 bytes
+    a candidate at the peak while rows stream, docs/benchmarks.md): the candidates generated lazily, the 32-byte digests of
     their designs in one array for ``--resume`` and repeats, the rows counted into a
     :class:`~cppr_fab.app.explore_summary.Summary` as they arrive or are read back; a row's values
     held only while its batch is in flight. The same rows, files and order as a list of every row."""
