@@ -318,7 +318,9 @@ def _check_robot(args, robot) -> int:
         validate_resolved(s.resolved)
     per, cross = run_robot_checks(rr)
     as_built_output.say(as_built_output.robot_note([s.design for s in rr.segments], "kinematic checks"), args.json)
-    rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [("robot", c) for c in cross]
+    from cppr_fab.checks.robot_load_cases import label
+
+    rows = [(k + 1, c) for k, res in enumerate(per) for c in res] + [(label(c), c) for c in cross]
     results = [c for _, c in rows]
     shown = [(k, c) for k, c in rows if c.status != "pass"] if args.problems else rows
     if args.json:

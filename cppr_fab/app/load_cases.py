@@ -83,9 +83,10 @@ def int_option(text, option, lo, hi, default):
 # --------------------------------------------------------------------------- design-file loads
 
 
-def load_cases(data: dict, materials) -> dict:
+def load_cases(data: dict, materials, tubes=("outer", "inner"), length: float | None = None) -> dict:
     """``loads`` and ``requirements`` (docs/loads.md) as design extras: load cases and the raw blocks.
-    ``materials``: the outer and inner tube's (None when unknown). Raises DesignError naming the field."""
+    ``materials``: every tube's (None when unknown), named by ``tubes``; ``length``: the robot's (mm),
+    which an ``at_mm`` arc length must not pass (robot files only). Raises DesignError naming the field."""
     from cppr_fab.model import loads as ld
 
     out: dict = {}
@@ -102,14 +103,19 @@ def load_cases(data: dict, materials) -> dict:
                                     spec["payload_g"]))
             continue
         if g is not None and any(g):
-            for m, tube in zip(materials, ("outer", "inner")):
+            for m, tube in zip(materials, tubes):
                 if m is not None and m.density is None:
                     problems.append(Problem(f"{field}.gravity_m_s2", f"gravity needs the {tube} tube's density: "
                                             f"material {m.name!r} has no density_g_cm3 (> 0, g/cm³)", list(g)))
         force = [float(v) for v in spec.get("tip_force_N", (0.0, 0.0, 0.0))]
         if "payload_g" in spec:
             force = [f + spec["payload_g"] * 1e-3 * gv for f, gv in zip(force, g)]  # kg × m/s² = N
-        tip = ld.PointLoad(force=tuple(force), moment=tuple(float(v) for v in spec.get("tip_moment_Nmm", (0, 0, 0))))
+        at = spec.get("at_mm")
+        if at is not None and length is not None and not 0.0 <= at <= length:
+            problems.append(Problem(f"{field}.at_mm", f"the arc length is outside the robot: 0 ≤ at_mm ≤ "
+                                    f"{length:.6g} mm (its last segment's length)", at))
+        tip = ld.PointLoad(force=tuple(force), moment=tuple(float(v) for v in spec.get("tip_moment_Nmm", (0, 0, 0))),
+                           s=None if at is None else float(at))
         cases.append(ld.LoadCase(points=(tip,), gravity=None if g is None else tuple(float(v) for v in g),
                                  name=spec["name"]))
     if "loads" in data:

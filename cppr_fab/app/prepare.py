@@ -15,6 +15,12 @@ def validate_resolved(resolved: Resolved) -> None:
     from cppr_fab.fabrication.feasibility import geometry_problems
 
     d = resolved.design
+    if d.extras.get("loads"):  # a one-segment robot file's at_mm (the pair's length is known now)
+        from cppr_fab.checks.robot_load_cases import arc_problems
+
+        problems = arc_problems(d.extras["loads"], d.outer_length)
+        if problems:
+            raise DesignError(problems)
     if d.fabrication.method == "laser":
         from cppr_fab.fabrication.laser import laser_problems
 

@@ -127,13 +127,41 @@ def parse_robot(data: Any) -> Robot:
     z0 = data.get("actuation", {}).get("z0_range")
     if z0 is not None and not z0[0] <= z0[1]:
         problems.append(Problem("actuation.z0_range", "must be [min, max] with min ≤ max", list(z0)))
+    loaded = {}
+    if all(d is not None for d in designs):
+        try:
+            loaded = _loads(data, designs)
+        except DesignError as e:
+            problems += e.problems
     if problems:
         raise DesignError(design_file._unique(problems))
+    if len(designs) == 1 and loaded:  # a one-segment robot is checked and built as its single pair
+        designs = [dataclasses.replace(designs[0], extras={**designs[0].extras, **loaded})]
     segments = tuple(Segment(design=d, transmission=_transmission(s.get("transmission")))
                      for d, s in zip(designs, data["segments"]))
     extras = {"description": data["description"]} if "description" in data else {}
+    extras.update(loaded)
     return Robot(name=data["name"], segments=segments, z0_range=None if z0 is None else (float(z0[0]), float(z0[1])),
                  lumen_min=data.get("lumen_min_mm"), extras=extras)
+
+
+def _loads(data: dict, designs) -> dict:
+    """The robot's ``loads``/``requirements`` (docs/loads.md, "Robot files") as extras; every tube's
+    material for gravity, ``at_mm`` within the last segment's length. ``min_capacity_N`` needs a
+    one-segment robot: the robot's capacity costs seconds per joint set (checks/robot_capacity.py).
+    ``at_mm`` is held to the robot's length once its notch tables are known
+    (:func:`checks.robot_load_cases.arc_problems`)."""
+    from cppr_fab.app.load_cases import load_cases
+
+    mats = [m for d in designs for m in (d.outer.material, d.inner.material)]
+    tubes = [f"segment {k + 1} {t}" for k in range(len(designs)) for t in ("outer", "inner")]
+    out = load_cases(data, mats, tubes)
+    if len(designs) > 1 and "min_capacity_N" in data.get("requirements", {}):
+        raise DesignError([Problem("requirements.min_capacity_N", "only for a one-segment robot: the capacity of a "
+                                   "robot costs seconds per joint set; give min_tip_stiffness_N_mm, or run `cppr-fab "
+                                   "stiffness DESIGN --joints FILE` at the joint sets that matter",
+                                   data["requirements"]["min_capacity_N"])])
+    return out
 
 
 def load_robot(path: str | Path) -> Robot:

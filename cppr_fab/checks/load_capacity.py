@@ -61,27 +61,49 @@ class Capacity:
     governing: str | None
 
 
-def ratios_batch(design, ch: stx.Chain, ko, kappa, tau, N, strain) -> dict:
-    """Value / limit (B,) of every limit but equilibrium for B states: κ_o and κ (B, E), τ (B,) N,
-    the distal axial force N (B, E) and the peak bending strain per notch (B, n)."""
+def _fields(design, ch: stx.Chain, ko, kappa, tau, N, strain):
+    """Per element (B, E): buckling and closure ratios; the axial strain (B,) and the peak bending
+    strain per notch (B, n) — what :func:`ratios_batch` and :func:`notch_ratios` reduce."""
     p = ch.pairs
     j = ch.notch
     tau = np.asarray(tau, float)[:, None]
-    eps_max = min(design.outer.material.strain_max, design.inner.material.strain_max)
     P_o = tau - N  # compression in the outer tube per element
     P_i = -tau * np.ones_like(N)
-    buck = np.maximum(np.max(P_o * p.h[j] ** 2 / (np.pi**2 * p.E_o * p.Imin_o[j]), axis=-1),
-                      np.max(P_i * p.h[j] ** 2 / (np.pi**2 * p.E_i * p.Imin_i[j]), axis=-1))
+    buck = np.maximum(P_o * p.h[j] ** 2 / (np.pi**2 * p.E_o * p.Imin_o[j]),
+                      P_i * p.h[j] ** 2 / (np.pi**2 * p.E_i * p.Imin_i[j]))
     ki = ko / (1.0 - p.d[j] * ko)
     toward = kappa * p.sign[j]
     e_o, e_i = design.outer.section.half_extent, design.inner.section.half_extent
-    close = np.maximum(np.max(np.where(toward > 0, np.abs(ko) / closure_curvature(p.gbar_o[j], e_o), 0.0), axis=-1),
-                       np.max(np.where(toward < 0, np.abs(ki) / closure_curvature(p.gbar_i[j], e_i), 0.0), axis=-1))
+    close = np.maximum(np.where(toward > 0, np.abs(ko) / closure_curvature(p.gbar_o[j], e_o), 0.0),
+                       np.where(toward < 0, np.abs(ki) / closure_curvature(p.gbar_i[j], e_i), 0.0))
     axial = np.maximum(np.max(np.abs(P_o) / (p.E_o * p.area_o[j]), axis=-1),
                        np.abs(tau[:, 0]) / float(np.min(p.E_i * p.area_i)))
+    return buck, close, axial, np.asarray(strain, float)
+
+
+def _strains(design, peak) -> dict:
+    eps_max = min(design.outer.material.strain_max, design.inner.material.strain_max)
+    return {"strain_design": peak / design.strain_design, "strain_max": peak / eps_max}
+
+
+def ratios_batch(design, ch: stx.Chain, ko, kappa, tau, N, strain) -> dict:
+    """Value / limit (B,) of every limit but equilibrium for B states: κ_o and κ (B, E), τ (B,) N,
+    the distal axial force N (B, E) and the peak bending strain per notch (B, n)."""
+    buck, close, axial, strain = _fields(design, ch, ko, kappa, tau, N, strain)
     peak = np.max(strain, axis=-1) + axial
-    return {"strain_design": peak / design.strain_design, "strain_max": peak / eps_max, "buckling": buck,
-            "closure": close}
+    return {**_strains(design, peak), "buckling": np.max(buck, axis=-1), "closure": np.max(close, axis=-1)}
+
+
+def notch_ratios(design, ch: stx.Chain, ko, kappa, tau, N, strain) -> dict:
+    """The ratios of :func:`ratios_batch` per notch (B, n) before their largest is taken: each notch's
+    peak strain plus the state's axial strain, its elements' largest buckling and closure ratio."""
+    buck, close, axial, strain = _fields(design, ch, ko, kappa, tau, N, strain)
+    per = {}
+    for k, v in (("buckling", buck), ("closure", close)):
+        out = np.full(strain.shape, -np.inf)
+        np.maximum.at(out.T, ch.notch, v.T)
+        per[k] = out
+    return {**_strains(design, strain + axial[:, None]), **per}
 
 
 def ratios(design, ch: stx.Chain, r: rsp.Response) -> dict:

@@ -154,9 +154,20 @@ def cross_checks(rr: ResolvedRobot, settings: CheckSettings = DEFAULT_SETTINGS) 
     return _nested(rr) + _lumen(rr) + _overlap(rr) + _cover(rr) + _strain(rr, settings) + _compression(rr)
 
 
+#: the build's workspace sample count: the load checks use the same joint samples as its stiffness section
+WORKSPACE_SAMPLES = 8192
+
+
 def run_robot_checks(rr: ResolvedRobot, settings: CheckSettings = DEFAULT_SETTINGS) -> tuple[list[list[Check]], list[Check]]:
     """Every single-segment check of each segment (proximal first) and the cross-segment checks."""
     from cppr_fab.checks import run_checks
 
-    return [run_checks(s.resolved, settings) for s in rr.segments], cross_checks(rr, settings)
+    per = [run_checks(s.resolved, settings) for s in rr.segments]
+    cross = cross_checks(rr, settings)
+    if rr.m > 1 and ("loads" in rr.robot.extras or "requirements" in rr.robot.extras):
+        from cppr_fab.checks import robot_load_cases as rlc
+        from cppr_fab.model.workspace import sample_joints
+
+        cross += rlc.run(rr, rlc.samples_of(sample_joints(rr, WORKSPACE_SAMPLES)), settings)
+    return per, cross
 

@@ -76,16 +76,21 @@ def stiffness_summary(resolved: Resolved, curves: bool) -> dict:
 ROBOT_SAMPLES = 16
 
 
+def robot_samples(joints) -> list[int]:
+    """Indices of the :data:`ROBOT_SAMPLES` joint sets, evenly through the workspace's sequence (the
+    stiffness section's and the robot load checks', checks.robot_load_cases)."""
+    m = joints.z0.shape[0]
+    return [int(i) for i in np.unique(np.linspace(0, m - 1, min(ROBOT_SAMPLES, m)).round().astype(int))]
+
+
 def robot_stiffness_summary(rr, joints) -> dict:
     """report.json ``stiffness`` of a robot: the principal translational tip stiffnesses (N/mm,
     softest first, :func:`cppr_fab.model.robot_statics.robot_compliance`, linear about each unloaded
     pose) at :data:`ROBOT_SAMPLES` of the workspace's joint sets, and the softest among them."""
     from cppr_fab.model import robot_statics as rs
 
-    m = joints.z0.shape[0]
-    idx = np.unique(np.linspace(0, m - 1, min(ROBOT_SAMPLES, m)).round().astype(int))
     rows = []
-    for i in idx:
+    for i in robot_samples(joints):
         C = rs.robot_compliance(rr, float(joints.z0[i]), joints.q[i], joints.theta[i])
         K = cp.principal(C)
         rows.append({"z0_mm": float(joints.z0[i]), "q_mm": joints.q[i].tolist(), "theta_rad": joints.theta[i].tolist(),
