@@ -76,7 +76,7 @@ def robot_report(rr: ResolvedRobot, workspace: dict, cross: list, seg_checks: li
 
 def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
     lines = [f"# {rep['name']}: {len(rep['segments'])}-segment robot", ""]
-    every = [(k + 1, c) for k, sr in enumerate(seg_reports) for c in sr["checks"]] + [("robot", c) for c in rep["checks"]]
+    every = [(k + 1, c) for k, sr in enumerate(seg_reports) for c in sr["checks"]] + [(_label(c), c) for c in rep["checks"]]
     found = problem_lines(every)
     lines += [f"Checks of every segment and across them: {build_summary(c for _, c in every)}"
               + (":" if found else "."), ""]
@@ -116,17 +116,54 @@ def _markdown(rep: dict, seg_reports: list[dict], figures: bool) -> str:
                   + ", ".join(f"{math.degrees(v):.4g}" for v in at["theta_rad"]) + "°, along ["
                   + ", ".join(f"{v:.3f}" for v in at["softest_direction"]) + "]. Every sample is in report.json "
                   "(`stiffness`); `cppr-fab stiffness DESIGN --joints FILE` gives the full 6 × 6 compliance.", ""]
+    lines += _loads_md(rep.get("loads"))
     if figures:
         lines += ["![workspace](fig_robot_workspace.png)", "", "![poses](fig_robot_poses.png)", ""]
     else:
         lines += ["(figures skipped: --no-figures)", ""]
     lines += ["## Checks across segments", "", "| status | code | rule | message |", "|---|---|---|---|"]
     for c in rep["checks"]:
-        lines.append(f"| {c['status'].upper()} | {c['code']} | {c['name']} | {c['message']} |")
+        if not c["code"].startswith("C80"):  # the load cases' own table has those
+            lines.append(f"| {c['status'].upper()} | {c['code']} | {c['name']} | {c['message']} |")
     lines += ["", "Each segment's notch table and checks are in its folder's report.md."]
     for k, sr in enumerate(seg_reports):
         lines.append(f"- segment {k + 1}: {len(sr['notches'])} notches; checks {summary(c['status'] for c in sr['checks'])}")
     return "\n".join(lines) + "\n"
+
+
+def _label(c):
+    from cppr_fab.checks.robot_load_cases import label
+
+    return label(c)
+
+
+def loads_report(rr: ResolvedRobot, samples, found) -> dict:
+    """report.json ``loads``: the file's load cases and requirements, the joint samples they were
+    checked at (docs/loads.md, "Robot files") and the C80x results (also in ``checks``)."""
+    from cppr_fab.checks.loads import CHECK_K
+
+    ex = rr.robot.extras
+    return {"cases": ex.get("loads_spec", []), "requirements": ex.get("requirements", {}),
+            "frame": "robot base: origin at segment 1's outer tube's proximal end at z0 = 0, z the base axis",
+            "model": "nonlinear robot statics (model.robot_response), every notch by its segment's limits",
+            "elements_per_notch": CHECK_K,
+            "samples": [{"z0_mm": z0, "q_mm": [float(v) for v in q], "theta_rad": [float(v) for v in th]}
+                        for z0, q, th in samples],
+            "checks": [c.to_dict() for c in found]}
+
+
+def _loads_md(ld: dict | None) -> list[str]:
+    if not ld:
+        return []
+    out = ["## Load cases", "", f"{len(ld['cases'])} load case(s) (robot base frame) at {len(ld['samples'])} of the "
+           "workspace's joint sets (the stiffness section's), solved by the nonlinear robot statics; each result is "
+           "the worst over the samples, segments and notches (docs/loads.md).", "",
+           "| status | code | where | message |", "|---|---|---|---|"]
+    for c in ld["checks"]:
+        at = _label(c)
+        where = "robot" if at == "robot" else f"segment {at}" + (f" notch {c['notch']}" if c["notch"] else "")
+        out.append(f"| {c['status'].upper()} | {c['code']} | {where} | {c['message']} |")
+    return out + [""]
 
 
 def _md(text: str) -> str:
@@ -149,6 +186,15 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         validate_resolved(s.resolved)
     cross = cross_checks(rr)
     w = workspace(rr, samples=workspace_samples)
+    loaded = None
+    if "loads" in rr.robot.extras or "requirements" in rr.robot.extras:  # before anything is written
+        from cppr_fab.checks import robot_load_cases as rlc
+
+        progress("the load cases at the workspace samples")
+        samples = rlc.samples_of(w.joints)
+        found = rlc.run(rr, samples)
+        cross += found
+        loaded = loads_report(rr, samples, found)
     failures = []
     dest = out_dir / robot.name
     with StagingFolder(dest) as stage:
@@ -164,7 +210,9 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
             files += [f"{s.design.name}/{f}" for f in rep["files"]]
             failures += [f"segment {k + 1}: {c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") +
                          f": {c.message}" for c in results if c.status == "fail"]
-        failures += [f"{c.code} {c.name}: {c.message}" for c in cross if c.status == "fail"]
+        failures += [(f"segment {c_at}: " if c_at != "robot" else "") + f"{c.code} {c.name}" +
+                     (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
+                     for c, c_at in ((c, _label(c)) for c in cross) if c.status == "fail"]
         progress("writing the robot's assembly and report")
         stage.write("assembly.3mf", threemf_bytes(meshes))
         files.append("assembly.3mf")
@@ -174,6 +222,8 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         from cppr_fab.checks.stiffness import robot_stiffness_summary
 
         rep["stiffness"] = robot_stiffness_summary(rr, w.joints)
+        if loaded is not None:
+            rep["loads"] = loaded
         if figures:
             from cppr_fab.report.robot_figures import poses_png, workspace_png
 
@@ -190,5 +240,5 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         text = json.dumps(_jsonable(rep), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())
         stage.commit()
-    rows += [("robot", c.to_dict()) for c in cross]
+    rows += [(_label(c), c.to_dict()) for c in cross]
     return BuildResult(folder=dest, files=rep["files"], failures=failures, report=rep, checks=tuple(rows))

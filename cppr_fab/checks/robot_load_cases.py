@@ -44,6 +44,13 @@ def where(j) -> str:
             + ", ".join(fmt(math.degrees(v)) for v in th) + "°")
 
 
+def joint_keys(j) -> dict:
+    """A joint sample as scalar check extras: z0_mm, q1_mm…, theta1_rad…"""
+    z0, q, th = j
+    return {"z0_mm": float(z0), **{f"q{k + 1}_mm": float(v) for k, v in enumerate(q)},
+            **{f"theta{k + 1}_rad": float(v) for k, v in enumerate(th)}}
+
+
 def sample_ratios(su: rl.Setup, r: rresp.Response) -> list[dict]:
     """Per segment the per-notch ratios (n_k,) of :func:`checks.load_capacity.notch_ratios`, each with
     the segment's own design."""
@@ -82,8 +89,7 @@ def _case(rr, case, setups, samples, st: CheckSettings) -> list[Check]:
         fails = sum(any(float(v[key].max()) >= 1 for v in segs) for _, segs in per)
         return result(code, status, notch, ratio, limit, f"{name}: {text} at sample "
                       f"{i + 1} of {n} ({where(samples[i])}); {fails} of {n} samples reach the limit",
-                      load_case=name, segment=seg, sample=i + 1, z0_mm=float(samples[i][0]),
-                      q_mm=[float(v) for v in samples[i][1]], theta_rad=[float(v) for v in samples[i][2]])
+                      load_case=name, segment=seg, sample=i + 1, **joint_keys(samples[i]))
 
     if per:
         vm, im, km, jm = _worst(per, "strain_max")
@@ -122,10 +128,12 @@ def samples_of(joints) -> list[tuple]:
     return [(float(joints.z0[i]), joints.q[i].copy(), joints.theta[i].copy()) for i in robot_samples(joints)]
 
 
-def label(c: Check):
-    """Where a robot-level check's line points: the segment a C80x result names, else "robot"."""
-    seg = dict(c.extra).get("segment")
-    return int(seg) if c.code.startswith("C80") and seg is not None else "robot"
+def label(c):
+    """Where a robot-level check's line points (a :class:`Check` or its dict): the segment a C80x
+    result names, else "robot"."""
+    code, extra = (c.code, dict(c.extra)) if isinstance(c, Check) else (c["code"], c.get("extra", {}))
+    seg = extra.get("segment")
+    return int(seg) if code.startswith("C80") and seg is not None else "robot"
 
 
 def run(rr, samples, st: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
@@ -149,5 +157,6 @@ def run(rr, samples, st: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
         i = int(np.argmin(ks))
         out.append(result("C805", "fail" if ks[i] < need else "pass", None, ks[i], need,
                           f"softest principal tip stiffness {fmt(ks[i])} N/mm at sample {i + 1} of {len(samples)} "
-                          f"({where(samples[i])}) vs the required {fmt(need)} N/mm", sample=i + 1))
+                          f"({where(samples[i])}) vs the required {fmt(need)} N/mm", sample=i + 1,
+                          **joint_keys(samples[i])))
     return sorted(out, key=lambda c: c.code)
