@@ -203,6 +203,7 @@ def test_check_robot_template_passes(capsys):
     rows = json.loads(capsys.readouterr().out)
     assert {r["segment"] for r in rows} == {1, 2, None}
     assert {r["code"] for r in rows if r["segment"] is None} >= {"C701", "C702", "C703", "C704", "C705", "C706", "C707"}
+    assert not any(r["code"].startswith("C80") for r in rows)  # no loads block: no load checks
 
 
 def test_segment_copy_is_independent():

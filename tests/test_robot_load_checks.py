@@ -204,3 +204,13 @@ def test_the_robot_report_lists_the_load_checks(sec5):
     c801 = rep["loads"]["checks"][0]
     assert f"| FAIL | C801 | segment {int(c801['extra']['segment'])} notch {c801['notch']} | heavy:" in md
     assert f"- `FAIL C801 loads.strain segment {int(c801['extra']['segment'])} notch {c801['notch']}: heavy:" in md
+
+
+def test_the_design_command_keeps_the_blocks(sec5):
+    from cppr_fab.app.robot_file import robot_dict
+
+    blocks = {"loads": [dict(LIGHT, at_mm=60.0)], "requirements": {"min_tip_stiffness_N_mm": 0.5}}
+    rr = dataclasses.replace(sec5, robot=parse_robot(_robot_file(**blocks)))
+    out = robot_dict(rr)
+    assert {k: out[k] for k in blocks} == blocks
+    assert parse_robot(out).extras["loads"] == rr.robot.extras["loads"]

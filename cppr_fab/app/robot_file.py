@@ -206,6 +206,8 @@ def robot_dict(rr) -> dict:
     if rr.robot.z0_range is not None:
         out["actuation"] = {"z0_range": list(rr.robot.z0_range)}
     out["segments"] = segments
+    ex = rr.robot.extras
+    out.update({k: ex[e] for k, e in (("loads", "loads_spec"), ("requirements", "requirements")) if e in ex})
     return out
 
 
