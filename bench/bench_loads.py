@@ -14,7 +14,9 @@ Run: ``python bench/bench_loads.py [--repeat 7]``
   all six directions in one batched search) and the build's whole stiffness section of Table I
   (:func:`checks.stiffness.stiffness_summary` with its curves: compliance, capacity at q = 0 and the
   design point, deflection curves; and the figure apart), CPU seconds beside wall;
-* ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×).
+* ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×), and the
+  ``cppr-fab check`` process of Table I and of the Sec. V robot with and without three load cases
+  (the robot's at its 16 joint samples; target ≤ 1.5×).
 Best and median wall-clock of ``--repeat`` runs with the process's CPU time beside them; the load
 average is printed (2 cores shared with other work make wall-clock noisy).
 """
@@ -51,6 +53,29 @@ def _time(fn, repeat):
         wall.append(time.perf_counter() - t)
         cpu.append(time.process_time() - c)
     return min(wall), statistics.median(wall), statistics.median(cpu)
+
+
+def _check_cpu(plain: Path, loaded_data: dict) -> dict:
+    """Best child-process CPU (s) of 3 ``cppr-fab check`` runs of ``plain`` and of ``loaded_data``."""
+    import json
+    import resource
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        loaded_file = Path(tmp) / "three_loads.json"
+        loaded_file.write_text(json.dumps(loaded_data))
+        cpu = {}
+        for label, path in (("plain", plain), ("loaded", loaded_file)):
+            runs = []
+            for _ in range(3):
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                subprocess.run([sys.executable, "-m", "cppr_fab", "check", str(path)], cwd=REPO, check=False,
+                               stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)})
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                runs.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
+            cpu[label] = min(runs)
+    return cpu
 
 
 def main(argv=None) -> int:
@@ -121,25 +146,15 @@ def main(argv=None) -> int:
     print(f"table1 run_checks: {t0[0] * 1e3:.0f} ms plain, {t1[0] * 1e3:.0f} ms with three load cases "
           f"({t1[0] / t0[0]:.2f}× of the rules alone; cpu {t0[2] * 1e3:.0f} → {t1[2] * 1e3:.0f} ms)")
     # the issue's measure: the `cppr-fab check` command, whole processes (best child CPU of 3)
-    import resource
-    import subprocess
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as tmp:
-        loaded_file = Path(tmp) / "table1_three_loads.json"
-        loaded_file.write_text(json.dumps(data))
-        cpu = {}
-        for label, path in (("plain", REPO / "templates" / "table1_nitinol.json"), ("loaded", loaded_file)):
-            runs = []
-            for _ in range(3):
-                before = resource.getrusage(resource.RUSAGE_CHILDREN)
-                subprocess.run([sys.executable, "-m", "cppr_fab", "check", str(path)], cwd=REPO, check=False,
-                               stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)})
-                after = resource.getrusage(resource.RUSAGE_CHILDREN)
-                runs.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-            cpu[label] = min(runs)
+    cpu = _check_cpu(REPO / "templates" / "table1_nitinol.json", data)
     print(f"table1 `cppr-fab check` process: cpu {cpu['plain']:.2f} s plain, {cpu['loaded']:.2f} s with three load "
           f"cases ({cpu['loaded'] / cpu['plain']:.2f}×, target 1.5×)")
+    robot = json.loads((REPO / "templates" / "sec5_two_segment_nitinol.json").read_text())
+    robot["loads"] = [{"name": "probe", "tip_force_N": [0.02, 0, 0]}, {"name": "side", "tip_force_N": [0, 0.05, 0]},
+                      {"name": "push", "tip_force_N": [0, 0, -0.1], "at_mm": 100.0}]
+    cpu = _check_cpu(REPO / "templates" / "sec5_two_segment_nitinol.json", robot)
+    print(f"sec5 robot `cppr-fab check` process: cpu {cpu['plain']:.2f} s plain, {cpu['loaded']:.2f} s with three "
+          f"load cases at 16 joint samples ({cpu['loaded'] / cpu['plain']:.2f}×, target 1.5×)")
     return 0
 
 
