@@ -153,6 +153,16 @@ def test_nan_and_an_arc_beyond_the_robot_exit_2_writing_nothing(tmp_path, capsys
             "loads[0].at_mm")
 
 
+def test_a_one_segment_robots_arc_is_held_to_its_pair(tmp_path, capsys):
+    flat = template("table1_nitinol")
+    shared = {k: flat[k] for k in ("format", "name", "description", "section", "material", "fabrication",
+                                   "strain_design") if k in flat}
+    own = {k: v for k, v in flat.items() if k not in shared}
+    # Table I's pair is 64.71 mm long (its outer tube): 900 mm is beyond it
+    _exit_2(tmp_path, capsys, {**shared, "segments": [own], "loads": [{"name": "a", "at_mm": 900.0}]},
+            "loads[0].at_mm")
+
+
 @pytest.mark.parametrize("loads, requirements, field", [
     ([{"name": "a", "tip_force_N": [0.1, 0, 0], "at_mm": -1}], None, "loads[0].at_mm"),
     ([{"name": "a"}, {"name": "a"}], None, "loads[1].name"),

@@ -159,7 +159,9 @@ WORKSPACE_SAMPLES = 8192
 
 
 def run_robot_checks(rr: ResolvedRobot, settings: CheckSettings = DEFAULT_SETTINGS) -> tuple[list[list[Check]], list[Check]]:
-    """Every single-segment check of each segment (proximal first) and the cross-segment checks."""
+    """Every single-segment check of each segment (proximal first) and the cross-segment checks; with a
+    robot file's ``loads``/``requirements`` (2+ segments) also C801–C805 at the build's 16 joint
+    samples (:mod:`checks.robot_load_cases`), after the 7xx ones."""
     from cppr_fab.checks import run_checks
 
     per = [run_checks(s.resolved, settings) for s in rr.segments]
