@@ -204,7 +204,9 @@ def robot_page(rr, report: dict, seg_reports: list[dict], seg_meshes: list, work
             "meshes": [_mesh_entry(f"segment {k + 1} {t}", getattr(m, t), k, t, planes)
                        for k, m in enumerate(seg_meshes) for t in ("outer", "inner")]}
     rows = [(f"segment {k + 1}", c) for k, sr in enumerate(seg_reports) for c in sr["checks"]]
-    rows += [("robot", c) for c in report["checks"]]
+    from cppr_fab.checks.robot_load_cases import label  # a load check's segment, else "robot"
+
+    rows += [(f"segment {label(c)}" if label(c) != "robot" else "robot", c) for c in report["checks"]]
     facts = [("segments", f"{rr.m}; open lumen {report['lumen_mm']:.4g} mm"),
              ("workspace", f"{report['workspace']['samples']} joint sets, reachable volume ≈ "
                            f"{report['workspace']['volume_mm3']['voxel']:.4g} mm³")]
