@@ -146,8 +146,10 @@ def _chunks(z0: float, z1: float, features: list, per: int) -> list[tuple[float,
 def print_tube(design: Design, which: str):
     """A printed tube: (stock − cutters) ∪ ridges, as the mesh. OpenCASCADE's booleans grow faster
     than the tool count on one long face (a 200-notch tube took a minute), so the tube is built in
-    axial chunks of a few features each, glued at their boundaries (full stock sections, which
-    coincide exactly) and its faces merged back across them."""
+    axial chunks of a few features each, its faces merged within each chunk, and the chunks glued
+    at their boundaries (full stock sections, which coincide exactly). The stock's faces stay split
+    at the chunks' ends (as a laser tube's at its bands'): merged across them into one face with
+    hundreds of holes, they cost the STEP writer twice the time (bench/bench_step.py)."""
     from OCP.BOPAlgo import BOPAlgo_GlueFull
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
     from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
@@ -159,15 +161,14 @@ def print_tube(design: Design, which: str):
     for za, zb in _chunks(z0, z1, cutters + ridges, _CHUNK):
         piece = boolean(BRepAlgoAPI_Cut(), _stock(design, which, za, zb),
                         [c for lo, hi, c in cutters if lo < zb and hi > za])
-        pieces.append(boolean(BRepAlgoAPI_Fuse(), piece, [r for lo, hi, r in ridges if lo < zb and hi > za]))
+        piece = boolean(BRepAlgoAPI_Fuse(), piece, [r for lo, hi, r in ridges if lo < zb and hi > za])
+        # the booleans leave the stock's faces split along the cutters' and ridges' planes: merge them
+        unify = ShapeUpgrade_UnifySameDomain(piece, True, True, False)
+        unify.Build()
+        pieces.append(unify.Shape())
     glue = BRepAlgoAPI_Fuse()
     glue.SetGlue(BOPAlgo_GlueFull)
-    shape = boolean(glue, pieces[0], pieces[1:])
-    # the booleans leave the stock's faces split along the cutters' planes and the chunks' ends:
-    # merge them back
-    unify = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
-    unify.Build()
-    return unify.Shape()
+    return boolean(glue, pieces[0], pieces[1:])
 
 
 def boolean(op, shape, tools: list):
