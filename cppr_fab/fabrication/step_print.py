@@ -85,8 +85,8 @@ def _turned(poly: np.ndarray, a: float) -> np.ndarray:
     return poly @ np.array([[c, s], [-s, c]])
 
 
-def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list[tuple[float, float, object]]:
-    """The print model's cutters as (z_lo, z_hi, solid)."""
+def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list[tuple[float, float, np.ndarray]]:
+    """The print model's cutters as (z_lo, z_hi, section polygon)."""
     margin = max(1.0, (design.outer if which == "outer" else design.inner).section.od)
     out = []
     zb, h, g, s = notch_cuts(design, which)
@@ -94,13 +94,13 @@ def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list[tup
         if gj > 0:
             lo = z0 - margin if zj <= z0 else zj
             hi = z1 + margin if zj + hj >= z1 else zj + hj
-            out.append((lo, hi, _prism(_cutter_polygon(design, which, gj, sj), lo, hi)))
+            out.append((lo, hi, _cutter_polygon(design, which, gj, sj)))
     pat = design.extras.get("transmission")
     gt = 0.0 if pat is None else (pat.g_outer if which == "outer" else pat.g_inner)
     if gt > 0:
         for zj, a in zip(pat.z_bases(), pat.angles()):
             for sj in (-1.0, 1.0):  # the cut centred on +x turned to a_j, and the one opposite
-                out.append((zj, zj + pat.h, _prism(_turned(_cutter_polygon(design, which, gt, sj), a), zj, zj + pat.h)))
+                out.append((zj, zj + pat.h, _turned(_cutter_polygon(design, which, gt, sj), a)))
     return out
 
 
@@ -117,8 +117,8 @@ def annulus(ro: float, ri: float, z: float):
     return face.Face()
 
 
-def ridge_solids(design: Design) -> list[tuple[float, float, object]]:
-    """The outer tube's ridges as (z_lo, z_hi, solid)."""
+def _ridge_polygons(design: Design) -> list[tuple[float, float, np.ndarray]]:
+    """The outer tube's ridges as (z_lo, z_hi, section polygon)."""
     spans = ridge_spans(design)
     prof = ridge_profile(design)
     if not spans or prof is None:
@@ -126,7 +126,12 @@ def ridge_solids(design: Design) -> list[tuple[float, float, object]]:
     w = prof.width / 2
     up = np.array([[-w, prof.y_floor], [w, prof.y_floor], [w, prof.y_top], [-w, prof.y_top]])
     down = np.array([[-w, -prof.y_top], [w, -prof.y_top], [w, -prof.y_floor], [-w, -prof.y_floor]])
-    return [(a, b, _prism(p, a, b)) for a, b in spans for p in (up, down)]
+    return [(a, b, p) for a, b in spans for p in (up, down)]
+
+
+def ridge_solids(design: Design) -> list[tuple[float, float, object]]:
+    """The outer tube's ridges as (z_lo, z_hi, solid)."""
+    return [(a, b, _prism(p, a, b)) for a, b, p in _ridge_polygons(design)]
 
 
 def _chunks(z0: float, z1: float, features: list, per: int) -> list[tuple[float, float]]:
@@ -143,28 +148,50 @@ def _chunks(z0: float, z1: float, features: list, per: int) -> list[tuple[float,
     return list(zip(bounds, bounds[1:] + [z1]))
 
 
+def _chunk_key(za: float, zb: float, cutters: list, ridges: list) -> tuple:
+    """What a chunk's solid depends on, its z measured from the chunk's start and rounded to 1e-9 mm
+    (a thousandth of the 1e-6 mm the solids are checked to): chunks with equal keys are copies."""
+    def rel(features):
+        return tuple((round(lo - za, 9), round(hi - za, 9), np.round(p, 12).tobytes()) for lo, hi, p in features)
+    return round(zb - za, 9), rel(cutters), rel(ridges)
+
+
 def print_tube(design: Design, which: str):
     """A printed tube: (stock − cutters) ∪ ridges, as the mesh. OpenCASCADE's booleans grow faster
     than the tool count on one long face (a 200-notch tube took a minute), so the tube is built in
     axial chunks of a few features each, its faces merged within each chunk, and the chunks glued
     at their boundaries (full stock sections, which coincide exactly). The stock's faces stay split
     at the chunks' ends (as a laser tube's at its bands'): merged across them into one face with
-    hundreds of holes, they cost the STEP writer twice the time (bench/bench_step.py)."""
+    hundreds of holes, they cost the STEP writer twice the time (bench/bench_step.py).
+
+    A chunk whose features repeat an earlier chunk's (a design of repeated notches) is that
+    chunk's solid copied along z: the booleans, ~10 ms per feature, run once per distinct chunk."""
     from OCP.BOPAlgo import BOPAlgo_GlueFull
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.gp import gp_Trsf, gp_Vec
     from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
 
     z0, z1 = tube_span(design, which)
     cutters = _print_cutters(design, which, z0, z1)
-    ridges = ridge_solids(design) if which == "outer" else []
-    pieces = []
+    ridges = _ridge_polygons(design) if which == "outer" else []
+    pieces, built = [], {}
     for za, zb in _chunks(z0, z1, cutters + ridges, _CHUNK):
-        piece = boolean(BRepAlgoAPI_Cut(), _stock(design, which, za, zb),
-                        [c for lo, hi, c in cutters if lo < zb and hi > za])
-        piece = boolean(BRepAlgoAPI_Fuse(), piece, [r for lo, hi, r in ridges if lo < zb and hi > za])
+        cs = [f for f in cutters if f[0] < zb and f[1] > za]
+        rs = [f for f in ridges if f[0] < zb and f[1] > za]
+        key = _chunk_key(za, zb, cs, rs)
+        if key in built:
+            shape, z_first = built[key]
+            move = gp_Trsf()
+            move.SetTranslation(gp_Vec(0.0, 0.0, za - z_first))
+            pieces.append(BRepBuilderAPI_Transform(shape, move, True).Shape())
+            continue
+        piece = boolean(BRepAlgoAPI_Cut(), _stock(design, which, za, zb), [_prism(p, lo, hi) for lo, hi, p in cs])
+        piece = boolean(BRepAlgoAPI_Fuse(), piece, [_prism(p, lo, hi) for lo, hi, p in rs])
         # the booleans leave the stock's faces split along the cutters' and ridges' planes: merge them
         unify = ShapeUpgrade_UnifySameDomain(piece, True, True, False)
         unify.Build()
+        built[key] = (unify.Shape(), za)
         pieces.append(unify.Shape())
     glue = BRepAlgoAPI_Fuse()
     glue.SetGlue(BOPAlgo_GlueFull)
