@@ -250,6 +250,37 @@ def test_stl_volume_converges_to_the_step_volume():
     assert 3.5 < errs[1] / errs[2] < 4.5
 
 
+@pytest.mark.parametrize("name", ["design2_circle_tip_first", "design3_hexagon_arc160"])
+def test_repeated_notches_copy_chunks_and_stay_exact(name, tmp_path, monkeypatch):
+    """A printed design of repeated notches: its tubes' repeated chunks are built once and copied
+    along z (step_print), and the tubes still read back as one valid solid each with the section
+    model's exact volume and the tube's span."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from cppr_fab.fabrication import step_print
+
+    d = resolve(load_template(name)).design
+    d = dataclasses.replace(d, notches=dataclasses.replace(d.notches, rows=d.notches.rows[:2] * 14))
+    keys = []
+    real = step_print._chunk_key
+    monkeypatch.setattr(step_print, "_chunk_key", lambda *a: keys.append(real(*a)) or keys[-1])
+    for which in TUBES:
+        keys.clear()
+        shape = step.tube_shape(d, which)
+        assert len(set(keys)) < len(keys), "some chunks are copies"
+        assert BRepCheck_Analyzer(shape).IsValid()
+        data = step.tube_step_bytes(d, which, shape)
+        if which == "inner":  # the copies are made the same way every run
+            assert data == step.tube_step_bytes(d, which)
+        ents, solids, faces, _ = _read(data, tmp_path)
+        assert [e[0] for e in ents] == [3]
+        (_, volume, bbox), = solids
+        # the copies sit within 1e-9 mm of their place (the chunk key's rounding): exact to 1e-6
+        assert volume == pytest.approx(_print_volume(d, which), rel=1e-6)
+        z0, z1 = tube_span(d, which)
+        assert bbox[2] == pytest.approx(z0, abs=1e-6) and bbox[5] == pytest.approx(z1, abs=1e-6)
+
+
 def test_robot_transmission_cuts_are_in_the_step(tmp_path):
     """Segment 2's tubes carry the transmission cuts of the laser job (the DXF) in the STEP."""
     from cppr_fab.app.robot_build import with_transmission
