@@ -5,7 +5,10 @@ Run: ``python bench/bench_step.py [--repeat 3] [--sizes 15,200]``
 For the laser families (radial and flat-table nitinol, cut as the beam cuts them, face by face) and a
 printed circle family (booleans of the print cutters), per notch count n: the best of ``--repeat``
 runs of both tubes' solids (``tube_shape``), then of writing ``outer.step``, ``inner.step`` and
-``assembly.step``, wall and CPU seconds, and the files' size. Budgets (the issue's): a 15-notch pair
+``assembly.step``, wall and CPU seconds, and the files' size. The bench families repeat a few rows,
+so a printed tube's repeated chunks are built once and copied (``fabrication/step_print.py``);
+``print_circle_distinct`` (every row's h stretched by a different 1e-4·k) times the same tube with
+every chunk built. Budgets (the issue's): a 15-notch pair
 ≤ 1 s, n = 200 ≤ 10 s, solids and files together. The import of OpenCASCADE (``OCP``, paid once
 per process that writes STEP) is timed apart in a fresh interpreter, and so is what STEP adds to
 whole ``cppr-fab build --no-figures`` processes of Table I and the two-segment robot (written by
@@ -45,7 +48,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--sizes", default="15,200")
-    ap.add_argument("--families", default="nitinol_radial,nitinol_flat,print_circle")
+    ap.add_argument("--families", default="nitinol_radial,nitinol_flat,print_circle,print_circle_distinct")
     ap.add_argument("--no-process", action="store_true", help="skip the whole-build timings")
     args = ap.parse_args()
     r = subprocess.run([sys.executable, "-c", "import time; t = time.perf_counter(); import OCP.BRepAlgoAPI, "
@@ -57,7 +60,7 @@ def main() -> None:
         _processes(args.repeat)
     for name in args.families.split(","):
         for n in (int(s) for s in args.sizes.split(",")):
-            d = family(name, n)
+            d = _distinct(family(name.removesuffix("_distinct"), n)) if name.endswith("_distinct") else family(name, n)
             if d.fabrication.method == "laser":  # a long bench tube: a machine with the travel for it
                 d = dataclasses.replace(d, fabrication=dataclasses.replace(d.fabrication, laser={"travel_mm": 2000.0}))
             ws, cs, shapes = _best(lambda: {t: step.tube_shape(d, t) for t in ("outer", "inner")}, args.repeat)
@@ -66,8 +69,14 @@ def main() -> None:
             total = ws + wf
             budget = BUDGET.get(n)
             verdict = "" if budget is None else f"  budget {budget:.0f} s: {'kept' if total <= budget else 'OVER'}"
-            print(f"{name:15s} n = {n:4d}: solids {ws:6.2f} s (CPU {cs:6.2f}), files {wf:6.2f} s (CPU {cf:6.2f}), "
+            print(f"{name:21s} n = {n:4d}: solids {ws:6.2f} s (CPU {cs:6.2f}), files {wf:6.2f} s (CPU {cf:6.2f}), "
                   f"{sum(map(len, files)) / 1e6:6.1f} MB; total {total:6.2f} s{verdict}")
+
+
+def _distinct(d):
+    """The design with no two notch rows alike (row k's h stretched by 1 + 1e-4·k)."""
+    rows = tuple(dataclasses.replace(r, h=r.h * (1 + 1e-4 * k)) for k, r in enumerate(d.notches.rows))
+    return dataclasses.replace(d, notches=dataclasses.replace(d.notches, rows=rows))
 
 
 def _processes(repeat: int) -> None:
