@@ -175,3 +175,44 @@ def test_python_m_installs_the_handlers_before_the_command_line_is_imported():
              "runpy.run_module('cppr_fab', run_name='__main__')\n")
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and r.stderr.splitlines()[0] == "cli not imported", r.stderr
+
+
+_SWALLOWED = """
+import gc, os, signal, sys, weakref
+from cppr_fab.app import signals
+signals.install()
+sig = getattr(signal, sys.argv[1])
+
+class Held:
+    pass
+
+def callback(ref):  # a weakref callback, as importlib's module-lock clean-up is one
+    os.kill(os.getpid(), sig)
+    for _ in range(100):  # the handler runs here and raises: Python can only report it as unraisable
+        pass
+
+held = Held()
+ref = weakref.ref(held, callback)
+del held
+for _ in range(100000):
+    pass
+from cppr_fab.app.cli_common import Progress
+
+stage = Progress(True, 2)
+try:
+    stage("the next stage")  # where the command meets the swallowed interrupt
+    print("not interrupted")
+except signals.INTERRUPTS as e:
+    print("interrupted once:", type(e).__name__)
+    stage("the stage after")  # raised once only
+"""
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
+def test_an_interrupt_raised_inside_a_weakref_callback_is_delivered_again_and_prints_nothing(name):
+    """The start-up sweep once caught SIGINT landing in importlib's module-lock weakref callback:
+    Python printed "Exception ignored in ..." with a traceback and went on. The interrupt must
+    instead be kept silently and end the command at its next stage, once."""
+    r = subprocess.run([sys.executable, "-c", _SWALLOWED, name], capture_output=True, text=True, timeout=60)
+    want = "KeyboardInterrupt" if name == "SIGINT" else "Terminated"
+    assert (r.returncode, r.stdout, r.stderr) == (0, f"interrupted once: {want}\n", "")

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from cppr_fab.app.exits import EXIT_BAD_INPUT
+from cppr_fab.app.signals import raise_swallowed
 
 
 #: ``CPPR_FAB_PROGRESS=1`` shows progress on stderr also when it is not a terminal (scripts and
@@ -40,6 +41,7 @@ class Progress:
         self.t0, self._open = time.monotonic(), False
 
     def __call__(self, message: str) -> None:
+        raise_swallowed()  # an interrupt Python swallowed ends the command here, at a stage's start
         self.k += 1
         if self.show:
             print(f"[{self.k}/{self.total}] {message}", file=sys.stderr, flush=True)

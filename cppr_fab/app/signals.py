@@ -16,6 +16,13 @@ exit; :func:`handled` does the same for one command run inside a longer-lived pr
   process's signal to any thread that has it unblocked (the mesh library's worker threads), whose
   C-level handler would still make the main thread raise.
 - A signal the process inherited as ignored (``nohup``, a shell's background job) stays ignored.
+- An interrupt raised where Python cannot let it propagate (a weakref callback such as the import
+  system's module-lock clean-up, a ``__del__``) reaches ``sys.unraisablehook``, which would print
+  "Exception ignored in ..." and a traceback and carry on: :func:`install` puts a hook in front
+  that prints nothing and keeps it, and :func:`raise_swallowed` raises it at the command's next
+  stage (a stage message, never inside :func:`held`); a command that never reaches one ends as
+  interrupted when it returns (:func:`cppr_fab.app.exits.outcome`). Sending the signal again from
+  the hook would not do: its handler would run inside the hook, whose exceptions are swallowed too.
 
 Python's own handlers run only in the main thread, so in any other thread these do nothing.
 """
@@ -42,6 +49,8 @@ INTERRUPTS = (KeyboardInterrupt, Terminated)
 class _State:
     quiet = False  # a signal was raised, or the command is over: drop what comes now
     raised: int | None = None  # the signal that was raised
+    unraisable = sys.unraisablehook  # the hook :func:`_swallowed` stands in front of
+    swallowed = False  # the interrupt raised was swallowed by Python (an unraisable exception)
 
 
 def _exception(signum: int) -> BaseException:
@@ -74,12 +83,31 @@ def _main_thread() -> bool:
     return True
 
 
+def _swallowed(unraisable) -> None:
+    """``sys.unraisablehook`` in front of Python's: an interrupt our handler raised where it could
+    not propagate is kept for :func:`raise_swallowed`, silently (module docstring); anything else
+    goes to the hook it replaced."""
+    if isinstance(unraisable.exc_value, INTERRUPTS) and _State.raised is not None:
+        _State.swallowed = True
+        return
+    _State.unraisable(unraisable)
+
+
+def raise_swallowed() -> None:
+    """Raise the interrupt Python swallowed (:func:`_swallowed`), once; nothing if there is none."""
+    if _State.swallowed:
+        _State.swallowed = False
+        raise _exception(_State.raised)
+
+
 def install() -> None:
     """Handle SIGINT and SIGTERM from now to the end of the process (the executable's first step)."""
     if _main_thread():
         for s in SIGNALS:
             if signal.getsignal(s) is not signal.SIG_IGN:
                 signal.signal(s, _on_signal)
+        if sys.unraisablehook is not _swallowed:
+            _State.unraisable, sys.unraisablehook = sys.unraisablehook, _swallowed
 
 
 def ended_early(e: BaseException) -> int:
@@ -144,8 +172,8 @@ def handled():
         yield
         return
     before = {s: signal.getsignal(s) for s in SIGNALS}
-    state = _State.quiet, _State.raised
-    _State.quiet, _State.raised = False, None
+    state = _State.quiet, _State.raised, _State.swallowed, _State.unraisable, sys.unraisablehook
+    _State.quiet, _State.raised, _State.swallowed = False, None, False
     install()
     try:
         yield
@@ -153,7 +181,7 @@ def handled():
         for s, h in before.items():
             if h is not None:  # None: a handler not set from Python; leave ours
                 signal.signal(s, h)
-        _State.quiet, _State.raised = state
+        _State.quiet, _State.raised, _State.swallowed, _State.unraisable, sys.unraisablehook = state
 
 
 @contextmanager
