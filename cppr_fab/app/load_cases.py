@@ -68,6 +68,22 @@ def parse_gravity(text: str | None):
     return tuple(v)
 
 
+def robot_gravity(rr, text: str | None):
+    """``--gravity`` for robot ``rr``: :func:`parse_gravity`, and every segment's tubes must have a
+    density when g is not zero (BadOption naming the segment and tube otherwise)."""
+    from cppr_fab.model import loads as ld
+
+    g = parse_gravity(text)
+    if g is not None and any(g):
+        for i, seg in enumerate(rr.segments):
+            for tube, name in ((seg.design.outer, "outer"), (seg.design.inner, "inner")):
+                try:
+                    ld.density(tube.material, name)
+                except ValueError as e:
+                    raise BadOption(f"--gravity: segment {i + 1}: {e}") from None
+    return g
+
+
 def int_option(text, option, lo, hi, default):
     if text is None:
         return default

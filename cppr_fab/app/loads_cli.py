@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK
-from cppr_fab.app.load_cases import BadOption, int_option as _int_option, parse_gravity, parse_load
+from cppr_fab.app.load_cases import BadOption, int_option as _int_option, parse_gravity, parse_load, robot_gravity
 
 FRAME = "base: origin at the outer tube's proximal end, z along the tube axis, x-z the bending plane"
 
@@ -228,14 +228,7 @@ def robot_stiffness(args, robot) -> int:
             raise BadOption("--actuator-stiffness: not modelled for robots (--joints) yet")
         if args.no_capacity and args.gravity is not None:
             raise BadOption("--gravity: a preload of the capacity; it has no effect with --no-capacity")
-        g = parse_gravity(args.gravity)
-        if g is not None and any(g):
-            for i, seg in enumerate(rr.segments):
-                for tube, name in ((seg.design.outer, "outer"), (seg.design.inner, "inner")):
-                    try:
-                        ld.density(tube.material, name)
-                    except ValueError as e:
-                        raise BadOption(f"--gravity: segment {i + 1}: {e}") from None
+        g = robot_gravity(rr, args.gravity)
     except BadOption as e:
         return _bad(str(e))
     base = ld.LoadCase(gravity=g)

@@ -15,7 +15,7 @@ import math
 import sys
 
 from cppr_fab.app.exits import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK
-from cppr_fab.app.load_cases import BadOption, int_option, numbers, parse_gravity, parse_load
+from cppr_fab.app.load_cases import BadOption, int_option, numbers, parse_load, robot_gravity
 
 
 def _bad(message: str) -> int:
@@ -41,14 +41,7 @@ def _case(args, rr):
             raise BadOption(f"--actuator-stiffness: expected N/mm within [1e-06, 1e+12], got {args.actuator_stiffness!r}")
     length = rr.segments[-1].design.outer_length
     points = tuple(parse_load(s, length) for s in (args.load or ()))
-    g = parse_gravity(args.gravity)
-    if g is not None and any(g):
-        for i, seg in enumerate(rr.segments):
-            for tube, name in ((seg.design.outer, "outer"), (seg.design.inner, "inner")):
-                try:
-                    ld.density(tube.material, name)
-                except ValueError as e:
-                    raise BadOption(f"--gravity: segment {i + 1}: {e}") from None
+    g = robot_gravity(rr, args.gravity)
     return ld.LoadCase(points=points, gravity=g), k, ka
 
 
