@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import sys
 import time
+from contextlib import closing
 from pathlib import Path
 from typing import Iterator
 
@@ -140,9 +141,9 @@ def cmd_explore(args) -> int:
 
 def _explore(args, space, engine) -> int:
     from cppr_fab.app import explore_samplers as samplers
-    from cppr_fab.app.explore_eval import candidate_design, design_hash, evaluate_batch
+    from cppr_fab.app.explore_eval import candidate_design, design_hash
     from cppr_fab.app.explore_report import write_outputs
-    from cppr_fab.app.explore_results import PartWriter, flat_row, read_rows
+    from cppr_fab.app.explore_results import PartWriter, read_rows
 
     folder = args.out / "results.parquet"
     # what the outputs read of a row (the front, the figure, the table, the counts): about a third of
@@ -173,19 +174,9 @@ def _explore(args, space, engine) -> int:
         by_index = dict(todo)
         size = batch_size(args.batch, len(todo), engine.threads)
         batches = [todo[k:k + size] for k in range(0, len(todo), size)]
-        buffer, last = [], time.monotonic()
-        try:
-            for rows in engine.run(evaluate_batch, batches, space.base, *extra):
-                for r in rows:
-                    flat = flat_row(space, by_index[r["index"]], r)
-                    out[r["hash"]] = known[r["hash"]] = kept(flat)
-                    buffer.append(flat)
-                progress.count(len(rows), "candidates")
-                if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
-                    writer.write(buffer)
-                    buffer, last = [], time.monotonic()
-        finally:  # also when interrupted: what arrived is kept
-            writer.write(buffer)
+        with closing(_evaluated(engine, batches, space, extra, writer, progress, by_index.__getitem__)) as done:
+            for r, flat in done:
+                out[r["hash"]] = known[r["hash"]] = kept(flat)
         return out
 
     t0 = time.monotonic()
@@ -223,8 +214,8 @@ def _stream(args, space, engine, writer, extra, progress):
     import numpy as np
 
     from cppr_fab.app import explore_samplers as samplers
-    from cppr_fab.app.explore_eval import candidate_digest, evaluate_batch
-    from cppr_fab.app.explore_results import flat_row, iter_row_batches
+    from cppr_fab.app.explore_eval import candidate_digest
+    from cppr_fab.app.explore_results import iter_row_batches
     from cppr_fab.app.explore_summary import Summary
 
     n = samplers.count(space)
@@ -263,20 +254,34 @@ def _stream(args, space, engine, writer, extra, progress):
             pending.update(b)
             yield b
 
+    with closing(_evaluated(engine, batches(), space, extra, writer, progress, pending.pop)) as done:
+        for r, flat in done:
+            summary.add(r["index"], flat)
+    return summary
+
+
+def _evaluated(engine, batches, space, extra, writer, progress, values_of):
+    """Each evaluated row of ``batches`` on ``engine`` as (row, flat row), the flat rows streamed to
+    ``writer`` as they arrive (every FLUSH_ROWS rows or FLUSH_SECONDS) and what arrived written also
+    when interrupted (the callers close it with ``contextlib.closing``, so that happens as soon as
+    they stop, not when the generator is collected); ``values_of(index)`` gives a candidate's
+    variables."""
+    from cppr_fab.app.explore_eval import evaluate_batch
+    from cppr_fab.app.explore_results import flat_row
+
     buffer, last = [], time.monotonic()
     try:
-        for rows in engine.run(evaluate_batch, batches(), space.base, *extra):
+        for rows in engine.run(evaluate_batch, batches, space.base, *extra):
             for r in rows:
-                flat = flat_row(space, pending.pop(r["index"]), r)
-                summary.add(r["index"], flat)
+                flat = flat_row(space, values_of(r["index"]), r)
                 buffer.append(flat)
+                yield r, flat
             progress.count(len(rows), "candidates")
             if len(buffer) >= FLUSH_ROWS or time.monotonic() - last >= FLUSH_SECONDS:
                 writer.write(buffer)
                 buffer, last = [], time.monotonic()
     finally:  # also when interrupted: what arrived is kept
         writer.write(buffer)
-    return summary
 
 
 def _eval_view(space, flat: dict) -> dict:
