@@ -4,7 +4,14 @@ worker against two, and the whole command on N candidates on the default local c
 of the command and its workers, and their memory. Prints the load average first: other work on
 the machine changes every number (say so when quoting them).
 
-    PYTHONPATH=. python bench/bench_explore.py [--candidates 10000] [--batches 1,2,4,8,16,32] [--speedup 320]
+    PYTHONPATH=. python bench/bench_explore.py [--candidates 10000] [--batches 1,2,4,8,16,32] [--speedup 640]
+        [--command-speedup 1000] [--skip-costly]
+
+One worker against two (``--speedup N`` candidates) is the engine's steady state: every worker
+warmed first with a batch pinned to it, then the CPU seconds of the command and of each worker
+while timed are printed beside the rates, so a ratio below 2 shows where the other time went.
+``--command-speedup N`` also times whole commands with ``--workers 1`` and ``--workers 2``, each
+less its 16-candidate fixed part (interpreter, imports, cluster start and close, outputs).
 
 ``--candidates N`` sizes the command's run (the issue's 10 000 by default; fewer for a quick
 measurement on a loaded machine: the time for 10 000 is then extrapolated and labelled so).
@@ -68,8 +75,14 @@ def _cluster(workers: int):
     return cluster, Client(cluster)
 
 
-def _throughput(space, workers: int, batch: int) -> float:
-    """Candidates per second through the command's engine, the cluster up and warm before timing."""
+def _throughput(space, workers: int, batch: int) -> tuple[float, dict[str, float]]:
+    """Candidates per second through the command's engine in steady state, and the CPU seconds each
+    process spent while timed ({"command": ..., "worker 1": ..., ...}). Every worker is warmed
+    before timing with a batch of its own (pinned to it: the scheduler would otherwise be free to
+    give both warm-up batches to one worker, and the other would pay its lazy imports and first-call
+    caches inside the timed run)."""
+    import psutil
+
     from cppr_fab.app.explore_cli import _Dask, batch_size
     from cppr_fab.app.explore_eval import evaluate_batch
     from cppr_fab.app.explore_samplers import candidates
@@ -80,13 +93,53 @@ def _throughput(space, workers: int, batch: int) -> float:
     cluster, client = _cluster(workers)
     with cluster, client:
         client.run(lambda: __import__("cppr_fab.app.explore_eval"))  # the workers' imports, before timing
-        client.gather([client.submit(evaluate_batch, space.base, [(0, cands[0][1])], space.region,
-                                     space.workspace_samples, pure=False) for _ in range(workers)])
+        addresses = sorted(client.scheduler_info()["workers"])
+        client.gather([client.submit(evaluate_batch, space.base, cands[:batch], space.region,
+                                     space.workspace_samples, pure=False, workers=[w], allow_other_workers=False)
+                       for w in addresses])
+        me = psutil.Process()
+        procs = {"command": me, **{f"worker {k + 1}": psutil.Process(pid) for k, pid in
+                                   enumerate(sorted(client.run(os.getpid).values()))}}
+        cpu0 = {k: sum(p.cpu_times()[:2]) for k, p in procs.items()}
         t = time.perf_counter()
         n = sum(len(r) for r in _Dask(client, 4 * workers).run(evaluate_batch, batches, space.base, space.region,
                                                                 space.workspace_samples))
+        wall = time.perf_counter() - t
+        cpu = {k: sum(p.cpu_times()[:2]) - cpu0[k] for k, p in procs.items()}
         assert n == len(cands)
-        return n / (time.perf_counter() - t)
+        return n / wall, cpu
+
+
+_LOOP = """
+import os, sys, time
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+sys.path.insert(0, sys.argv[1]); sys.path.insert(0, os.path.join(sys.argv[1], "bench"))
+import bench_explore as be
+from cppr_fab.app.space_file import parse_space
+space = parse_space(be._space(int(sys.argv[2])))
+be._in_process(space, 2)  # imports and caches
+sys.stdin.readline()  # start together
+t = time.perf_counter()
+be._in_process(space, int(sys.argv[2]))
+print(time.perf_counter() - t)
+"""
+
+
+def _ceiling(count: int) -> float:
+    """What two cores give this workload with no engine at all: the wall time of ``count`` in-process
+    candidates in one process over that of two such processes started together, times 2. Shared
+    caches and memory bandwidth (or two virtual CPUs on one physical core) put it below 2; no
+    engine's two-worker speed-up can pass it."""
+    def run(k: int) -> float:
+        ps = [subprocess.Popen([sys.executable, "-c", _LOOP, str(ROOT), str(count)], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True) for _ in range(k)]
+        time.sleep(8.0)  # every process past its imports before the go
+        for p in ps:
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        return max(float(p.communicate()[0]) for p in ps)
+
+    return 2 * run(1) / run(2)
 
 
 def _noop_batch(base, batch, region, samples):
@@ -143,7 +196,7 @@ class _TreeMemory(threading.Thread):
             self.stop.wait(0.2)
 
 
-def _command(count: int) -> dict:
+def _command(count: int, workers: int | None = None) -> dict:
     """The whole ``explore`` command on ``count`` candidates, default cluster: wall s, CPU s (the
     command, its workers and every other descendant, from the rusage of the waited-for), memory."""
     with tempfile.TemporaryDirectory(prefix="explore-bench-") as d:
@@ -152,7 +205,7 @@ def _command(count: int) -> dict:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
         proc = subprocess.Popen([sys.executable, "-m", "cppr_fab", "explore", str(p), "-o", str(Path(d) / "o"),
-                                 "-q"], env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
+                                 "-q", *(["--workers", str(workers)] if workers else [])], env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         mem = _TreeMemory(proc.pid)
         mem.start()
@@ -175,7 +228,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--candidates", type=int, default=10_000, help="candidates of the command's run (10 000)")
     ap.add_argument("--batches", default="1,2,4,8,16,32", help="batch sizes whose scheduling cost is measured")
-    ap.add_argument("--speedup", type=int, default=320, help="candidates of the one- against two-worker runs")
+    ap.add_argument("--speedup", type=int, default=640, help="candidates of the one- against two-worker runs")
+    ap.add_argument("--command-speedup", type=int, default=0, help="also time whole commands of this many "
+                    "candidates with --workers 1 and 2 (beyond their 16-candidate fixed part)")
     ap.add_argument("--skip-costly", action="store_true", help="skip the costly objectives' per-candidate cost")
     a = ap.parse_args()
     cores = os.cpu_count() or 1
@@ -204,12 +259,29 @@ def main() -> None:
     print(f"  smallest batch at <= 5 %: {min(good) if good else 'none measured'} (the command's default: "
           f"{DEFAULT_BATCH})")
 
+    print(f"two in-process loops of {a.speedup // 2} candidates at once against one (no engine): "
+          f"{_ceiling(a.speedup // 2):.2f}x (the ceiling this machine gives this workload; {_load()})")
     sp = parse_space(_space(a.speedup))
-    t1 = _throughput(sp, 1, DEFAULT_BATCH)
+    t1, cpu1 = _throughput(sp, 1, DEFAULT_BATCH)
     print(f"{_load()}")
-    t2 = _throughput(sp, 2, DEFAULT_BATCH)
-    print(f"batch <= {DEFAULT_BATCH}, {a.speedup} candidates: 1 worker {t1:.2f}/s, 2 workers {t2:.2f}/s: "
-          f"speed-up {t2 / t1:.2f}x (target >= 1.7x; {_load()})")
+    t2, cpu2 = _throughput(sp, 2, DEFAULT_BATCH)
+    print(f"batch <= {DEFAULT_BATCH}, {a.speedup} candidates, every worker warm: 1 worker {t1:.2f}/s, 2 workers "
+          f"{t2:.2f}/s: speed-up {t2 / t1:.2f}x (target >= 1.7x; {_load()})")
+    for label, cpu in (("1 worker", cpu1), ("2 workers", cpu2)):
+        print(f"  CPU while timed, {label}: " + ", ".join(f"{k} {v:.2f} s" for k, v in cpu.items())
+              + f"; {1000 * sum(cpu.values()) / a.speedup:.1f} ms per candidate in all")
+
+    if a.command_speedup:
+        rates = {}
+        for w in (1, 2):
+            fixed, run = _command(16, w), _command(a.command_speedup, w)
+            beyond = run["wall"] - fixed["wall"]
+            rates[w] = (a.command_speedup - 16) / beyond if beyond > 0.1 * run["wall"] else float("nan")
+            print(f"  the command, --workers {w}, {a.command_speedup} candidates: {run['wall']:.1f} s wall "
+                  f"(16 candidates: {fixed['wall']:.1f} s); beyond the fixed part {rates[w]:.1f} candidates/s")
+        print("  the command's speed-up, two workers over one: " + (
+            f"{rates[2] / rates[1]:.2f}x (target >= 1.7x; {_load()})" if rates[1] == rates[1] and rates[2] == rates[2]
+            else "not measured: a run took less than its fixed part plus 10 % (give more candidates)"))
 
     n = a.candidates
     small = _command(16)  # the fixed part: interpreter, imports, cluster start and close, outputs
