@@ -2,7 +2,7 @@
 (docs/loads.md, "Robot files").
 
 Every load case (``robot.extras["loads"]``, robot base frame) is solved by the nonlinear robot
-statics (:func:`cppr_fab.model.robot_response.respond`: every pair's loaded in-plane state, its τ,
+statics (:func:`cppr_fab.model.robot_response.respond_many`, all cases of a sample at once: every pair's loaded in-plane state, its τ,
 the out-of-plane bending and the twist) at the robot's joint samples — the ones its build's
 stiffness section uses (:func:`checks.stiffness.robot_samples`) — and every notch of every segment
 is judged by that segment's own limits, :func:`checks.load_capacity.notch_ratios` (the same
@@ -33,7 +33,6 @@ from cppr_fab.model import compliance as cp
 from cppr_fab.model import robot_loads as rl
 from cppr_fab.model import robot_response as rresp
 from cppr_fab.model import robot_statics as rs
-from cppr_fab.model import statics as stx
 from cppr_fab.model.errors import DesignError, Problem
 
 
@@ -72,15 +71,10 @@ def _worst(per: list, key: str):
     return best
 
 
-def _case(rr, case, setups, samples, st: CheckSettings) -> list[Check]:
-    per, lost = [], []
-    for i, su in enumerate(setups):
-        try:
-            r = rresp.respond(su, case)
-        except stx.EquilibriumLost:
-            lost.append(i)
-            continue
-        per.append((i, sample_ratios(su, r)))
+def _case(rr, case, setups, responses, samples, st: CheckSettings) -> list[Check]:
+    """C801–C804 of one case from its response at every sample (None: no static state)."""
+    per = [(i, sample_ratios(su, r)) for i, (su, r) in enumerate(zip(setups, responses)) if r is not None]
+    lost = [i for i, r in enumerate(responses) if r is None]
     name = case.name or "load case"
     n = len(setups)
     out = []
@@ -150,7 +144,9 @@ def run(rr, samples, st: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
     out: list[Check] = []
     if cases:
         setups = [rl.setup(rr, z0, q, th, k=CHECK_K) for z0, q, th in samples]
-        out += [c for case in cases for c in _case(rr, case, setups, samples, st)]
+        # the cases at one sample share its set-up and solve together (robot_response.respond_many)
+        got = [rresp.respond_many(su, cases) for su in setups]
+        out += [c for k, case in enumerate(cases) for c in _case(rr, case, setups, [g[k] for g in got], samples, st)]
     if "min_tip_stiffness_N_mm" in req:
         need = float(req["min_tip_stiffness_N_mm"])
         ks = [float(cp.principal(rs.robot_compliance(rr, z0, q, th)).k_principal[0]) for z0, q, th in samples]

@@ -82,9 +82,10 @@ def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K,
 
 @dataclass(frozen=True)
 class Loads:
-    """Every load of a case: ``ride`` (P,) segment, ``s`` (P,) its chain's arc, F, M (P, 3) base frame;
-    ``lays`` per chain: its own loads (sorted by s, ``index`` into the P loads, −1 for the tip
-    transfer point of chains before the last)."""
+    """Every load of a case: ``ride`` (P,) segment, ``s`` (P,) its chain's arc, F, M (P, 3) base frame
+    (N, N·mm; (C, P, 3) for C cases on one layout, :func:`loads_many`); ``lays`` per chain: its own
+    loads (sorted by s, ``index`` into the P loads, −1 for the tip transfer point of chains before
+    the last)."""
 
     ride: np.ndarray
     s: np.ndarray
@@ -128,9 +129,8 @@ def _exposed(su: Setup, r: int, s: float) -> float:
     return a + (s - L0) * (L1 - a) / (L1 - L0)
 
 
-def loads(su: Setup, case: ld.LoadCase) -> Loads:
-    """The case on the robot's chains. ValueError for an arc length outside the robot, non-finite
-    loads, or gravity on a tube without density (naming ``density_g_cm3``)."""
+def _points(su: Setup, case: ld.LoadCase) -> tuple[list, list, list, list]:
+    """(ride, chain s, F, M) of every load of ``case`` on the robot's chains (:func:`loads`)."""
     K = len(su.chains)
     ride, s, F, M = [], [], [], []
     for i, p in enumerate(case.points):
@@ -150,25 +150,69 @@ def loads(su: Setup, case: ld.LoadCase) -> Loads:
         s += gs
         F += gF
         M += [(0.0, 0.0, 0.0)] * len(gs)
-    ride = np.array(ride, int)
-    s = np.array(s, float)
     F = np.array(F, float).reshape(-1, 3)
     M = np.array(M, float).reshape(-1, 3)
     if not (np.all(np.isfinite(F)) and np.all(np.isfinite(M))):
         raise ValueError("loads must be finite (forces in N, moments in N·mm, gravity in m/s²)")
+    return ride, s, F, M
+
+
+def loads(su: Setup, case: ld.LoadCase) -> Loads:
+    """The case on the robot's chains. ValueError for an arc length outside the robot, non-finite
+    loads, or gravity on a tube without density (naming ``density_g_cm3``)."""
+    ride, s, F, M = _points(su, case)
+    return _laid(su, np.array(ride, int), np.array(s, float), F, M)
+
+
+def loads_many(su: Setup, cases) -> Loads:
+    """Several cases as one :class:`Loads` of C rows: every case's points together, F and M
+    (C, P, 3) zero at the points of the other cases (a zero load adds exactly nothing to any sum),
+    so the C cases share one layout and solve together (:func:`solve_many`). Errors as :func:`loads`."""
+    got = [_points(su, c) for c in cases]
+    P = sum(len(g[0]) for g in got)
+    F, M = np.zeros((len(got), P, 3)), np.zeros((len(got), P, 3))
+    at = 0
+    for c, (_, _, Fc, Mc) in enumerate(got):
+        F[c, at:at + len(Fc)], M[c, at:at + len(Fc)] = Fc, Mc
+        at += len(Fc)
+    return _laid(su, np.array([r for g in got for r in g[0]], int), np.array([v for g in got for v in g[1]], float),
+                 F, M)
+
+
+def _laid(su: Setup, ride, s, F, M) -> Loads:
+    """Loads (forces F, M (P, 3), or (C, P, 3) for C cases) laid on the chains, sorted by s."""
+    K = len(su.chains)
     lays, index = [], []
     for i, ch in enumerate(su.chains):
         own = np.flatnonzero(ride == i)
         own = own[np.argsort(s[own], kind="stable")]
-        ps, pF, pM = s[own], F[own], M[own]
+        ps, pF, pM = s[own], F[..., own, :], M[..., own, :]
         if i < K - 1:  # the resultant of every later load, at this chain's tip (set per geometry)
             own = np.append(own, -1)
-            ps, pF, pM = np.append(ps, ch.length), np.vstack([pF, F[ride > i].sum(axis=0)]), np.vstack([pM, np.zeros(3)])
+            tip = F[..., ride > i, :].sum(axis=-2)[..., None, :]
+            ps, pF, pM = np.append(ps, ch.length), np.concatenate([pF, tip], axis=-2), np.concatenate(
+                [pM, np.zeros_like(tip)], axis=-2)
         piece, frac = ld.attach(ps, ch.starts, ch.lengths)
         lays.append(ld.Layout(piece=piece, frac=frac, s=ps, F=pF, M=pM))
         index.append(own)
-    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index),
-                 placed=tuple(stx.place(ch, l) for ch, l in zip(su.chains, lays)))
+    # placed with one row's forces: the robot passes every force to the residual apart (F_loc)
+    placed = tuple(stx.place(ch, dataclasses.replace(l, F=l.F if l.F.ndim == 2 else l.F[0]))
+                   for ch, l in zip(su.chains, lays))
+    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index), placed=placed)
+
+
+def take(lo: Loads, rows) -> Loads:
+    """The cases ``rows`` of a several-case :class:`Loads` (:func:`loads_many`)."""
+    lays = tuple(dataclasses.replace(l, F=l.F[rows], M=l.M[rows]) for l in lo.lays)
+    return dataclasses.replace(lo, F=lo.F[rows], M=lo.M[rows], lays=lays)
+
+
+def _rows(a, B: int):
+    """Per-row loads (B, P, 3) of a layout's F or M: (P, 3) shared by every row, or (C, P, 3) one per
+    case with B = C·m rows, m consecutive rows per case (a case's complex-step columns)."""
+    if a.ndim == 2:
+        return np.broadcast_to(a, (B,) + a.shape)
+    return a if a.shape[0] == B else np.repeat(a, B // a.shape[0], axis=0)
 
 
 # --------------------------------------------------------------------------- frames and residual
@@ -219,7 +263,7 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
     out = Frames([], [], [], [], [], [], [])
     for i, (ch, Xi) in enumerate(zip(su.chains, split(su, X))):
         lay = lo.lays[i]
-        F_loc = np.einsum("pk,bkl->bpl", lay.F, R)
+        F_loc = np.einsum("bpk,bkl->bpl", _rows(lay.F, B), R)
         ko = np.zeros((B, ch.E), dt)
         ko[:, ch.free] = Xi[:, :-1]
         geo = stx.geometry(ch, ko, Xi[:, -1], lo.placed[i], F_loc)
@@ -246,13 +290,13 @@ def moments(su: Setup, lo: Loads, fr: Frames):
     for i in range(K - 1, -1, -1):
         lay, idx = lo.lays[i], lo.index[i]
         own = idx >= 0
-        Mb = np.broadcast_to(lay.M, fr.r[i].shape).astype(fr.r[i].dtype)
+        B = fr.r[i].shape[0]
+        F, M = _rows(lay.F, B), _rows(lay.M, B)
+        Mb = M.astype(np.result_type(fr.r[i], M))  # a copy
         if i < K - 1:
-            Ft = lay.F[-1]
-            Mb = Mb.copy()
-            Mb[:, -1] = M0 - np.cross(fr.o_tip[i], Ft)
+            Mb[:, -1] = M0 - np.cross(fr.o_tip[i], F[:, -1])
         out[i] = np.einsum("bpk,bkl->bpl", Mb, fr.R[i])
-        M0 = M0 + np.sum(np.cross(fr.r[i][:, own], lay.F[own]) + lay.M[own], axis=1)
+        M0 = M0 + np.sum(np.cross(fr.r[i][:, own], F[:, own]) + M[:, own], axis=1)
     return out
 
 
@@ -356,3 +400,70 @@ def solve_x(su: Setup, lo: Loads, tol: float = 1e-11, min_step: float = 1e-3, st
             if step < min_step:
                 raise stx.EquilibriumLost(done, None)
     return x
+
+
+#: the chord iteration (:func:`solve_many`) takes a fresh Jacobian once the residual falls by less
+#: than this factor in a step (from the unloaded state's Jacobian a step gains about 1e-2 here)
+_REFRESH = 0.1
+
+
+def solve_many(su: Setup, lo: Loads, tol: float = 1e-11, maxit: int = 40):
+    """The stacked unknowns (C, N) at equilibrium of C cases on one layout (:func:`loads_many`) and
+    whether each converged (C,), by a chord (modified Newton) iteration of all cases at once.
+
+    Every case starts at the unloaded state with its own exact Jacobian there (one batched
+    complex-step call, N columns per case; the first step is the linearised prediction) and keeps
+    that Jacobian while its residual falls by ``_REFRESH`` or more per step; where it falls slower
+    the next evaluation takes the Jacobian afresh. A case stops when its true residual (evaluated at
+    its current unknowns) is ≤ ``tol``. A step that does not lower the residual is taken back and
+    redone with a fresh Jacobian; if that full Newton step fails too, or ``maxit`` evaluations pass,
+    the case is given up (ok False: :func:`solve_x` solves it alone, with line search, hybr and
+    continuation). Zero-load cases get the unloaded state, as :func:`solve_x`."""
+    x0 = unloaded_x(su)
+    n = x0.size
+    C = lo.F.shape[0]
+    X = np.tile(x0, (C, 1))
+    ok = ~(np.any(lo.F.reshape(C, -1), axis=1) | np.any(lo.M.reshape(C, -1), axis=1))
+    live = ~ok
+    fresh = live.copy()  # the next evaluation takes the Jacobian at the case's unknowns
+    just = np.zeros(C, bool)  # the last step used a Jacobian taken where it started
+    J = np.zeros((C, n, n))
+    prev_x, prev_err = X.copy(), np.full(C, np.inf)
+    eye = 1j * stx._H * np.eye(n)
+    with np.errstate(all="ignore"):
+        for _ in range(maxit):
+            if not live.any():
+                break
+            R = np.zeros((C, n))
+            jac = np.flatnonzero(live & fresh)
+            if jac.size:
+                Xc = (X[jac][:, None, :] + eye[None]).reshape(-1, n)
+                Fc = residual(su, take(lo, jac), Xc).reshape(jac.size, n, n)
+                R[jac], J[jac] = Fc[:, 0].real, np.imag(Fc).transpose(0, 2, 1) / stx._H
+            real = np.flatnonzero(live & ~fresh)
+            if real.size:
+                R[real] = residual(su, take(lo, real), X[real])
+            err = np.max(np.abs(R), axis=1)
+            move = np.zeros(C, bool)
+            for c in np.flatnonzero(live):
+                if not np.isfinite(err[c]) or err[c] >= prev_err[c]:  # the step to here failed
+                    if just[c]:
+                        live[c] = False
+                    else:
+                        X[c], prev_err[c], fresh[c] = prev_x[c], np.inf, True
+                elif err[c] <= tol:
+                    ok[c], live[c] = True, False
+                else:
+                    just[c] = fresh[c]
+                    fresh[c] = not just[c] and err[c] > _REFRESH * prev_err[c]
+                    move[c] = True
+            m = np.flatnonzero(move)
+            if m.size:
+                try:
+                    dx = np.linalg.solve(J[m], -R[m][..., None])[..., 0]
+                except np.linalg.LinAlgError:
+                    live[m] = False
+                    continue
+                prev_x[m], prev_err[m] = X[m], err[m]
+                X[m] = X[m] + dx
+    return X, ok

@@ -50,31 +50,35 @@ class Response:
 
 
 def _points(ch, xi, piece, frac, s, R, o, lay):
-    """Base-frame positions and local x axes, tangents of points on chain pieces at arc ``s``, in
-    the geometry the chain's loads ``lay`` stretch (as :func:`response.out_of_plane` places its
-    element midpoints, so a one-segment robot is the single pair's response)."""
-    n, P = np.size(piece), lay.s.size
+    """Base-frame positions (C, n, 3) and local x axes, tangents of points on chain pieces at arc
+    ``s`` (n,), in the geometry the chain's loads ``lay`` (F (C, P, 3)) stretch, for C cases at
+    unknowns ``xi`` (C, N_k) with frames R (C, 3, 3), o (C, 3) (as :func:`response.out_of_plane`
+    places its element midpoints, so a one-segment robot is the single pair's response)."""
+    n, P, C = np.size(piece), lay.s.size, xi.shape[0]
     s_all = np.concatenate([lay.s, np.asarray(s, float)])
     order = np.argsort(s_all, kind="stable")
     back = np.argsort(order)
+    F = np.concatenate([lay.F, np.zeros((C, n, 3))], axis=1)[:, order]
     both = ld.Layout(piece=np.concatenate([lay.piece, np.asarray(piece)])[order],
                      frac=np.concatenate([lay.frac, np.asarray(frac, float)])[order], s=s_all[order],
-                     F=np.concatenate([lay.F, np.zeros((n, 3))])[order], M=np.zeros((P + n, 3)))
-    ko = np.zeros(ch.E)
-    ko[ch.free] = xi[:-1]
-    g = stx.geometry(ch, ko[None], xi[-1:], stx.place(ch, both))
-    th = g.thp[0][back][P:]
-    z = np.zeros(n)
-    loc = np.stack([g.xp[0][back][P:], z, g.zp[0][back][P:]], axis=-1)
-    ex = np.stack([np.cos(th), z, -np.sin(th)], axis=-1) @ R.T
-    t = np.stack([np.sin(th), z, np.cos(th)], axis=-1) @ R.T
-    return loc @ R.T + o, ex, t
+                     F=F[0], M=np.zeros((P + n, 3)))
+    ko = np.zeros((C, ch.E))
+    ko[:, ch.free] = xi[:, :-1]
+    g = stx.geometry(ch, ko, xi[:, -1], stx.place(ch, both), F)
+    sel = back[P:]
+    th = g.thp[:, sel]
+    z = np.zeros_like(th)
+    loc = np.stack([g.xp[:, sel], z, g.zp[:, sel]], axis=-1)
+    ex = np.einsum("cnk,clk->cnl", np.stack([np.cos(th), z, -np.sin(th)], axis=-1), R)
+    t = np.einsum("cnk,clk->cnl", np.stack([np.sin(th), z, np.cos(th)], axis=-1), R)
+    return np.einsum("cnk,clk->cnl", loc, R) + o[:, None, :], ex, t
 
 
 def _springs(su: rl.Setup, xs, Rs, os, lays):
-    """The linear out-of-plane and torsion springs (module docstring): per spring its position r,
-    axis a, compliance w (rad per N·mm), chain, chain arc s, the segment whose loads it carries
-    (−1: bending, every load distal to it) and, for bending, the strain per N·mm of each element."""
+    """The linear out-of-plane and torsion springs (module docstring) for C cases: per spring its
+    position r and axis a (C, n, 3), compliance w (n,) (rad per N·mm), chain, chain arc s (n,), the
+    segment whose loads it carries (−1: bending, every load distal to it) and, for bending, the
+    strain per N·mm of each element."""
     out = []
     pats = [(j, s.pattern, rs.pattern_GJ(s.design, s.pattern)) for j, s in enumerate(su.rr.segments)
             if s.pattern is not None]
@@ -116,51 +120,88 @@ def respond(su: rl.Setup, case: ld.LoadCase, start=None) -> Response:
     """Solve ``case`` on the robot at ``su`` (module docstring; ``start`` unknowns of a nearby solve).
     Raises :class:`statics.EquilibriumLost` or ValueError as :func:`robot_loads.solve_x` /
     :func:`robot_loads.loads`."""
-    from scipy.spatial.transform import Rotation
-
     lo = rl.loads(su, case)
     x = rl.solve_x(su, lo, start=start)
-    fr = rl.frames(su, lo, x[None])
-    fr0 = rl.frames(su, rl.scaled(lo, 0.0), rl.unloaded_x(su)[None])
+    return _responses(su, _one(lo), x[None])[0]
+
+
+def _one(lo: rl.Loads) -> rl.Loads:
+    """A one-case :class:`robot_loads.Loads` as a several-case one of one row."""
+    lays = tuple(dataclasses.replace(l, F=l.F[None], M=l.M[None]) for l in lo.lays)
+    return dataclasses.replace(lo, F=lo.F[None], M=lo.M[None], lays=lays)
+
+
+def respond_many(su: rl.Setup, cases) -> list:
+    """Every case of ``cases`` on the robot at ``su``, solved together (:func:`robot_loads.solve_many`,
+    the cases a chord iteration does not settle alone by :func:`robot_loads.solve_x`): per case its
+    :class:`Response`, or None where the solve finds no static state (:class:`statics.EquilibriumLost`).
+    ValueError as :func:`robot_loads.loads`."""
+    if not cases:
+        return []
+    lo = rl.loads_many(su, cases)
+    X, ok = rl.solve_many(su, lo)
+    found = ok.copy()
+    for c in np.flatnonzero(~ok):
+        try:
+            X[c] = rl.solve_x(su, rl.take(lo, [c]))
+            found[c] = True
+        except stx.EquilibriumLost:
+            pass
+    got = np.flatnonzero(found)
+    out = [None] * len(cases)
+    if got.size:
+        for c, r in zip(got, _responses(su, rl.take(lo, got), X[got])):
+            out[c] = r
+    return out
+
+
+def _responses(su: rl.Setup, lo: rl.Loads, X) -> list[Response]:
+    """The :class:`Response` of each of C cases (``lo`` of C rows) at its solved unknowns X (C, N)."""
+    from scipy.spatial.transform import Rotation
+
+    C = X.shape[0]
+    fr = rl.frames(su, lo, X)
+    fr0 = rl.frames(su, rl.scaled(rl.take(lo, [0]), 0.0), rl.unloaded_x(su)[None])
     Ms = rl.moments(su, lo, fr)
-    xs = rl.split(su, x)
-    Rs, os = [R[0] for R in fr.R], [o[0] for o in fr.o]
+    xs = rl.split(su, X)
     K = len(su.chains)
-    lays = [dataclasses.replace(lo.lays[i], F=fr.F_loc[i][0], M=Ms[i][0]) for i in range(len(su.chains))]
-    states = [stx._state(ch, lays[i], xs[i], 1.0) for i, ch in enumerate(su.chains)]
+    lays = [dataclasses.replace(lo.lays[i], F=fr.F_loc[i], M=Ms[i]) for i in range(K)]
+    states = [[stx._state(ch, dataclasses.replace(lays[i], F=lays[i].F[c], M=lays[i].M[c]), xs[i][c], 1.0)
+               for i, ch in enumerate(su.chains)] for c in range(C)]
     P = lo.s.size
-    rp = np.zeros((P, 3))
+    rp = np.zeros((C, P, 3))
     for i in range(K):
         own = lo.index[i] >= 0
-        rp[lo.index[i][own]] = fr.r[i][0][own]
-    tip_p, Rt = fr.o_tip[-1][0], fr.R_tip[-1][0]
-    d_tip, rot = np.zeros(3), np.zeros(3)
-    twist = np.zeros(K)
-    eps_out = [np.zeros(c.pairs.n) for c in su.chains]
-    for r, a, w, i, s, carries, spm in _springs(su, xs, Rs, os, lays):
+        rp[:, lo.index[i][own]] = fr.r[i][:, own]
+    tip_p, Rt = fr.o_tip[-1], fr.R_tip[-1]
+    d_tip, rot = np.zeros((C, 3)), np.zeros((C, 3))
+    twist = np.zeros((C, K))
+    eps_out = [np.zeros((C, c.pairs.n)) for c in su.chains]
+    rows = np.arange(C)[:, None]
+    for r, a, w, i, s, carries, spm in _springs(su, xs, fr.R, fr.o, lays):
         if carries < 0:
             mask = (lo.ride[None, :] > i) | ((lo.ride[None, :] == i) & (lo.s[None, :] > s[:, None]))
         else:
             mask = (lo.ride[None, :] == carries) & ((i < carries) | (lo.s[None, :] > s[:, None]))
-        m = np.einsum("np,npk->nk", mask, np.cross(rp[None] - r[:, None], lo.F[None]) + lo.M[None])
+        m = np.einsum("np,cnpk->cnk", mask, np.cross(rp[:, None] - r[:, :, None], lo.F[:, None]) + lo.M[:, None])
         ma = np.sum(m * a, axis=-1)
         phi = w * ma
-        dphi = phi[:, None] * a
-        d_tip += np.sum(np.cross(dphi, tip_p[None] - r), axis=0)
-        rot += dphi.sum(axis=0)
+        dphi = phi[..., None] * a
+        d_tip += np.sum(np.cross(dphi, tip_p[:, None] - r), axis=1)
+        rot += dphi.sum(axis=1)
         if spm is None:
-            twist[carries] += phi.sum()
+            twist[:, carries] += phi.sum(axis=1)
         else:
-            np.maximum.at(eps_out[i], su.chains[i].notch, np.abs(ma) * spm)
-    d0 = Rt[:, 2]
+            np.maximum.at(eps_out[i], (rows, su.chains[i].notch[None, :]), np.abs(ma) * spm)
+    d0 = Rt[:, :, 2]
     direction = d0 + np.cross(rot, d0)
     tip = tip_p + d_tip
-    tip0 = fr0.o_tip[-1][0]
-    rotation = Rotation.from_matrix(Rt @ fr0.R_tip[-1][0].T).as_rotvec() + rot
-    force = lo.F.sum(axis=0)
-    moment = (np.cross(rp, lo.F) + lo.M).sum(axis=0)
-    return Response(setup=su, x=x, tip=tip, direction=direction / np.linalg.norm(direction), unloaded_tip=tip0,
-                    unloaded_direction=fr0.R_tip[-1][0][:, 2], deflection=tip - tip0, rotation=rotation,
-                    states=tuple(states), tau=np.array([s.tau for s in states]), twist=twist,
-                    strain=tuple(s.strain + e for s, e in zip(states, eps_out)),
-                    reaction=-np.concatenate([force, moment]))
+    tip0, R0 = fr0.o_tip[-1][0], fr0.R_tip[-1][0]
+    rotation = Rotation.from_matrix(Rt @ R0.T).as_rotvec() + rot
+    force = lo.F.sum(axis=1)
+    moment = (np.cross(rp, lo.F) + lo.M).sum(axis=1)
+    return [Response(setup=su, x=X[c], tip=tip[c], direction=direction[c] / np.linalg.norm(direction[c]),
+                     unloaded_tip=tip0, unloaded_direction=R0[:, 2], deflection=tip[c] - tip0, rotation=rotation[c],
+                     states=tuple(states[c]), tau=np.array([s.tau for s in states[c]]), twist=twist[c],
+                     strain=tuple(s.strain + e[c] for s, e in zip(states[c], eps_out)),
+                     reaction=-np.concatenate([force[c], moment[c]])) for c in range(C)]
