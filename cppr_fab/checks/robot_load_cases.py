@@ -144,8 +144,8 @@ def run(rr, samples, st: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
     out: list[Check] = []
     if cases:
         setups = [rl.setup(rr, z0, q, th, k=CHECK_K) for z0, q, th in samples]
-        # the cases at one sample share its set-up and solve together (robot_response.respond_many)
-        got = [rresp.respond_many(su, cases) for su in setups]
+        # every case at every sample solves together (model.robot_batch)
+        got = rresp.respond_many(setups, cases)
         out += [c for k, case in enumerate(cases) for c in _case(rr, case, setups, [g[k] for g in got], samples, st)]
     if "min_tip_stiffness_N_mm" in req:
         need = float(req["min_tip_stiffness_N_mm"])

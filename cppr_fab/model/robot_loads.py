@@ -164,21 +164,6 @@ def loads(su: Setup, case: ld.LoadCase) -> Loads:
     return _laid(su, np.array(ride, int), np.array(s, float), F, M)
 
 
-def loads_many(su: Setup, cases) -> Loads:
-    """Several cases as one :class:`Loads` of C rows: every case's points together, F and M
-    (C, P, 3) zero at the points of the other cases (a zero load adds exactly nothing to any sum),
-    so the C cases share one layout and solve together (:func:`solve_many`). Errors as :func:`loads`."""
-    got = [_points(su, c) for c in cases]
-    P = sum(len(g[0]) for g in got)
-    F, M = np.zeros((len(got), P, 3)), np.zeros((len(got), P, 3))
-    at = 0
-    for c, (_, _, Fc, Mc) in enumerate(got):
-        F[c, at:at + len(Fc)], M[c, at:at + len(Fc)] = Fc, Mc
-        at += len(Fc)
-    return _laid(su, np.array([r for g in got for r in g[0]], int), np.array([v for g in got for v in g[1]], float),
-                 F, M)
-
-
 def _laid(su: Setup, ride, s, F, M) -> Loads:
     """Loads (forces F, M (P, 3), or (C, P, 3) for C cases) laid on the chains, sorted by s."""
     K = len(su.chains)
@@ -199,12 +184,6 @@ def _laid(su: Setup, ride, s, F, M) -> Loads:
     placed = tuple(stx.place(ch, dataclasses.replace(l, F=l.F if l.F.ndim == 2 else l.F[0]))
                    for ch, l in zip(su.chains, lays))
     return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index), placed=placed)
-
-
-def take(lo: Loads, rows) -> Loads:
-    """The cases ``rows`` of a several-case :class:`Loads` (:func:`loads_many`)."""
-    lays = tuple(dataclasses.replace(l, F=l.F[rows], M=l.M[rows]) for l in lo.lays)
-    return dataclasses.replace(lo, F=lo.F[rows], M=lo.M[rows], lays=lays)
 
 
 def _rows(a, B: int):
@@ -257,7 +236,10 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
     X = np.atleast_2d(X)
     B = X.shape[0]
     dt = X.dtype
-    R = np.broadcast_to(_rz(np.array([su.theta[0]]), 1), (B, 3, 3)).astype(dt)
+    K = len(su.chains)
+    # joints shared by every row, or one set per row (a set-up of :func:`rows`)
+    theta, arc = np.broadcast_to(su.theta, (B, K)), np.broadcast_to(su.arc, (B, K))
+    R = _rz(theta[:, 0], B).astype(dt)
     o = np.zeros((B, 3), dt)
     o[:, 2] = su.z0
     out = Frames([], [], [], [], [], [], [])
@@ -276,8 +258,8 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
         out.r.append(o[:, None, :] + np.einsum("bkl,bpl->bpk", R, loc))
         out.geo.append(geo)
         if i + 1 < len(su.chains):
-            R = R_tip @ _rz(np.array([su.theta[i + 1] - su.theta[i]]), 1)
-            o = o_tip - float(su.arc[i]) * R[:, :, 2]
+            R = R_tip @ _rz(theta[:, i + 1] - theta[:, i], B)
+            o = o_tip - arc[:, i, None] * R[:, :, 2]
     return out
 
 
@@ -401,69 +383,3 @@ def solve_x(su: Setup, lo: Loads, tol: float = 1e-11, min_step: float = 1e-3, st
                 raise stx.EquilibriumLost(done, None)
     return x
 
-
-#: the chord iteration (:func:`solve_many`) takes a fresh Jacobian once the residual falls by less
-#: than this factor in a step (from the unloaded state's Jacobian a step gains about 1e-2 here)
-_REFRESH = 0.1
-
-
-def solve_many(su: Setup, lo: Loads, tol: float = 1e-11, maxit: int = 40):
-    """The stacked unknowns (C, N) at equilibrium of C cases on one layout (:func:`loads_many`) and
-    whether each converged (C,), by a chord (modified Newton) iteration of all cases at once.
-
-    Every case starts at the unloaded state with its own exact Jacobian there (one batched
-    complex-step call, N columns per case; the first step is the linearised prediction) and keeps
-    that Jacobian while its residual falls by ``_REFRESH`` or more per step; where it falls slower
-    the next evaluation takes the Jacobian afresh. A case stops when its true residual (evaluated at
-    its current unknowns) is ≤ ``tol``. A step that does not lower the residual is taken back and
-    redone with a fresh Jacobian; if that full Newton step fails too, or ``maxit`` evaluations pass,
-    the case is given up (ok False: :func:`solve_x` solves it alone, with line search, hybr and
-    continuation). Zero-load cases get the unloaded state, as :func:`solve_x`."""
-    x0 = unloaded_x(su)
-    n = x0.size
-    C = lo.F.shape[0]
-    X = np.tile(x0, (C, 1))
-    ok = ~(np.any(lo.F.reshape(C, -1), axis=1) | np.any(lo.M.reshape(C, -1), axis=1))
-    live = ~ok
-    fresh = live.copy()  # the next evaluation takes the Jacobian at the case's unknowns
-    just = np.zeros(C, bool)  # the last step used a Jacobian taken where it started
-    J = np.zeros((C, n, n))
-    prev_x, prev_err = X.copy(), np.full(C, np.inf)
-    eye = 1j * stx._H * np.eye(n)
-    with np.errstate(all="ignore"):
-        for _ in range(maxit):
-            if not live.any():
-                break
-            R = np.zeros((C, n))
-            jac = np.flatnonzero(live & fresh)
-            if jac.size:
-                Xc = (X[jac][:, None, :] + eye[None]).reshape(-1, n)
-                Fc = residual(su, take(lo, jac), Xc).reshape(jac.size, n, n)
-                R[jac], J[jac] = Fc[:, 0].real, np.imag(Fc).transpose(0, 2, 1) / stx._H
-            real = np.flatnonzero(live & ~fresh)
-            if real.size:
-                R[real] = residual(su, take(lo, real), X[real])
-            err = np.max(np.abs(R), axis=1)
-            move = np.zeros(C, bool)
-            for c in np.flatnonzero(live):
-                if not np.isfinite(err[c]) or err[c] >= prev_err[c]:  # the step to here failed
-                    if just[c]:
-                        live[c] = False
-                    else:
-                        X[c], prev_err[c], fresh[c] = prev_x[c], np.inf, True
-                elif err[c] <= tol:
-                    ok[c], live[c] = True, False
-                else:
-                    just[c] = fresh[c]
-                    fresh[c] = not just[c] and err[c] > _REFRESH * prev_err[c]
-                    move[c] = True
-            m = np.flatnonzero(move)
-            if m.size:
-                try:
-                    dx = np.linalg.solve(J[m], -R[m][..., None])[..., 0]
-                except np.linalg.LinAlgError:
-                    live[m] = False
-                    continue
-                prev_x[m], prev_err[m] = X[m], err[m]
-                X[m] = X[m] + dx
-    return X, ok

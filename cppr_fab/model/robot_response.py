@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cppr_fab.model import loads as ld
+from cppr_fab.model import robot_batch as rb
 from cppr_fab.model import robot_loads as rl
 from cppr_fab.model import robot_statics as rs
 from cppr_fab.model import statics as stx
@@ -126,32 +127,39 @@ def respond(su: rl.Setup, case: ld.LoadCase, start=None) -> Response:
 
 
 def _one(lo: rl.Loads) -> rl.Loads:
-    """A one-case :class:`robot_loads.Loads` as a several-case one of one row."""
-    lays = tuple(dataclasses.replace(l, F=l.F[None], M=l.M[None]) for l in lo.lays)
-    return dataclasses.replace(lo, F=lo.F[None], M=lo.M[None], lays=lays)
+    """A one-case :class:`robot_loads.Loads` as a several-row one of one row."""
+    return rb.take(lo, np.newaxis)  # F[np.newaxis]: (P, 3) -> (1, P, 3)
 
 
-def respond_many(su: rl.Setup, cases) -> list:
-    """Every case of ``cases`` on the robot at ``su``, solved together (:func:`robot_loads.solve_many`,
-    the cases a chord iteration does not settle alone by :func:`robot_loads.solve_x`): per case its
-    :class:`Response`, or None where the solve finds no static state (:class:`statics.EquilibriumLost`).
-    ValueError as :func:`robot_loads.loads`."""
-    if not cases:
-        return []
-    lo = rl.loads_many(su, cases)
-    X, ok = rl.solve_many(su, lo)
-    found = ok.copy()
-    for c in np.flatnonzero(~ok):
-        try:
-            X[c] = rl.solve_x(su, rl.take(lo, [c]))
-            found[c] = True
-        except stx.EquilibriumLost:
-            pass
-    got = np.flatnonzero(found)
-    out = [None] * len(cases)
-    if got.size:
-        for c, r in zip(got, _responses(su, rl.take(lo, got), X[got])):
-            out[c] = r
+def respond_many(setups, cases) -> list[list]:
+    """Every case of ``cases`` at every set-up of ``setups`` (joint sets of one robot), solved together
+    (:mod:`robot_batch`; an item its chord iteration does not settle by :func:`robot_loads.solve_x`
+    alone): per set-up, per case its :class:`Response`, or None where the solve finds no static state
+    (:class:`statics.EquilibriumLost`). ValueError as :func:`robot_loads.loads`."""
+    setups = list(setups)
+    out = [[None] * len(cases) for _ in setups]
+    if not cases or not setups:
+        return out
+    X = [None] * len(setups)
+    groups: dict = {}
+    for k, su in enumerate(setups):
+        groups.setdefault(rb.free_key(su), []).append(k)
+    for idx in groups.values():
+        st = rb.stack([setups[k] for k in idx])
+        Xg, ok = rb.solve_many(st, rb.loads_many(st, cases))
+        for j, k in enumerate(idx):
+            X[k], found = Xg[j * len(cases):(j + 1) * len(cases)], ok[j * len(cases):(j + 1) * len(cases)]
+            for c in np.flatnonzero(~found):
+                try:
+                    X[k][c] = rl.solve_x(setups[k], rl.loads(setups[k], cases[c]))
+                    found[c] = True
+                except stx.EquilibriumLost:
+                    pass
+            got = np.flatnonzero(found)
+            if got.size:
+                lo = rb.take(rb.loads_many(rb.stack([setups[k]]), cases), got)
+                for c, r in zip(got, _responses(setups[k], lo, X[k][got])):
+                    out[k][c] = r
     return out
 
 
@@ -161,7 +169,7 @@ def _responses(su: rl.Setup, lo: rl.Loads, X) -> list[Response]:
 
     C = X.shape[0]
     fr = rl.frames(su, lo, X)
-    fr0 = rl.frames(su, rl.scaled(rl.take(lo, [0]), 0.0), rl.unloaded_x(su)[None])
+    fr0 = rl.frames(su, rl.scaled(rb.take(lo, [0]), 0.0), rl.unloaded_x(su)[None])
     Ms = rl.moments(su, lo, fr)
     xs = rl.split(su, X)
     K = len(su.chains)
