@@ -20,9 +20,10 @@ from cppr_fab.model.workspace import sample_joints
 
 from helpers import template
 
-# joint sets with both free patterns of the distal pair (q₂ > 0: every element free; q₂ < 0: its
-# first notch held straight), so two stacks, one of two samples
-JOINTS = [(0.0, [1.0, 1.0], [0.0, 1.0]), (3.0, [-1.2, 2.0], [0.4, -0.7]), (1.5, [0.8, -1.5], [-1.0, 2.0])]
+# joint sets with three free patterns (q_k < 0 holds pair k's first notch straight): three stacks,
+# one of two samples
+JOINTS = [(0.0, [1.0, 1.0], [0.0, 1.0]), (3.0, [-1.2, 2.0], [0.4, -0.7]), (1.5, [0.8, -1.5], [-1.0, 2.0]),
+          (2.0, [0.5, 0.6], [1.0, -0.5])]
 CASES = [ld.LoadCase(points=(ld.PointLoad(force=(0.05, 0.0, 0.0)),), name="tip"),
          # at 130 mm the load rides the distal segment: its own arc differs per sample (no shared point)
          ld.LoadCase(points=(ld.PointLoad(force=(0.0, 0.08, -0.05), moment=(0.5, 0.0, 0.2), s=130.0),
@@ -70,6 +71,24 @@ def test_every_item_is_the_per_case_solve(setups, batched):
             # the batched answer satisfies the per-case equations themselves (its own layout unused)
             assert float(np.max(np.abs(rl.residual(su, lo, r.x[None])))) <= TOL
             assert _gap(r.x, ref, x0) < GAP, case.name
+
+
+def test_the_stacked_solve_itself_settles_every_item(setups):
+    """The chord iteration alone (no per-case fallback) settles every item of both stacks here, at the
+    per-case answer: what the fast path is for."""
+    groups: dict = {}
+    for su in setups:
+        groups.setdefault(rb.free_key(su), []).append(su)
+    assert sorted(len(g) for g in groups.values()) == [1, 1, 2]
+    for group in groups.values():
+        st = rb.stack(group)
+        X, ok = rb.solve_many(st, rb.loads_many(st, CASES))
+        assert ok.all()
+        for j, su in enumerate(group):
+            for c, case in enumerate(CASES):
+                if not case.is_zero:
+                    x = X[j * len(CASES) + c]
+                    assert _gap(x, rl.solve_x(su, rl.loads(su, case)), st.x0[j]) < GAP, case.name
 
 
 def test_every_response_is_the_per_case_response(setups, batched):
