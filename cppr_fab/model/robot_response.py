@@ -75,27 +75,44 @@ def _points(ch, xi, piece, frac, s, R, o, lay):
     return np.einsum("cnk,clk->cnl", loc, R) + o[:, None, :], ex, t
 
 
-def _springs(su: rl.Setup, xs, Rs, os, lays):
+def constants(rr) -> list[dict]:
+    """Per segment what its springs need that no joint set changes: out-of-plane EI and strain per
+    N·mm (n,), the pair's GJ (n,) (:mod:`torsion`), and its transmission pattern's GJ (N·mm²)."""
+    return [{"EI": torsion.out_of_plane_EI(s.design), "spm": torsion.out_of_plane_strain_per_moment(s.design),
+             "GJ": torsion.pair_GJ(s.design),
+             "pattern_GJ": None if s.pattern is None else rs.pattern_GJ(s.design, s.pattern)} for s in rr.segments]
+
+
+def _midpoints(ch, geo, R, o):
+    """Base-frame positions (C, E, 3), local x axes and tangents at every element's midpoint of a
+    chain's deformed ``geo`` (C rows, :func:`statics.geometry`) in its frame R (C, 3, 3), o (C, 3)."""
+    th = 0.5 * (geo.th[:, ch.elem] + geo.th[:, ch.elem + 1])  # an element turns uniformly
+    z = np.zeros_like(th)
+    loc = np.stack([geo.xm, z, geo.zm], axis=-1)
+    ex = np.einsum("cnk,clk->cnl", np.stack([np.cos(th), z, -np.sin(th)], axis=-1), R)
+    t = np.einsum("cnk,clk->cnl", np.stack([np.sin(th), z, np.cos(th)], axis=-1), R)
+    return np.einsum("cnk,clk->cnl", loc, R) + o[:, None, :], ex, t
+
+
+def _springs(su: rl.Setup, xs, fr, lays, const):
     """The linear out-of-plane and torsion springs (module docstring) for C cases: per spring its
     position r and axis a (C, n, 3), compliance w (n,) (rad per N·mm), chain, chain arc s (n,), the
     segment whose loads it carries (−1: bending, every load distal to it) and, for bending, the
-    strain per N·mm of each element."""
+    strain per N·mm of each element. ``fr`` the frames at the solution, ``const`` :func:`constants`."""
     out = []
-    pats = [(j, s.pattern, rs.pattern_GJ(s.design, s.pattern)) for j, s in enumerate(su.rr.segments)
-            if s.pattern is not None]
+    pats = [(j, s.pattern, const[j]["pattern_GJ"]) for j, s in enumerate(su.rr.segments) if s.pattern is not None]
     for i, (ch, xi, seg) in enumerate(zip(su.chains, xs, su.rr.segments)):
-        d = seg.design
-        R, o = Rs[i], os[i]
+        R, o = fr.R[i], fr.o[i]
         s_mid = ch.starts[ch.elem] + 0.5 * ch.lengths[ch.elem]
-        r, ex, t = _points(ch, xi, ch.elem, np.full(ch.E, 0.5), s_mid, R, o, lays[i])
+        r, ex, t = _midpoints(ch, fr.geo[i], R, o)
         l = ch.lengths[ch.elem]
-        EIx = torsion.out_of_plane_EI(d)[ch.notch]
+        EIp = const[i]["EI"][ch.notch]
+        EIx = EIp
         for c in seg.couplings:
             EIx = EIx + c.EI(su.theta[i] - su.theta[c.k] + np.pi / 2, su.q[c.k:c.k + 1], su.q[i:i + 1])[0][ch.notch]
-        EIp = torsion.out_of_plane_EI(d)[ch.notch]
-        spm = torsion.out_of_plane_strain_per_moment(d)[ch.notch] * EIp / EIx
+        spm = const[i]["spm"][ch.notch] * EIp / EIx
         out.append((r, ex, l / EIx, i, s_mid, -1, spm))
-        out.append((r, t, l / torsion.pair_GJ(d)[ch.notch], i, s_mid, i, None))
+        out.append((r, t, l / const[i]["GJ"][ch.notch], i, s_mid, i, None))
         for j, pat, GJ in pats:
             if j < i:
                 continue
@@ -141,6 +158,7 @@ def respond_many(setups, cases) -> list[list]:
     if not cases or not setups:
         return out
     X = [None] * len(setups)
+    const = constants(setups[0].rr)
     groups: dict = {}
     for k, su in enumerate(setups):
         groups.setdefault(rb.free_key(su), []).append(k)
@@ -158,13 +176,29 @@ def respond_many(setups, cases) -> list[list]:
             got = np.flatnonzero(found)
             if got.size:
                 lo = rb.take(rb.loads_many(rb.stack([setups[k]]), cases), got)
-                for c, r in zip(got, _responses(setups[k], lo, X[k][got])):
+                for c, r in zip(got, _responses(setups[k], lo, X[k][got], const)):
                     out[k][c] = r
     return out
 
 
-def _responses(su: rl.Setup, lo: rl.Loads, X) -> list[Response]:
-    """The :class:`Response` of each of C cases (``lo`` of C rows) at its solved unknowns X (C, N)."""
+def _states(ch, geo, lay, x) -> list[stx.Loaded]:
+    """Each row's :class:`statics.Loaded` of one chain (as :func:`statics.solve` reports it) from the
+    deformed ``geo`` (C rows) of its solved unknowns x (C, N_k) under its loads ``lay`` (C rows, the
+    chain's frame)."""
+    ko = np.zeros((x.shape[0], ch.E))
+    ko[:, ch.free] = x[:, :-1]
+    strain = stx.edge_strain(ch, ko)
+    pts = np.stack([geo.x, geo.z, geo.th], axis=-1)
+    r = np.stack([geo.xp, np.zeros_like(geo.xp), geo.zp], axis=-1)
+    reaction = -np.concatenate([lay.F.sum(axis=1), (np.cross(r, lay.F) + lay.M).sum(axis=1)], axis=-1)
+    return [stx.Loaded(chain=ch, x=x[c], kappa_o=ko[c], kappa=geo.kappa[c], tau=ch.tau0 + float(x[c, -1]),
+                       tip=tuple(float(v) for v in pts[c, -1]), points=pts[c], strain=strain[c], reaction=reaction[c],
+                       N=geo.N[c, ch.elem]) for c in range(x.shape[0])]
+
+
+def _responses(su: rl.Setup, lo: rl.Loads, X, const=None) -> list[Response]:
+    """The :class:`Response` of each of C cases (``lo`` of C rows) at its solved unknowns X (C, N);
+    ``const`` :func:`constants` of the robot (computed when None)."""
     from scipy.spatial.transform import Rotation
 
     C = X.shape[0]
@@ -174,8 +208,7 @@ def _responses(su: rl.Setup, lo: rl.Loads, X) -> list[Response]:
     xs = rl.split(su, X)
     K = len(su.chains)
     lays = [dataclasses.replace(lo.lays[i], F=fr.F_loc[i], M=Ms[i]) for i in range(K)]
-    states = [[stx._state(ch, dataclasses.replace(lays[i], F=lays[i].F[c], M=lays[i].M[c]), xs[i][c], 1.0)
-               for i, ch in enumerate(su.chains)] for c in range(C)]
+    states = list(zip(*[_states(ch, fr.geo[i], lays[i], xs[i]) for i, ch in enumerate(su.chains)]))
     P = lo.s.size
     rp = np.zeros((C, P, 3))
     for i in range(K):
@@ -186,7 +219,7 @@ def _responses(su: rl.Setup, lo: rl.Loads, X) -> list[Response]:
     twist = np.zeros((C, K))
     eps_out = [np.zeros((C, c.pairs.n)) for c in su.chains]
     rows = np.arange(C)[:, None]
-    for r, a, w, i, s, carries, spm in _springs(su, xs, fr.R, fr.o, lays):
+    for r, a, w, i, s, carries, spm in _springs(su, xs, fr, lays, constants(su.rr) if const is None else const):
         if carries < 0:
             mask = (lo.ride[None, :] > i) | ((lo.ride[None, :] == i) & (lo.s[None, :] > s[:, None]))
         else:
