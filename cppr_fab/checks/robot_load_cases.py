@@ -143,7 +143,7 @@ def run(rr, samples, st: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
         raise DesignError(bad)
     out: list[Check] = []
     if cases:
-        setups = [rl.setup(rr, z0, q, th, k=CHECK_K) for z0, q, th in samples]
+        setups = rl.setups(rr, samples, k=CHECK_K)
         # every case at every sample solves together (model.robot_batch)
         got = rresp.respond_many(setups, cases)
         out += [c for k, case in enumerate(cases) for c in _case(rr, case, setups, [g[k] for g in got], samples, st)]

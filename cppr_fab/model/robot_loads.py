@@ -62,19 +62,29 @@ def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K,
           actuator_stiffness: float | None = None) -> Setup:
     """Chains of every segment at joints (z0 mm, q (K,) mm, θ (K,) rad), every actuator of
     ``actuator_stiffness`` (N/mm, None: rigid). ValueError for a q the model cannot reach."""
-    j = kin.joints(z0, q, theta)
+    return setups(rr, [(z0, q, theta)], k, actuator_stiffness)[0]
+
+
+def setups(rr: ResolvedRobot, samples, k: int = stx.DEFAULT_K, actuator_stiffness: float | None = None) -> list[Setup]:
+    """:func:`setup` of every joint set (z0, q, θ) of ``samples``, their kinematics and transmission
+    stiffness in one batched call each."""
+    j = kin.joints([s[0] for s in samples], [s[1] for s in samples], [s[2] for s in samples])
     pose = kin.forward(rr, j)
-    chains = []
-    for i, seg in enumerate(rr.segments):
-        p = pairs_at(seg, i, j.theta, j.q)
-        if p.EI_t is not None:
-            p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[0])
-        chains.append(stx.chain(seg.design, float(j.q[0, i]), k=k, pairs=p, actuator_stiffness=actuator_stiffness))
-    L = np.array([c.length for c in chains])
-    if np.any(np.diff(L) <= 0):
-        raise ValueError("every segment must reach beyond the one before it")
-    return Setup(rr=rr, z0=float(j.z0[0]), q=j.q[0].copy(), theta=j.theta[0].copy(), chains=tuple(chains),
-                 arc=pose.arc[0].copy(), L=L)
+    pairs = [pairs_at(seg, i, j.theta, j.q) for i, seg in enumerate(rr.segments)]
+    out = []
+    for m in range(j.m):
+        chains = []
+        for i, seg in enumerate(rr.segments):
+            p = pairs[i]
+            if p.EI_t is not None:
+                p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[m])
+            chains.append(stx.chain(seg.design, float(j.q[m, i]), k=k, pairs=p, actuator_stiffness=actuator_stiffness))
+        L = np.array([c.length for c in chains])
+        if np.any(np.diff(L) <= 0):
+            raise ValueError("every segment must reach beyond the one before it")
+        out.append(Setup(rr=rr, z0=float(j.z0[m]), q=j.q[m].copy(), theta=j.theta[m].copy(), chains=tuple(chains),
+                         arc=pose.arc[m].copy(), L=L))
+    return out
 
 
 # --------------------------------------------------------------------------- loads on the chains
