@@ -30,12 +30,13 @@ from cppr_fab.model import statics as stx
 @dataclass(frozen=True)
 class Stack:
     """S set-ups (:func:`robot_loads.setup`) of one robot and element count with the same free
-    elements, and what differs between them stacked: ``z0`` (S,) mm, ``theta``, ``arc`` (S, K) rad,
-    mm; per chain the unloaded ``tau0`` (S,) N, ``ko0`` (S, E) 1/mm and the transmissions' ``EI_t``
+    elements, and what differs between them stacked: ``z0`` (S,) mm, ``q``, ``theta``, ``arc`` (S, K)
+    mm, rad, mm; per chain the unloaded ``tau0`` (S,) N, ``ko0`` (S, E) 1/mm and the transmissions' ``EI_t``
     (S, n) N·mm² (None without); ``x0`` (S, N) the unloaded unknowns."""
 
     setups: tuple[rl.Setup, ...]
     z0: np.ndarray
+    q: np.ndarray
     theta: np.ndarray
     arc: np.ndarray
     tau0: tuple
@@ -60,7 +61,8 @@ def stack(setups) -> Stack:
         raise ValueError("stacked set-ups must have the same free elements (group them by free_key)")
     K = len(sus[0].chains)
     per = [[su.chains[i] for su in sus] for i in range(K)]
-    return Stack(setups=sus, z0=np.array([su.z0 for su in sus]), theta=np.stack([su.theta for su in sus]),
+    return Stack(setups=sus, z0=np.array([su.z0 for su in sus]), q=np.stack([su.q for su in sus]),
+                 theta=np.stack([su.theta for su in sus]),
                  arc=np.stack([su.arc for su in sus]), tau0=tuple(np.array([c.tau0 for c in cs]) for cs in per),
                  ko0=tuple(np.stack([c.ko0 for c in cs]) for cs in per),
                  EI_t=tuple(None if cs[0].pairs.EI_t is None else np.stack([c.pairs.EI_t for c in cs]) for cs in per),
@@ -75,7 +77,8 @@ def rows(st: Stack, which) -> rl.Setup:
     for i, ch in enumerate(base.chains):
         p = ch.pairs if st.EI_t[i] is None else dataclasses.replace(ch.pairs, EI_t=st.EI_t[i][which])
         chains.append(dataclasses.replace(ch, tau0=st.tau0[i][which, None], ko0=st.ko0[i][which], pairs=p))
-    return dataclasses.replace(base, z0=st.z0[which], theta=st.theta[which], arc=st.arc[which], chains=tuple(chains))
+    return dataclasses.replace(base, z0=st.z0[which], q=st.q[which], theta=st.theta[which], arc=st.arc[which],
+                               chains=tuple(chains))
 
 
 def loads_many(st: Stack, cases) -> rl.Loads:

@@ -94,11 +94,13 @@ def _midpoints(ch, geo, R, o):
     return np.einsum("cnk,clk->cnl", loc, R) + o[:, None, :], ex, t
 
 
-def _springs(su: rl.Setup, xs, fr, lays, const):
-    """The linear out-of-plane and torsion springs (module docstring) for C cases: per spring its
-    position r and axis a (C, n, 3), compliance w (n,) (rad per N·mm), chain, chain arc s (n,), the
+def _springs(st: rb.Stack, which, su: rl.Setup, xs, fr, lays, const):
+    """The linear out-of-plane and torsion springs (module docstring) for I rows (row b: sample
+    ``which[b]`` of ``st``; ``su`` :func:`robot_batch.rows` of them, ``fr`` their frames at the
+    solution, ``const`` :func:`constants`): per spring the rows it is on (None: all), its position r
+    and axis a (rows, n, 3), compliance w (n,) or (rows, n) (rad per N·mm), chain, chain arc s (n,), the
     segment whose loads it carries (−1: bending, every load distal to it) and, for bending, the
-    strain per N·mm of each element. ``fr`` the frames at the solution, ``const`` :func:`constants`."""
+    strain per N·mm of each element (rows, n)."""
     out = []
     pats = [(j, s.pattern, const[j]["pattern_GJ"]) for j, s in enumerate(su.rr.segments) if s.pattern is not None]
     for i, (ch, xi, seg) in enumerate(zip(su.chains, xs, su.rr.segments)):
@@ -107,31 +109,35 @@ def _springs(su: rl.Setup, xs, fr, lays, const):
         r, ex, t = _midpoints(ch, fr.geo[i], R, o)
         l = ch.lengths[ch.elem]
         EIp = const[i]["EI"][ch.notch]
-        EIx = EIp
+        EIx = np.broadcast_to(EIp, (xi.shape[0], ch.E))
         for c in seg.couplings:
-            EIx = EIx + c.EI(su.theta[i] - su.theta[c.k] + np.pi / 2, su.q[c.k:c.k + 1], su.q[i:i + 1])[0][ch.notch]
+            EIx = EIx + c.EI(su.theta[:, i] - su.theta[:, c.k] + np.pi / 2, su.q[:, c.k], su.q[:, i])[:, ch.notch]
         spm = const[i]["spm"][ch.notch] * EIp / EIx
-        out.append((r, ex, l / EIx, i, s_mid, -1, spm))
-        out.append((r, t, l / const[i]["GJ"][ch.notch], i, s_mid, i, None))
+        out.append((None, r, ex, l / EIx, i, s_mid, -1, spm))
+        out.append((None, r, t, l / const[i]["GJ"][ch.notch], i, s_mid, i, None))
         for j, pat, GJ in pats:
             if j < i:
                 continue
             if j > i:
                 cov = ((s_mid >= pat.s_start) & (s_mid <= pat.s_end)).astype(float)
-                out.append((r, t, l * cov / GJ, i, s_mid, j, None))
-            rig = np.flatnonzero(~ch.is_elem)
-            start, end = ch.starts[rig].copy(), ch.starts[rig] + ch.lengths[rig]
-            if i > 0:
-                start[0] = min(max(start[0], float(su.arc[i - 1])), end[0])
-            if j == i:
-                rig, start, end = rig[:1], start[:1], end[:1]
-            over = np.clip(np.minimum(end, pat.s_end) - np.maximum(start, pat.s_start), 0.0, None)
-            mid = np.where(over > 0, 0.5 * (np.maximum(start, pat.s_start) + np.minimum(end, pat.s_end)), start)
-            frac = np.clip((mid - ch.starts[rig]) / np.maximum(ch.lengths[rig], 1e-300), 0, 1)
-            rr_, _, tr = _points(ch, xi, rig, frac, mid, R, o, lays[i])
-            out.append((rr_, tr, over / GJ, i, mid, j, None))
+                out.append((None, r, t, l * cov / GJ, i, s_mid, j, None))
+            # the rigid pieces over the pattern; a later chain's base piece from the earlier pair's tip,
+            # which each sample puts elsewhere
+            for rows in ([None] if i == 0 else [np.flatnonzero(which == v) for v in np.unique(which)]):
+                sel = slice(None) if rows is None else rows
+                rig = np.flatnonzero(~ch.is_elem)
+                start, end = ch.starts[rig].copy(), ch.starts[rig] + ch.lengths[rig]
+                if i > 0:
+                    start[0] = min(max(start[0], float(st.arc[which[rows[0]], i - 1])), end[0])
+                if j == i:
+                    rig, start, end = rig[:1], start[:1], end[:1]
+                over = np.clip(np.minimum(end, pat.s_end) - np.maximum(start, pat.s_start), 0.0, None)
+                mid = np.where(over > 0, 0.5 * (np.maximum(start, pat.s_start) + np.minimum(end, pat.s_end)), start)
+                frac = np.clip((mid - ch.starts[rig]) / np.maximum(ch.lengths[rig], 1e-300), 0, 1)
+                lay = dataclasses.replace(lays[i], F=lays[i].F[sel], M=lays[i].M[sel])
+                rr_, _, tr = _points(ch, xi[sel], rig, frac, mid, R[sel], o[sel], lay)
+                out.append((rows, rr_, tr, over / GJ, i, mid, j, None))
     return out
-
 
 
 def respond(su: rl.Setup, case: ld.LoadCase, start=None) -> Response:
@@ -140,7 +146,7 @@ def respond(su: rl.Setup, case: ld.LoadCase, start=None) -> Response:
     :func:`robot_loads.loads`."""
     lo = rl.loads(su, case)
     x = rl.solve_x(su, lo, start=start)
-    return _responses(su, _one(lo), x[None])[0]
+    return _responses(rb.stack([su]), np.zeros(1, int), _one(lo), x[None], constants(su.rr))[0]
 
 
 def _one(lo: rl.Loads) -> rl.Loads:
@@ -157,92 +163,97 @@ def respond_many(setups, cases) -> list[list]:
     out = [[None] * len(cases) for _ in setups]
     if not cases or not setups:
         return out
-    X = [None] * len(setups)
     const = constants(setups[0].rr)
     groups: dict = {}
     for k, su in enumerate(setups):
         groups.setdefault(rb.free_key(su), []).append(k)
     for idx in groups.values():
         st = rb.stack([setups[k] for k in idx])
-        Xg, ok = rb.solve_many(st, rb.loads_many(st, cases))
-        for j, k in enumerate(idx):
-            X[k], found = Xg[j * len(cases):(j + 1) * len(cases)], ok[j * len(cases):(j + 1) * len(cases)]
-            for c in np.flatnonzero(~found):
-                try:
-                    X[k][c] = rl.solve_x(setups[k], rl.loads(setups[k], cases[c]))
-                    found[c] = True
-                except stx.EquilibriumLost:
-                    pass
-            got = np.flatnonzero(found)
-            if got.size:
-                lo = rb.take(rb.loads_many(rb.stack([setups[k]]), cases), got)
-                for c, r in zip(got, _responses(setups[k], lo, X[k][got], const)):
-                    out[k][c] = r
+        lo = rb.loads_many(st, cases)
+        X, ok = rb.solve_many(st, lo)
+        C = len(cases)
+        for row in np.flatnonzero(~ok):
+            su = st.setups[row // C]
+            try:
+                X[row] = rl.solve_x(su, rl.loads(su, cases[row % C]))
+                ok[row] = True
+            except stx.EquilibriumLost:
+                pass
+        got = np.flatnonzero(ok)
+        if got.size:
+            for row, r in zip(got, _responses(st, got // C, rb.take(lo, got), X[got], const)):
+                out[idx[row // C]][row % C] = r
     return out
 
 
-def _states(ch, geo, lay, x) -> list[stx.Loaded]:
-    """Each row's :class:`statics.Loaded` of one chain (as :func:`statics.solve` reports it) from the
-    deformed ``geo`` (C rows) of its solved unknowns x (C, N_k) under its loads ``lay`` (C rows, the
-    chain's frame)."""
+def _states(chs, geo, lay, x) -> list[stx.Loaded]:
+    """Each row's :class:`statics.Loaded` of one chain (as :func:`statics.solve` reports it; ``chs`` the
+    row's own chain) from the deformed ``geo`` (I rows) of its solved unknowns x (I, N_k) under its
+    loads ``lay`` (I rows, the chain's frame)."""
+    ch = chs[0]  # the rows differ in their unloaded state only
     ko = np.zeros((x.shape[0], ch.E))
     ko[:, ch.free] = x[:, :-1]
     strain = stx.edge_strain(ch, ko)
     pts = np.stack([geo.x, geo.z, geo.th], axis=-1)
     r = np.stack([geo.xp, np.zeros_like(geo.xp), geo.zp], axis=-1)
     reaction = -np.concatenate([lay.F.sum(axis=1), (np.cross(r, lay.F) + lay.M).sum(axis=1)], axis=-1)
-    return [stx.Loaded(chain=ch, x=x[c], kappa_o=ko[c], kappa=geo.kappa[c], tau=ch.tau0 + float(x[c, -1]),
-                       tip=tuple(float(v) for v in pts[c, -1]), points=pts[c], strain=strain[c], reaction=reaction[c],
-                       N=geo.N[c, ch.elem]) for c in range(x.shape[0])]
+    return [stx.Loaded(chain=chs[b], x=x[b], kappa_o=ko[b], kappa=geo.kappa[b], tau=chs[b].tau0 + float(x[b, -1]),
+                       tip=tuple(float(v) for v in pts[b, -1]), points=pts[b], strain=strain[b], reaction=reaction[b],
+                       N=geo.N[b, ch.elem]) for b in range(x.shape[0])]
 
 
-def _responses(su: rl.Setup, lo: rl.Loads, X, const=None) -> list[Response]:
-    """The :class:`Response` of each of C cases (``lo`` of C rows) at its solved unknowns X (C, N);
-    ``const`` :func:`constants` of the robot (computed when None)."""
+def _responses(st: rb.Stack, which, lo: rl.Loads, X, const) -> list[Response]:
+    """The :class:`Response` of each of I rows: sample ``which[b]`` of ``st`` under the loads of row b
+    of ``lo``, at its solved unknowns X[b]; ``const`` :func:`constants` of the robot."""
     from scipy.spatial.transform import Rotation
 
-    C = X.shape[0]
+    which = np.asarray(which, int)
+    I = X.shape[0]
+    su = rb.rows(st, which)
     fr = rl.frames(su, lo, X)
-    fr0 = rl.frames(su, rl.scaled(rb.take(lo, [0]), 0.0), rl.unloaded_x(su)[None])
+    used, back = np.unique(which, return_inverse=True)
+    fr0 = rl.frames(rb.rows(st, used), rl.scaled(rb.take(lo, np.zeros(used.size, int)), 0.0), st.x0[used])
+    tip0, R0 = fr0.o_tip[-1][back], fr0.R_tip[-1][back]
     Ms = rl.moments(su, lo, fr)
     xs = rl.split(su, X)
     K = len(su.chains)
     lays = [dataclasses.replace(lo.lays[i], F=fr.F_loc[i], M=Ms[i]) for i in range(K)]
-    states = list(zip(*[_states(ch, fr.geo[i], lays[i], xs[i]) for i, ch in enumerate(su.chains)]))
+    states = list(zip(*[_states([st.setups[w].chains[i] for w in which], fr.geo[i], lays[i], xs[i])
+                        for i in range(K)]))
     P = lo.s.size
-    rp = np.zeros((C, P, 3))
+    rp = np.zeros((I, P, 3))
     for i in range(K):
         own = lo.index[i] >= 0
         rp[:, lo.index[i][own]] = fr.r[i][:, own]
     tip_p, Rt = fr.o_tip[-1], fr.R_tip[-1]
-    d_tip, rot = np.zeros((C, 3)), np.zeros((C, 3))
-    twist = np.zeros((C, K))
-    eps_out = [np.zeros((C, c.pairs.n)) for c in su.chains]
-    rows = np.arange(C)[:, None]
-    for r, a, w, i, s, carries, spm in _springs(su, xs, fr, lays, constants(su.rr) if const is None else const):
+    d_tip, rot = np.zeros((I, 3)), np.zeros((I, 3))
+    twist = np.zeros((I, K))
+    eps_out = [np.zeros((I, c.pairs.n)) for c in su.chains]
+    for rows, r, a, w, i, s, carries, spm in _springs(st, which, su, xs, fr, lays, const):
+        sel = np.arange(I) if rows is None else rows
         if carries < 0:
             mask = (lo.ride[None, :] > i) | ((lo.ride[None, :] == i) & (lo.s[None, :] > s[:, None]))
         else:
             mask = (lo.ride[None, :] == carries) & ((i < carries) | (lo.s[None, :] > s[:, None]))
-        m = np.einsum("np,cnpk->cnk", mask, np.cross(rp[:, None] - r[:, :, None], lo.F[:, None]) + lo.M[:, None])
+        F, M = lo.F[sel], lo.M[sel]
+        m = np.einsum("np,cnpk->cnk", mask, np.cross(rp[sel][:, None] - r[:, :, None], F[:, None]) + M[:, None])
         ma = np.sum(m * a, axis=-1)
         phi = w * ma
         dphi = phi[..., None] * a
-        d_tip += np.sum(np.cross(dphi, tip_p[:, None] - r), axis=1)
-        rot += dphi.sum(axis=1)
+        d_tip[sel] += np.sum(np.cross(dphi, tip_p[sel][:, None] - r), axis=1)
+        rot[sel] += dphi.sum(axis=1)
         if spm is None:
-            twist[:, carries] += phi.sum(axis=1)
+            twist[sel, carries] += phi.sum(axis=1)
         else:
-            np.maximum.at(eps_out[i], (rows, su.chains[i].notch[None, :]), np.abs(ma) * spm)
+            np.maximum.at(eps_out[i], (sel[:, None], su.chains[i].notch[None, :]), np.abs(ma) * spm)
     d0 = Rt[:, :, 2]
     direction = d0 + np.cross(rot, d0)
     tip = tip_p + d_tip
-    tip0, R0 = fr0.o_tip[-1][0], fr0.R_tip[-1][0]
-    rotation = Rotation.from_matrix(Rt @ R0.T).as_rotvec() + rot
+    rotation = Rotation.from_matrix(Rt @ np.swapaxes(R0, 1, 2)).as_rotvec() + rot
     force = lo.F.sum(axis=1)
     moment = (np.cross(rp, lo.F) + lo.M).sum(axis=1)
-    return [Response(setup=su, x=X[c], tip=tip[c], direction=direction[c] / np.linalg.norm(direction[c]),
-                     unloaded_tip=tip0, unloaded_direction=R0[:, 2], deflection=tip[c] - tip0, rotation=rotation[c],
-                     states=tuple(states[c]), tau=np.array([s.tau for s in states[c]]), twist=twist[c],
-                     strain=tuple(s.strain + e[c] for s, e in zip(states[c], eps_out)),
-                     reaction=-np.concatenate([force[c], moment[c]])) for c in range(C)]
+    return [Response(setup=st.setups[which[b]], x=X[b], tip=tip[b], direction=direction[b] / np.linalg.norm(direction[b]),
+                     unloaded_tip=tip0[b], unloaded_direction=R0[b][:, 2], deflection=tip[b] - tip0[b],
+                     rotation=rotation[b], states=tuple(states[b]), tau=np.array([s.tau for s in states[b]]),
+                     twist=twist[b], strain=tuple(s.strain + e[b] for s, e in zip(states[b], eps_out)),
+                     reaction=-np.concatenate([force[b], moment[b]])) for b in range(I)]
