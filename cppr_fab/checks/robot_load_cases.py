@@ -2,8 +2,9 @@
 (docs/loads.md, "Robot files").
 
 Every load case (``robot.extras["loads"]``, robot base frame) is solved by the nonlinear robot
-statics (:func:`cppr_fab.model.robot_response.respond_many`, all cases of a sample at once: every pair's loaded in-plane state, its τ,
-the out-of-plane bending and the twist) at the robot's joint samples — the ones its build's
+statics (:func:`cppr_fab.model.robot_response.respond_many`: every pair's loaded in-plane state,
+its τ, the out-of-plane bending and the twist; every case at every sample in one stacked solve,
+:mod:`cppr_fab.model.robot_batch`) at the robot's joint samples — the ones its build's
 stiffness section uses (:func:`checks.stiffness.robot_samples`) — and every notch of every segment
 is judged by that segment's own limits, :func:`checks.load_capacity.notch_ratios` (the same
 definitions as the single pair's C801–C803 and the capacity):

@@ -13,7 +13,8 @@ load distal to it in its frame: the loads riding on the chain itself, and one po
 carrying the resultant of everything beyond (its force, and its moment about that tip in the
 deformed robot) — the later segments bear on pair k through the tubes in its bore. Solved by
 Newton's method with the exact (complex-step) Jacobian from the unloaded state, ``scipy.optimize.root``
-(hybr) when it fails, and load continuation when both fail.
+(hybr) when it fails, and load continuation when both fail. Many cases at many joint sets (a
+check's) solve together in :mod:`robot_batch`, with this solve for what its iteration leaves.
 
 Out of each pair's bending plane the response is linear about that equilibrium
 (:mod:`robot_response`, which also assembles what the commands report).
@@ -93,9 +94,9 @@ def setups(rr: ResolvedRobot, samples, k: int = stx.DEFAULT_K, actuator_stiffnes
 @dataclass(frozen=True)
 class Loads:
     """Every load of a case: ``ride`` (P,) segment, ``s`` (P,) its chain's arc, F, M (P, 3) base frame
-    (N, N·mm; (C, P, 3) for C cases on one layout, :func:`loads_many`); ``lays`` per chain: its own
-    loads (sorted by s, ``index`` into the P loads, −1 for the tip transfer point of chains before
-    the last)."""
+    (N, N·mm; (I, P, 3) for I cases on one layout, :func:`robot_batch.loads_many`); ``lays`` per
+    chain: its own loads (sorted by s, ``index`` into the P loads, −1 for the tip transfer point of
+    chains before the last)."""
 
     ride: np.ndarray
     s: np.ndarray
@@ -197,8 +198,8 @@ def _laid(su: Setup, ride, s, F, M) -> Loads:
 
 
 def _rows(a, B: int):
-    """Per-row loads (B, P, 3) of a layout's F or M: (P, 3) shared by every row, or (C, P, 3) one per
-    case with B = C·m rows, m consecutive rows per case (a case's complex-step columns)."""
+    """Per-row loads (B, P, 3) of a layout's F or M: (P, 3) shared by every row, or (I, P, 3) one per
+    item with B = I·m rows, m consecutive rows per item (its complex-step columns)."""
     if a.ndim == 2:
         return np.broadcast_to(a, (B,) + a.shape)
     return a if a.shape[0] == B else np.repeat(a, B // a.shape[0], axis=0)

@@ -252,7 +252,8 @@ def _responses(st: rb.Stack, which, lo: rl.Loads, X, const) -> list[Response]:
     rotation = Rotation.from_matrix(Rt @ np.swapaxes(R0, 1, 2)).as_rotvec() + rot
     force = lo.F.sum(axis=1)
     moment = (np.cross(rp, lo.F) + lo.M).sum(axis=1)
-    return [Response(setup=st.setups[which[b]], x=X[b], tip=tip[b], direction=direction[b] / np.linalg.norm(direction[b]),
+    unit = direction / np.linalg.norm(direction, axis=1, keepdims=True)
+    return [Response(setup=st.setups[which[b]], x=X[b], tip=tip[b], direction=unit[b],
                      unloaded_tip=tip0[b], unloaded_direction=R0[b][:, 2], deflection=tip[b] - tip0[b],
                      rotation=rotation[b], states=tuple(states[b]), tau=np.array([s.tau for s in states[b]]),
                      twist=twist[b], strain=tuple(s.strain + e[b] for s, e in zip(states[b], eps_out)),

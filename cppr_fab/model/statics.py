@@ -287,7 +287,7 @@ def residual(ch: Chain, X, pl: Placed, F=None, M=None, geo: Geometry | None = No
     EIo, EIi, d, g_o = p.EI_o[j], p.EI_i[j], p.d[j], p.gamma_o[j]
     bal = EIo * ko + EIi * ko / (1.0 - d * ko) - (ch.tau0 + dtau[:, None]) * d - geo.N[:, ch.elem] * g_o - m_ext
     if p.EI_t is not None:
-        bal = bal + p.EI_t[..., j] * geo.kappa  # EI_t (n,), or (B, n) one joint set per row (robot_loads)
+        bal = bal + p.EI_t[..., j] * geo.kappa  # EI_t (n,), or (B, n): a joint set per row (robot_batch)
     bal = bal / (EIo + EIi)
     h_e = ch.lengths[ch.elem]
     deps = (geo.N - dtau[:, None]) * ch.flex_o
