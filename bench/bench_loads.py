@@ -14,9 +14,10 @@ Run: ``python bench/bench_loads.py [--repeat 7]``
   all six directions in one batched search) and the build's whole stiffness section of Table I
   (:func:`checks.stiffness.stiffness_summary` with its curves: compliance, capacity at q = 0 and the
   design point, deflection curves; and the figure apart), CPU seconds beside wall;
-* ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×), and the
-  ``cppr-fab check`` process of Table I and of the Sec. V robot with and without three load cases
-  (the robot's at its 16 joint samples; target ≤ 1.5×).
+* ``run_checks`` of Table I with and without three design-file load cases (target ≤ 1.5×), the
+  robot's C801–C804 in-process (three cases at its 16 joint samples, ``checks.robot_load_cases.run``;
+  the extra a loaded check pays, target ≤ 0.3 s), and the ``cppr-fab check`` process of Table I and
+  of the Sec. V robot with and without three load cases (target ≤ 1.5×).
 Best and median wall-clock of ``--repeat`` runs with the process's CPU time beside them; the load
 average is printed (2 cores shared with other work make wall-clock noisy).
 """
@@ -152,6 +153,15 @@ def main(argv=None) -> int:
     robot = json.loads((REPO / "templates" / "sec5_two_segment_nitinol.json").read_text())
     robot["loads"] = [{"name": "probe", "tip_force_N": [0.02, 0, 0]}, {"name": "side", "tip_force_N": [0, 0.05, 0]},
                       {"name": "push", "tip_force_N": [0, 0, -0.1], "at_mm": 100.0}]
+    from cppr_fab.app.robot_file import parse_robot
+    from cppr_fab.checks import robot_load_cases as rlc
+    from cppr_fab.model.workspace import sample_joints
+
+    rr3 = resolve_robot(parse_robot(robot))
+    samples = rlc.samples_of(sample_joints(rr3, 8192))
+    best, med, cpu3 = _time(lambda: rlc.run(rr3, samples), 3)
+    print(f"sec5 robot C801–C804, 3 cases × {len(samples)} samples in-process: best {best * 1e3:.0f} ms, cpu "
+          f"{cpu3 * 1e3:.0f} ms (target ≤ 300 ms: the loaded check's extra)")
     cpu = _check_cpu(REPO / "templates" / "sec5_two_segment_nitinol.json", robot)
     print(f"sec5 robot `cppr-fab check` process: cpu {cpu['plain']:.2f} s plain, {cpu['loaded']:.2f} s with three "
           f"load cases at 16 joint samples ({cpu['loaded'] / cpu['plain']:.2f}×, target 1.5×)")
