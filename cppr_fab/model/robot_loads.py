@@ -13,7 +13,8 @@ load distal to it in its frame: the loads riding on the chain itself, and one po
 carrying the resultant of everything beyond (its force, and its moment about that tip in the
 deformed robot) — the later segments bear on pair k through the tubes in its bore. Solved by
 Newton's method with the exact (complex-step) Jacobian from the unloaded state, ``scipy.optimize.root``
-(hybr) when it fails, and load continuation when both fail.
+(hybr) when it fails, and load continuation when both fail. Many cases at many joint sets (a
+check's) solve together in :mod:`robot_batch`, with this solve for what its iteration leaves.
 
 Out of each pair's bending plane the response is linear about that equilibrium
 (:mod:`robot_response`, which also assembles what the commands report).
@@ -62,19 +63,29 @@ def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K,
           actuator_stiffness: float | None = None) -> Setup:
     """Chains of every segment at joints (z0 mm, q (K,) mm, θ (K,) rad), every actuator of
     ``actuator_stiffness`` (N/mm, None: rigid). ValueError for a q the model cannot reach."""
-    j = kin.joints(z0, q, theta)
+    return setups(rr, [(z0, q, theta)], k, actuator_stiffness)[0]
+
+
+def setups(rr: ResolvedRobot, samples, k: int = stx.DEFAULT_K, actuator_stiffness: float | None = None) -> list[Setup]:
+    """:func:`setup` of every joint set (z0, q, θ) of ``samples``, their kinematics and transmission
+    stiffness in one batched call each."""
+    j = kin.joints([s[0] for s in samples], [s[1] for s in samples], [s[2] for s in samples])
     pose = kin.forward(rr, j)
-    chains = []
-    for i, seg in enumerate(rr.segments):
-        p = pairs_at(seg, i, j.theta, j.q)
-        if p.EI_t is not None:
-            p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[0])
-        chains.append(stx.chain(seg.design, float(j.q[0, i]), k=k, pairs=p, actuator_stiffness=actuator_stiffness))
-    L = np.array([c.length for c in chains])
-    if np.any(np.diff(L) <= 0):
-        raise ValueError("every segment must reach beyond the one before it")
-    return Setup(rr=rr, z0=float(j.z0[0]), q=j.q[0].copy(), theta=j.theta[0].copy(), chains=tuple(chains),
-                 arc=pose.arc[0].copy(), L=L)
+    pairs = [pairs_at(seg, i, j.theta, j.q) for i, seg in enumerate(rr.segments)]
+    out = []
+    for m in range(j.m):
+        chains = []
+        for i, seg in enumerate(rr.segments):
+            p = pairs[i]
+            if p.EI_t is not None:
+                p = dataclasses.replace(p, EI_t=np.asarray(p.EI_t)[m])
+            chains.append(stx.chain(seg.design, float(j.q[m, i]), k=k, pairs=p, actuator_stiffness=actuator_stiffness))
+        L = np.array([c.length for c in chains])
+        if np.any(np.diff(L) <= 0):
+            raise ValueError("every segment must reach beyond the one before it")
+        out.append(Setup(rr=rr, z0=float(j.z0[m]), q=j.q[m].copy(), theta=j.theta[m].copy(), chains=tuple(chains),
+                         arc=pose.arc[m].copy(), L=L))
+    return out
 
 
 # --------------------------------------------------------------------------- loads on the chains
@@ -82,9 +93,10 @@ def setup(rr: ResolvedRobot, z0: float, q, theta, k: int = stx.DEFAULT_K,
 
 @dataclass(frozen=True)
 class Loads:
-    """Every load of a case: ``ride`` (P,) segment, ``s`` (P,) its chain's arc, F, M (P, 3) base frame;
-    ``lays`` per chain: its own loads (sorted by s, ``index`` into the P loads, −1 for the tip
-    transfer point of chains before the last)."""
+    """Every load of a case: ``ride`` (P,) segment, ``s`` (P,) its chain's arc, F, M (P, 3) base frame
+    (N, N·mm; (I, P, 3) for I cases on one layout, :func:`robot_batch.loads_many`); ``lays`` per
+    chain: its own loads (sorted by s, ``index`` into the P loads, −1 for the tip transfer point of
+    chains before the last)."""
 
     ride: np.ndarray
     s: np.ndarray
@@ -128,9 +140,8 @@ def _exposed(su: Setup, r: int, s: float) -> float:
     return a + (s - L0) * (L1 - a) / (L1 - L0)
 
 
-def loads(su: Setup, case: ld.LoadCase) -> Loads:
-    """The case on the robot's chains. ValueError for an arc length outside the robot, non-finite
-    loads, or gravity on a tube without density (naming ``density_g_cm3``)."""
+def _points(su: Setup, case: ld.LoadCase) -> tuple[list, list, list, list]:
+    """(ride, chain s, F, M) of every load of ``case`` on the robot's chains (:func:`loads`)."""
     K = len(su.chains)
     ride, s, F, M = [], [], [], []
     for i, p in enumerate(case.points):
@@ -150,25 +161,48 @@ def loads(su: Setup, case: ld.LoadCase) -> Loads:
         s += gs
         F += gF
         M += [(0.0, 0.0, 0.0)] * len(gs)
-    ride = np.array(ride, int)
-    s = np.array(s, float)
     F = np.array(F, float).reshape(-1, 3)
     M = np.array(M, float).reshape(-1, 3)
     if not (np.all(np.isfinite(F)) and np.all(np.isfinite(M))):
         raise ValueError("loads must be finite (forces in N, moments in N·mm, gravity in m/s²)")
+    return ride, s, F, M
+
+
+def loads(su: Setup, case: ld.LoadCase) -> Loads:
+    """The case on the robot's chains. ValueError for an arc length outside the robot, non-finite
+    loads, or gravity on a tube without density (naming ``density_g_cm3``)."""
+    ride, s, F, M = _points(su, case)
+    return _laid(su, np.array(ride, int), np.array(s, float), F, M)
+
+
+def _laid(su: Setup, ride, s, F, M) -> Loads:
+    """Loads (forces F, M (P, 3), or (C, P, 3) for C cases) laid on the chains, sorted by s."""
+    K = len(su.chains)
     lays, index = [], []
     for i, ch in enumerate(su.chains):
         own = np.flatnonzero(ride == i)
         own = own[np.argsort(s[own], kind="stable")]
-        ps, pF, pM = s[own], F[own], M[own]
+        ps, pF, pM = s[own], F[..., own, :], M[..., own, :]
         if i < K - 1:  # the resultant of every later load, at this chain's tip (set per geometry)
             own = np.append(own, -1)
-            ps, pF, pM = np.append(ps, ch.length), np.vstack([pF, F[ride > i].sum(axis=0)]), np.vstack([pM, np.zeros(3)])
+            tip = F[..., ride > i, :].sum(axis=-2)[..., None, :]
+            ps, pF, pM = np.append(ps, ch.length), np.concatenate([pF, tip], axis=-2), np.concatenate(
+                [pM, np.zeros_like(tip)], axis=-2)
         piece, frac = ld.attach(ps, ch.starts, ch.lengths)
         lays.append(ld.Layout(piece=piece, frac=frac, s=ps, F=pF, M=pM))
         index.append(own)
-    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index),
-                 placed=tuple(stx.place(ch, l) for ch, l in zip(su.chains, lays)))
+    # placed with one row's forces: the robot passes every force to the residual apart (F_loc)
+    placed = tuple(stx.place(ch, dataclasses.replace(l, F=l.F if l.F.ndim == 2 else l.F[0]))
+                   for ch, l in zip(su.chains, lays))
+    return Loads(ride=ride, s=s, F=F, M=M, lays=tuple(lays), index=tuple(index), placed=placed)
+
+
+def _rows(a, B: int):
+    """Per-row loads (B, P, 3) of a layout's F or M: (P, 3) shared by every row, or (I, P, 3) one per
+    item with B = I·m rows, m consecutive rows per item (its complex-step columns)."""
+    if a.ndim == 2:
+        return np.broadcast_to(a, (B,) + a.shape)
+    return a if a.shape[0] == B else np.repeat(a, B // a.shape[0], axis=0)
 
 
 # --------------------------------------------------------------------------- frames and residual
@@ -213,13 +247,16 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
     X = np.atleast_2d(X)
     B = X.shape[0]
     dt = X.dtype
-    R = np.broadcast_to(_rz(np.array([su.theta[0]]), 1), (B, 3, 3)).astype(dt)
+    K = len(su.chains)
+    # joints shared by every row, or one set per row (a set-up of :func:`rows`)
+    theta, arc = np.broadcast_to(su.theta, (B, K)), np.broadcast_to(su.arc, (B, K))
+    R = _rz(theta[:, 0], B).astype(dt)
     o = np.zeros((B, 3), dt)
     o[:, 2] = su.z0
     out = Frames([], [], [], [], [], [], [])
     for i, (ch, Xi) in enumerate(zip(su.chains, split(su, X))):
         lay = lo.lays[i]
-        F_loc = np.einsum("pk,bkl->bpl", lay.F, R)
+        F_loc = np.einsum("bpk,bkl->bpl", _rows(lay.F, B), R)
         ko = np.zeros((B, ch.E), dt)
         ko[:, ch.free] = Xi[:, :-1]
         geo = stx.geometry(ch, ko, Xi[:, -1], lo.placed[i], F_loc)
@@ -232,8 +269,8 @@ def frames(su: Setup, lo: Loads, X) -> Frames:
         out.r.append(o[:, None, :] + np.einsum("bkl,bpl->bpk", R, loc))
         out.geo.append(geo)
         if i + 1 < len(su.chains):
-            R = R_tip @ _rz(np.array([su.theta[i + 1] - su.theta[i]]), 1)
-            o = o_tip - float(su.arc[i]) * R[:, :, 2]
+            R = R_tip @ _rz(theta[:, i + 1] - theta[:, i], B)
+            o = o_tip - arc[:, i, None] * R[:, :, 2]
     return out
 
 
@@ -246,13 +283,13 @@ def moments(su: Setup, lo: Loads, fr: Frames):
     for i in range(K - 1, -1, -1):
         lay, idx = lo.lays[i], lo.index[i]
         own = idx >= 0
-        Mb = np.broadcast_to(lay.M, fr.r[i].shape).astype(fr.r[i].dtype)
+        B = fr.r[i].shape[0]
+        F, M = _rows(lay.F, B), _rows(lay.M, B)
+        Mb = M.astype(np.result_type(fr.r[i], M))  # a copy
         if i < K - 1:
-            Ft = lay.F[-1]
-            Mb = Mb.copy()
-            Mb[:, -1] = M0 - np.cross(fr.o_tip[i], Ft)
+            Mb[:, -1] = M0 - np.cross(fr.o_tip[i], F[:, -1])
         out[i] = np.einsum("bpk,bkl->bpl", Mb, fr.R[i])
-        M0 = M0 + np.sum(np.cross(fr.r[i][:, own], lay.F[own]) + lay.M[own], axis=1)
+        M0 = M0 + np.sum(np.cross(fr.r[i][:, own], F[:, own]) + M[:, own], axis=1)
     return out
 
 
@@ -356,3 +393,4 @@ def solve_x(su: Setup, lo: Loads, tol: float = 1e-11, min_step: float = 1e-3, st
             if step < min_step:
                 raise stx.EquilibriumLost(done, None)
     return x
+
