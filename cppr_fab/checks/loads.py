@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from cppr_fab.checks import load_capacity as lc
+from typing import TYPE_CHECKING
+
 from cppr_fab.checks.actuation import Sweep
 from cppr_fab.checks.rules import Check, CheckSettings, fmt, result
-from cppr_fab.model import compliance as cp
-from cppr_fab.model import loads as ld
-from cppr_fab.model import response as rsp
-from cppr_fab.model import statics as stx
 from cppr_fab.model.design import Resolved
+
+if TYPE_CHECKING:
+    from cppr_fab.model import loads as ld
 
 #: elements per notch in the load-case checks: the peak strain then lies within 0.16 % and the tip
 #: within 0.02 % of the deflection of the converged values (docs/loads.md, convergence table), at a
@@ -43,6 +43,10 @@ def _qs(sw: Sweep) -> list[float]:
 
 
 def _case_checks(d, case: ld.LoadCase, chains, st: CheckSettings) -> list[Check]:
+    from cppr_fab.checks import load_capacity as lc
+    from cppr_fab.model import response as rsp
+    from cppr_fab.model import statics as stx
+
     worst, lost = {}, []
     for q, ch in chains:
         try:
@@ -86,6 +90,12 @@ def run(resolved: Resolved, sw: Sweep, st: CheckSettings) -> list[Check]:
     req = d.extras.get("requirements", {})
     if not cases and not req:
         return []
+    # the loaded solve's modules only for a design that has loads (check and build of the rest skip them)
+    from cppr_fab.checks import load_capacity as lc
+    from cppr_fab.model import compliance as cp
+    from cppr_fab.model import loads as ld
+    from cppr_fab.model import statics as stx
+
     chains = [(q, stx.chain(d, q, k=CHECK_K)) for q in _qs(sw)]
     out = [c for case in cases for c in _case_checks(d, case, chains, st)]
     if "min_tip_stiffness_N_mm" in req:
