@@ -24,17 +24,17 @@ from __future__ import annotations
 
 import math
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from cppr_fab.checks import load_capacity as lc
 from cppr_fab.checks.loads import CHECK_K
 from cppr_fab.checks.rules import Check, CheckSettings, DEFAULT_SETTINGS, fmt, result
-from cppr_fab.model import compliance as cp
-from cppr_fab.model import robot_loads as rl
-from cppr_fab.model import robot_response as rresp
-from cppr_fab.model import robot_statics as rs
-from cppr_fab.model import statics as stx
 from cppr_fab.model.errors import DesignError, Problem
+
+if TYPE_CHECKING:  # the loaded robot solve is imported where it runs: a robot without loads never loads it
+    from cppr_fab.model import robot_loads as rl
+    from cppr_fab.model import robot_response as rresp
 
 
 def where(j) -> str:
@@ -54,6 +54,8 @@ def joint_keys(j) -> dict:
 def sample_ratios(su: rl.Setup, r: rresp.Response) -> list[dict]:
     """Per segment the per-notch ratios (n_k,) of :func:`checks.load_capacity.notch_ratios`, each with
     the segment's own design."""
+    from cppr_fab.checks import load_capacity as lc
+
     out = []
     for seg, st, ch, eps in zip(su.rr.segments, r.states, su.chains, r.strain):
         v = lc.notch_ratios(seg.design, ch, st.kappa_o[None], st.kappa[None], [st.tau], st.N[None], eps[None])
@@ -73,6 +75,9 @@ def _worst(per: list, key: str):
 
 
 def _case(rr, case, setups, samples, st: CheckSettings) -> list[Check]:
+    from cppr_fab.model import robot_response as rresp
+    from cppr_fab.model import statics as stx
+
     per, lost = [], []
     for i, su in enumerate(setups):
         try:
@@ -147,6 +152,10 @@ def run(rr, samples, st: CheckSettings = DEFAULT_SETTINGS) -> list[Check]:
     bad = arc_problems(cases, rr.segments[-1].design.outer_length)
     if bad:
         raise DesignError(bad)
+    from cppr_fab.model import compliance as cp
+    from cppr_fab.model import robot_loads as rl
+    from cppr_fab.model import robot_statics as rs
+
     out: list[Check] = []
     if cases:
         setups = [rl.setup(rr, z0, q, th, k=CHECK_K) for z0, q, th in samples]
