@@ -46,11 +46,14 @@ class Sweep:
 
 
 def sweep(resolved: Resolved, samples: int = DEFAULT_SETTINGS.q_samples,
-          settings: CheckSettings = DEFAULT_SETTINGS) -> Sweep:
-    """Solve the model at ``samples`` actuation values over the range (one vectorised solve)."""
+          settings: CheckSettings = DEFAULT_SETTINGS, q_range: tuple[float, float] | None = None) -> Sweep:
+    """Solve the model at ``samples`` actuation values over the range (one vectorised solve).
+
+    ``q_range``: :func:`actuation_range` of ``resolved`` when the caller has it (a robot segment's
+    joint limits), so its push solve is not repeated."""
     d = resolved.design
     p = mech.notch_pairs(d)
-    q_min, q_max = actuation_range(resolved)
+    q_min, q_max = actuation_range(resolved) if q_range is None else q_range
     lo, hi = min(q_min, q_max), max(q_min, q_max)
     notes = []
     if q_min > q_max:

@@ -162,9 +162,11 @@ def run_robot_checks(rr: ResolvedRobot, settings: CheckSettings = DEFAULT_SETTIN
     """Every single-segment check of each segment (proximal first) and the cross-segment checks; with a
     robot file's ``loads``/``requirements`` (2+ segments) also C801–C805 at the build's 16 joint
     samples (:mod:`checks.robot_load_cases`), after the 7xx ones."""
-    from cppr_fab.checks import run_checks
+    from cppr_fab.checks import run_checks, sweep
 
-    per = [run_checks(s.resolved, settings) for s in rr.segments]
+    # each segment's q_range is actuation_range(resolved) (resolve_robot): the sweep reuses it
+    per = [run_checks(s.resolved, settings, sweep(s.resolved, settings.q_samples, settings, s.q_range))
+           for s in rr.segments]
     cross = cross_checks(rr, settings)
     if rr.m > 1 and ("loads" in rr.robot.extras or "requirements" in rr.robot.extras):
         from cppr_fab.checks import robot_load_cases as rlc
