@@ -111,6 +111,34 @@ def test_fea_without_a_cluster_imports_no_dask(tmp_path):
     assert out["rc"] == 0 and not {"dask", "distributed"} & set(out["heavy"])
 
 
+# What a command may leave out (#23 item 4, start-up): the loaded solve is imported only for a design
+# with loads or requirements, and scipy.interpolate (the desired curve's splines, the design method's
+# inverse) only for a design made from a target. Several commands in one interpreter: what the first
+# imports stays imported, so each case lists what none of them may need.
+_LOADED_SOLVE = {"cppr_fab.model.statics", "cppr_fab.model.response", "cppr_fab.model.load_path",
+                 "cppr_fab.checks.load_capacity", "cppr_fab.model.robot_loads", "cppr_fab.model.robot_response",
+                 "cppr_fab.model.robot_statics"}
+_MODULES = ("import json, sys; from cppr_fab.app.cli import main; "
+            "rcs = [main(a.split('|')) for a in sys.argv[1:]]; "
+            "print(json.dumps({'rc': rcs, 'modules': sorted(sys.modules)}))")
+
+
+def _modules_after(*commands: str) -> dict:
+    r = subprocess.run([sys.executable, "-c", _MODULES, *commands], capture_output=True, text=True, check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("commands, absent", [
+    ((f"check|{TABLE1}|--json", f"simulate|{TABLE1}|--q=-1,1|--json"), _LOADED_SOLVE | {"scipy.interpolate"}),
+    ((f"check|{ROOT / 'templates' / 'sec5_two_segment_nitinol.json'}|--json",), _LOADED_SOLVE),
+], ids=["notch-table", "robot"])
+def test_commands_import_only_what_the_design_needs(commands, absent):
+    out = _modules_after(*commands)
+    assert out["rc"] == [0] * len(commands)
+    assert "cppr_fab.checks.loads" in out["modules"]  # the rule group ran, without its solver
+    assert sorted(absent & set(out["modules"])) == []
+
+
 def test_build_without_figures_imports_no_matplotlib(tmp_path):
     out = _heavy_imports("build", "--no-step", TABLE1, "-q", "--no-figures", "-o", tmp_path)
     assert out == {"rc": 0, "heavy": ["manifold3d", "trimesh"]}  # the meshes, but nothing drawn
