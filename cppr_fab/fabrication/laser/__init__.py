@@ -9,10 +9,25 @@ package stays light.
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING
+
 from cppr_fab.model.values import Design
-from cppr_fab.fabrication.laser.gcode import gcode_text, job_gcode_text
-from cppr_fab.fabrication.laser.job import BeamPath, LaserJob, Mark, NotchCut, beam_path, laser_job, laser_sheet
 from cppr_fab.fabrication.laser.settings import LaserSettings, laser_problems, laser_settings
+
+if TYPE_CHECKING:
+    from cppr_fab.fabrication.laser.gcode import gcode_text, job_gcode_text
+    from cppr_fab.fabrication.laser.job import BeamPath, LaserJob, Mark, NotchCut, beam_path, laser_job, laser_sheet
+
+#: the jobs and their G-code, imported on first use: ``check`` reads only the settings' problems
+_LAZY = {"gcode_text": "gcode", "job_gcode_text": "gcode", **dict.fromkeys(
+    ("BeamPath", "LaserJob", "Mark", "NotchCut", "beam_path", "laser_job", "laser_sheet"), "job")}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def dxf_bytes(design: Design, tube: str, *, r12: bool = False) -> bytes:
