@@ -112,12 +112,13 @@ def test_fea_without_a_cluster_imports_no_dask(tmp_path):
 
 
 # What a command may leave out (#23 item 4, start-up): the loaded solve is imported only for a design
-# with loads or requirements, and scipy.interpolate (the desired curve's splines, the design method's
-# inverse) only for a design made from a target. Several commands in one interpreter: what the first
-# imports stays imported, so each case lists what none of them may need.
-_LOADED_SOLVE = {"cppr_fab.model.statics", "cppr_fab.model.response", "cppr_fab.model.load_path",
+# with loads or requirements, scipy.interpolate (the desired curve's splines, the design method's
+# inverse) only for a design made from a target, and a laser design's jobs and G-code only where
+# files are written (check reads the laser settings alone). Several commands in one interpreter: what
+# the first imports stays imported, so each case lists what none of them may need.
+_UNNEEDED = {"cppr_fab.model.statics", "cppr_fab.model.response", "cppr_fab.model.load_path",
                  "cppr_fab.checks.load_capacity", "cppr_fab.model.robot_loads", "cppr_fab.model.robot_response",
-                 "cppr_fab.model.robot_statics"}
+                 "cppr_fab.model.robot_statics", "cppr_fab.fabrication.laser.job", "cppr_fab.fabrication.laser.gcode"}
 _MODULES = ("import json, sys; from cppr_fab.app.cli import main; "
             "rcs = [main(a.split('|')) for a in sys.argv[1:]]; "
             "print(json.dumps({'rc': rcs, 'modules': sorted(sys.modules)}))")
@@ -129,8 +130,8 @@ def _modules_after(*commands: str) -> dict:
 
 
 @pytest.mark.parametrize("commands, absent", [
-    ((f"check|{TABLE1}|--json", f"simulate|{TABLE1}|--q=-1,1|--json"), _LOADED_SOLVE | {"scipy.interpolate"}),
-    ((f"check|{ROOT / 'templates' / 'sec5_two_segment_nitinol.json'}|--json",), _LOADED_SOLVE),
+    ((f"check|{TABLE1}|--json", f"simulate|{TABLE1}|--q=-1,1|--json"), _UNNEEDED | {"scipy.interpolate"}),
+    ((f"check|{ROOT / 'templates' / 'sec5_two_segment_nitinol.json'}|--json",), _UNNEEDED),
 ], ids=["notch-table", "robot"])
 def test_commands_import_only_what_the_design_needs(commands, absent):
     out = _modules_after(*commands)
