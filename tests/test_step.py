@@ -250,35 +250,60 @@ def test_stl_volume_converges_to_the_step_volume():
     assert 3.5 < errs[1] / errs[2] < 4.5
 
 
-@pytest.mark.parametrize("name", ["design2_circle_tip_first", "design3_hexagon_arc160"])
-def test_repeated_notches_copy_chunks_and_stay_exact(name, tmp_path, monkeypatch):
-    """A printed design of repeated notches: its tubes' repeated chunks are built once and copied
-    along z (step_print), and the tubes still read back as one valid solid each with the section
-    model's exact volume and the tube's span."""
+def _distinct_rows(d, n):
+    """The design with n notches, no two rows alike: row k's h and cuts stretched by different factors."""
+    rows = tuple(dataclasses.replace(r, h=r.h * (1 + 2e-3 * k), g_outer=r.g_outer * (1 - 1e-3 * k),
+                                     g_inner=r.g_inner * (1 - 1.5e-3 * k))
+                 for k, r in enumerate(d.notches.rows[j % len(d.notches.rows)] for j in range(n)))
+    return dataclasses.replace(d, notches=dataclasses.replace(d.notches, rows=rows))
+
+
+@pytest.mark.parametrize("name,cut", [("design2_circle_tip_first", "flat"), ("design2_circle_tip_first", "radial"),
+                                      ("design3_hexagon_arc160", "flat")])
+def test_printed_tube_with_every_row_distinct_is_exact(name, cut, tmp_path):
+    """A printed tube of 20 notches, no two alike (every notch's section its own: the stacked
+    builder's hardest case), with ridges on the outer tube: each tube is a valid closed solid that
+    gmsh reads back with the section model's exact volume, the tube's span and plane (and
+    cylinder) faces only; the files are the same run to run."""
     from OCP.BRepCheck import BRepCheck_Analyzer
 
-    from cppr_fab.fabrication import step_print
-
     d = resolve(load_template(name)).design
-    d = dataclasses.replace(d, notches=dataclasses.replace(d.notches, rows=d.notches.rows[:2] * 14))
-    keys = []
-    real = step_print._chunk_key
-    monkeypatch.setattr(step_print, "_chunk_key", lambda *a: keys.append(real(*a)) or keys[-1])
+    d = _distinct_rows(dataclasses.replace(d, fabrication=dataclasses.replace(d.fabrication, cut=cut)), 20)
+    assert d.cut == cut and len({(r.h, r.g_outer, r.g_inner) for r in d.notches.rows}) == 20
     for which in TUBES:
-        keys.clear()
         shape = step.tube_shape(d, which)
-        assert len(set(keys)) < len(keys), "some chunks are copies"
         assert BRepCheck_Analyzer(shape).IsValid()
         data = step.tube_step_bytes(d, which, shape)
-        if which == "inner":  # the copies are made the same way every run
+        if which == "inner":
             assert data == step.tube_step_bytes(d, which)
         ents, solids, faces, _ = _read(data, tmp_path)
         assert [e[0] for e in ents] == [3]
         (_, volume, bbox), = solids
-        # the copies sit within 1e-9 mm of their place (the chunk key's rounding): exact to 1e-6
+        # every face exact (planes and cylinders of the sections' own lines and circles)
         assert volume == pytest.approx(_print_volume(d, which), rel=1e-6)
         z0, z1 = tube_span(d, which)
         assert bbox[2] == pytest.approx(z0, abs=1e-6) and bbox[5] == pytest.approx(z1, abs=1e-6)
+        assert set(faces) <= {"Plane", "Cylinder"}
+        if d.shape == "circle":
+            assert faces["Cylinder"] >= 2 * 20
+
+
+def test_repeated_sections_are_made_once(monkeypatch):
+    """A printed tube's 2D booleans (its distinct sections and their neighbours' differences) are
+    made once each: a design of two repeated rows costs the same number at 14 notches as at 28."""
+    from cppr_fab.fabrication import step_print
+
+    made = []
+    real = step_print._unified
+    monkeypatch.setattr(step_print, "_unified", lambda s: made.append(s) or real(s))
+    d = resolve(load_template("design2_circle_tip_first")).design
+    counts = []
+    for n in (7, 14):
+        made.clear()
+        step.tube_shape(dataclasses.replace(d, notches=dataclasses.replace(d.notches, rows=d.notches.rows[:2] * n)),
+                        "outer")
+        counts.append(len(made))
+    assert counts[0] == counts[1] > 0
 
 
 def test_robot_transmission_cuts_are_in_the_step(tmp_path):

@@ -3,7 +3,8 @@
 Each tube is built in the design frame (mm; z the tube axis, z = 0 at the outer tube's proximal
 end, as ``assembly.3mf``) from true surfaces, never from the mesh:
 
-* a printed tube: (stock − cutters) ∪ ridges by booleans (:mod:`cppr_fab.fabrication.step_print`);
+* a printed tube: (stock − cutters) ∪ ridges, a stack of z-prisms built face by face from 2D
+  booleans of its sections (:mod:`cppr_fab.fabrication.step_print`, :mod:`~cppr_fab.fabrication.step_slabs`);
 * a laser-cut notch (circular tubes): what the beam removes. The laser job's as-cut outline on the
   outer surface (a rounded rectangle in axial × perimeter length, the DXF's own corner fillets and
   electropolish allowance, :func:`cppr_fab.fabrication.laser.job.laser_job`) swept along the radius:

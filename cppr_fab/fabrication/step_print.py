@@ -1,13 +1,14 @@
-"""Printed tubes' exact solids (OpenCASCADE booleans) and the B-rep primitives the STEP writer shares.
+"""Printed tubes' exact solids and the B-rep primitives the STEP writer shares.
 
 A printed tube is (stock − cutters) ∪ ridges, the mesh's construction (:mod:`cppr_fab.fabrication.solids`)
-with exact surfaces, design frame, mm:
+with exact surfaces, design frame, mm, built as a stack of z-prisms
+(:mod:`cppr_fab.fabrication.step_slabs`) whose sections are 2D booleans of:
 
-* the stock: coaxial cylinders (circle) or polygon prisms (square, hexagon) with their bore;
-* a printed notch: the mesh's cutter as an exact solid — the half-space x_own < g − e over the
-  notch (flat) or the wedge of half-angle g/(2 r₁) through the axis (radial), planar faces;
+* the stock: the annulus (circle: coaxial cylinders) or the polygon with its bore (square, hexagon);
+* a printed notch: the mesh's cutter, exact — the half-plane x_own < g − e over the notch (flat)
+  or the wedge of half-angle g/(2 r₁) through the axis (radial), planar faces;
 * a robot segment's transmission cuts: turned cutters;
-* the centreline ridges as boxes united to the outer tube.
+* the centreline ridges: rectangles united to the outer tube.
 
 OpenCASCADE is imported inside the functions: this module loads without the extra.
 """
@@ -27,43 +28,16 @@ __all__ = ["annulus", "boolean", "print_tube", "ridge_solids"]
 
 # Steps of a wedge cutter's far edge (outside the tube): below π/4 each, as the mesh's cutters.
 _WEDGE_STEPS = 8
-# Features (cutters, ridges) per chunk of a printed tube: a boolean's cost grows faster than its
-# tool count on long faces, and each chunk costs a glue and a face merge (bench/bench_step.py).
-_CHUNK = 8
-# The least gap between features a chunk boundary goes in, mm.
+# The least length of a slab (features' ends closer than this are one z), mm.
 _GAP = 1e-6
 
 
-def _prism(poly: np.ndarray, z0: float, z1: float, hole: np.ndarray | None = None):
-    """A prism of the CCW polygon ``poly`` (with an optional CCW ``hole``) from z0 to z1."""
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon
-    from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
-    from OCP.gp import gp_Pnt, gp_Vec
-
-    def wire(p):
-        mk = BRepBuilderAPI_MakePolygon()
-        for x, y in p:
-            mk.Add(gp_Pnt(float(x), float(y), float(z0)))
-        mk.Close()
-        return mk.Wire()
-
-    face = BRepBuilderAPI_MakeFace(wire(poly), True)
-    if hole is not None:
-        w = wire(hole[::-1])  # a hole runs clockwise
-        face.Add(w)
-    return BRepPrimAPI_MakePrism(face.Face(), gp_Vec(0.0, 0.0, float(z1 - z0))).Shape()
-
-
-def _stock(design: Design, which: str, z0: float, z1: float):
-    """The uncut tube from z0 to z1: the section's outline with its bore, extruded (a circle's walls
-    are true cylinders)."""
+def _prism(poly: np.ndarray, z0: float, z1: float):
+    """A prism of the CCW polygon ``poly`` from z0 to z1 (mm)."""
     from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
     from OCP.gp import gp_Vec
 
-    sec = (design.outer if which == "outer" else design.inner).section
-    if sec.shape == "circle":
-        return BRepPrimAPI_MakePrism(annulus(sec.od / 2, sec.od / 2 - sec.wall, z0), gp_Vec(0.0, 0.0, z1 - z0)).Shape()
-    return _prism(outer_polygon(sec, 1.0), z0, z1, hole=inner_polygon(sec, 1.0))
+    return BRepPrimAPI_MakePrism(_moved(_polygon_face(poly), z0), gp_Vec(0.0, 0.0, float(z1 - z0))).Shape()
 
 
 def _cutter_polygon(design: Design, which: str, g: float, s: float) -> np.ndarray:
@@ -134,72 +108,119 @@ def ridge_solids(design: Design) -> list[tuple[float, float, object]]:
     return [(a, b, _prism(p, a, b)) for a, b, p in _ridge_polygons(design)]
 
 
-def _chunks(z0: float, z1: float, features: list, per: int) -> list[tuple[float, float]]:
-    """Split [z0, z1] into z ranges of about ``per`` features (cutters, ridges) each, cut only midway
-    through a gap that no feature spans, so every boundary meets the uncut stock section."""
-    bounds, count, reach = [z0], 0, -math.inf
-    for lo, hi, _ in sorted(features, key=lambda f: f[0]):
-        cut = 0.5 * (reach + lo)
-        if count >= per and lo > reach + _GAP and z0 + _GAP < cut < z1 - _GAP:
-            bounds.append(cut)
-            count = 0
-        count += 1
-        reach = max(reach, hi)
-    return list(zip(bounds, bounds[1:] + [z1]))
+def _slabs(z0: float, z1: float, features: list) -> list:
+    """The tube's slabs: [z0, z1] split at every feature's ends (clipped to the span, ends closer
+    than _GAP merged), each named by its section key (stock always; the sorted polygons of the
+    cutters (0) and ridges (1) over it); neighbours of equal key merged."""
+    from cppr_fab.fabrication.step_slabs import Slab
 
-
-def _chunk_key(za: float, zb: float, cutters: list, ridges: list) -> tuple:
-    """What a chunk's solid depends on, its z measured from the chunk's start and rounded to 1e-9 mm
-    (a thousandth of the 1e-6 mm the solids are checked to): chunks with equal keys are copies."""
-    def rel(features):
-        return tuple((round(lo - za, 9), round(hi - za, 9), np.round(p, 12).tobytes()) for lo, hi, p in features)
-    return round(zb - za, 9), rel(cutters), rel(ridges)
+    feats = [(max(lo, z0), min(hi, z1), kind, p.tobytes()) for lo, hi, kind, p in features]
+    feats = [f for f in feats if f[1] - f[0] > _GAP]
+    zs = sorted({z0, z1, *(f[0] for f in feats), *(f[1] for f in feats)})
+    bounds = [z0]
+    for z in zs[1:-1]:
+        if z - bounds[-1] > _GAP and z1 - z > _GAP:
+            bounds.append(z)
+    bounds.append(z1)
+    slabs: list = []
+    for za, zb in zip(bounds, bounds[1:]):
+        mid = 0.5 * (za + zb)
+        key = tuple(sorted({(kind, p) for lo, hi, kind, p in feats if lo < mid < hi}))
+        if slabs and slabs[-1].key == key:
+            slabs[-1].zb = zb
+        else:
+            slabs.append(Slab(za, zb, key))
+    return slabs
 
 
 def print_tube(design: Design, which: str):
-    """A printed tube: (stock − cutters) ∪ ridges, as the mesh. OpenCASCADE's booleans grow faster
-    than the tool count on one long face (a 200-notch tube took a minute), so the tube is built in
-    axial chunks of a few features each, its faces merged within each chunk, and the chunks glued
-    at their boundaries (full stock sections, which coincide exactly). The stock's faces stay split
-    at the chunks' ends (as a laser tube's at its bands'): merged across them into one face with
-    hundreds of holes, they cost the STEP writer twice the time (bench/bench_step.py).
-
-    A chunk whose features repeat an earlier chunk's (a design of repeated notches) is that
-    chunk's solid copied along z: the booleans, ~10 ms per feature, run once per distinct chunk."""
-    from OCP.BOPAlgo import BOPAlgo_GlueFull
+    """A printed tube: (stock − cutters) ∪ ridges, as the mesh, built face by face as a stack of
+    z-prisms (:func:`cppr_fab.fabrication.step_slabs.stacked_solid`): every feature is a prism
+    along z, so the tube is slabs of constant section between the features' ends. Each distinct
+    section (stock − the cutters over it ∪ the ridges over it) and each pair of neighbouring
+    sections' difference is one small 2D boolean, made once: a tube of 200 notches in a few
+    distinct cuts costs a handful of 2D booleans and no 3D one."""
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
-    from OCP.gp import gp_Trsf, gp_Vec
-    from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
+
+    from cppr_fab.fabrication.step_slabs import faces, stacked_solid
 
     z0, z1 = tube_span(design, which)
-    cutters = _print_cutters(design, which, z0, z1)
-    ridges = _ridge_polygons(design) if which == "outer" else []
-    pieces, built = [], {}
-    for za, zb in _chunks(z0, z1, cutters + ridges, _CHUNK):
-        cs = [f for f in cutters if f[0] < zb and f[1] > za]
-        rs = [f for f in ridges if f[0] < zb and f[1] > za]
-        key = _chunk_key(za, zb, cs, rs)
-        if key in built:
-            shape, z_first = built[key]
-            move = gp_Trsf()
-            move.SetTranslation(gp_Vec(0.0, 0.0, za - z_first))
-            pieces.append(BRepBuilderAPI_Transform(shape, move, True).Shape())
-            continue
-        piece = boolean(BRepAlgoAPI_Cut(), _stock(design, which, za, zb), [_prism(p, lo, hi) for lo, hi, p in cs])
-        piece = boolean(BRepAlgoAPI_Fuse(), piece, [_prism(p, lo, hi) for lo, hi, p in rs])
-        # the booleans leave the stock's faces split along the cutters' and ridges' planes: merge them
-        unify = ShapeUpgrade_UnifySameDomain(piece, True, True, False)
-        unify.Build()
-        built[key] = (unify.Shape(), za)
-        pieces.append(unify.Shape())
-    glue = BRepAlgoAPI_Fuse()
-    glue.SetGlue(BOPAlgo_GlueFull)
-    return boolean(glue, pieces[0], pieces[1:])
+    feats = [(lo, hi, 0, p) for lo, hi, p in _print_cutters(design, which, z0, z1)]
+    if which == "outer":
+        feats += [(lo, hi, 1, p) for lo, hi, p in _ridge_polygons(design)]
+    stock = _stock_section(design, which)
+    polygons: dict = {}
+
+    def polygon(feature):  # (kind, the polygon's bytes) -> its face
+        if feature not in polygons:
+            polygons[feature] = _polygon_face(np.frombuffer(feature[1]).reshape(-1, 2))
+        return polygons[feature]
+
+    sections: dict = {}
+
+    def section(key):
+        if key not in sections:
+            cut = [polygon(f) for f in key if f[0] == 0]
+            add = [polygon(f) for f in key if f[0] == 1]
+            s = boolean(BRepAlgoAPI_Fuse(), boolean(BRepAlgoAPI_Cut(), stock, cut, parallel=False), add, parallel=False)
+            sections[key] = _unified(s) if cut or add else s
+        return sections[key]
+
+    def difference(ka, kb):
+        a, b = section(ka), section(kb)
+        return tuple(faces(_unified(boolean(BRepAlgoAPI_Cut(), one, [other], parallel=False)))
+                     for one, other in ((a, b), (b, a)))
+
+    return stacked_solid(_slabs(z0, z1, feats), section, difference)
 
 
-def boolean(op, shape, tools: list):
-    """One OpenCASCADE boolean of ``shape`` with every tool at once."""
+def _stock_section(design: Design, which: str):
+    """The uncut section at z = 0 as a planar face: the annulus (circle) or the outline with its bore."""
+    sec = (design.outer if which == "outer" else design.inner).section
+    if sec.shape == "circle":
+        return annulus(sec.od / 2, sec.od / 2 - sec.wall, 0.0)
+    return _polygon_face(outer_polygon(sec, 1.0), inner_polygon(sec, 1.0))
+
+
+def _polygon_face(poly: np.ndarray, hole: np.ndarray | None = None):
+    """The planar face at z = 0 of the CCW polygon ``poly`` (with an optional CCW ``hole``)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon
+    from OCP.gp import gp_Pnt
+
+    def wire(p):
+        mk = BRepBuilderAPI_MakePolygon()
+        for x, y in p:
+            mk.Add(gp_Pnt(float(x), float(y), 0.0))
+        mk.Close()
+        return mk.Wire()
+
+    face = BRepBuilderAPI_MakeFace(wire(poly), True)
+    if hole is not None:
+        face.Add(wire(hole[::-1]))  # a hole runs clockwise
+    return face.Face()
+
+
+def _unified(shape):
+    """A 2D boolean's faces merged where they share a plane, their edges where they share a curve."""
+    from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
+
+    unify = ShapeUpgrade_UnifySameDomain(shape, True, True, False)
+    unify.Build()
+    return unify.Shape()
+
+
+def _moved(shape, z: float):
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.gp import gp_Trsf, gp_Vec
+
+    t = gp_Trsf()
+    t.SetTranslation(gp_Vec(0.0, 0.0, float(z)))
+    return BRepBuilderAPI_Transform(shape, t, True).Shape()
+
+
+def boolean(op, shape, tools: list, parallel: bool = True):
+    """One OpenCASCADE boolean of ``shape`` with every tool at once (``parallel``: OpenCASCADE's
+    threads, worth it on large 3D shapes only)."""
     try:  # OCP 8 moved the shape lists
         from OCP.collections import List_TopoDS_Shape as ShapeList
     except ImportError:  # OCP 7.x
@@ -213,7 +234,7 @@ def boolean(op, shape, tools: list):
         ts.Append(t)
     op.SetArguments(args)
     op.SetTools(ts)
-    op.SetRunParallel(True)
+    op.SetRunParallel(parallel)
     op.SetUseOBB(True)
     op.Build()
     if not op.IsDone():
