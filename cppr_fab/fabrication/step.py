@@ -144,6 +144,55 @@ def _wall(a, b, fillet: bool):
     return BRepBuilderAPI_MakeFace(wire.Wire(), True).Face()
 
 
+def _band(surf, u_seam: float, za: float, zb: float, below: list[float], above: list[float]):
+    """The outer wire of a band of the cylinder ``surf`` (its parameter u from the world angle
+    u_seam) from za to zb: its bottom circle split at the world angles ``below`` (the seams of the
+    band below), its top at ``above``, the seam edge at u = 0 and 2π; every edge with its curve in
+    (u, z), counter-clockwise there."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeVertex
+    from OCP.Geom import Geom_Circle, Geom_Line
+    from OCP.Geom2d import Geom2d_Line
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Dir2d, gp_Pnt, gp_Pnt2d
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS_Wire
+
+    b, loc, R = BRep_Builder(), TopLoc_Location(), surf.Radius()
+    x = gp_Dir(math.cos(u_seam), math.sin(u_seam), 0)
+
+    def point(u, z):
+        return gp_Pnt(R * math.cos(u_seam + u), R * math.sin(u_seam + u), z)
+
+    def circle(z, angles):
+        us = sorted({(a - u_seam) % (2 * math.pi) for a in angles} - {0.0})
+        us = [0.0] + [u for u in us if 1e-9 < u < 2 * math.pi - 1e-9] + [2 * math.pi]
+        verts = [BRepBuilderAPI_MakeVertex(point(u, z)).Vertex() for u in us[:-1]]
+        verts.append(verts[0])
+        curve, pc = Geom_Circle(gp_Ax2(gp_Pnt(0, 0, z), gp_Dir(0, 0, 1), x), R), Geom2d_Line(gp_Pnt2d(0, z), gp_Dir2d(1, 0))
+        edges = []
+        for k in range(len(us) - 1):
+            e = BRepBuilderAPI_MakeEdge(curve, verts[k], verts[k + 1], us[k], us[k + 1]).Edge()
+            b.UpdateEdge(e, pc, surf, loc, _TOL)
+            edges.append(e)
+        return edges, verts[0]
+
+    low, v_low = circle(za, below)
+    high, v_high = circle(zb, above)
+    seam = BRepBuilderAPI_MakeEdge(Geom_Line(point(0.0, za), gp_Dir(0, 0, 1)), v_low, v_high, 0.0, zb - za).Edge()
+    b.UpdateEdge(seam, Geom2d_Line(gp_Pnt2d(2 * math.pi, za), gp_Dir2d(0, 1)),
+                 Geom2d_Line(gp_Pnt2d(0.0, za), gp_Dir2d(0, 1)), surf, loc, _TOL)
+    wire = TopoDS_Wire()
+    b.MakeWire(wire)
+    for e in low:
+        b.Add(wire, e)
+    b.Add(wire, seam)
+    for e in reversed(high):
+        b.Add(wire, e.Reversed())
+    b.Add(wire, seam.Reversed())
+    wire.Closed(True)
+    return surf, wire
+
+
 def _free_angle(intervals: list[tuple[float, float]], default: float) -> float:
     """An angle (rad) inside the widest gap between the angular ``intervals`` (mod 2π)."""
     if not intervals:
@@ -165,7 +214,7 @@ def _laser_tube(design: Design, which: str):
     from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeSolid, BRepBuilderAPI_MakeWire,
                                     BRepBuilderAPI_Sewing)
     from OCP.BRepLib import BRepLib
-    from OCP.TopAbs import TopAbs_SHELL
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_FORWARD, TopAbs_SHELL
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS
 
@@ -193,14 +242,18 @@ def _laser_tube(design: Design, which: str):
     if not groups:
         groups = [[]]
     # sewing, no analysis of degenerated shapes (a tube has none: a third of the sewing's time),
-    # cutting free edges (the bands' circles meet at different seams), manifold
-    sew = BRepBuilderAPI_Sewing(_TOL * 100, True, False, True, False)
-    for band, za, zb in zip(groups, edges_z, edges_z[1:]):
-        u_seam = _free_angle([(c[0], c[1]) for c in band], seam)
+    # no cutting of edges (every edge has its exact twin: the bands' circles are split at both
+    # neighbours' seams; cutting took 3/4 of the sewing's time), manifold
+    sew = BRepBuilderAPI_Sewing(_TOL * 100, True, False, False, False)
+    seams = [_free_angle([(c[0], c[1]) for c in band], seam) for band in groups]
+    for k, (band, za, zb) in enumerate(zip(groups, edges_z, edges_z[1:])):
+        u_seam = seams[k]
+        below = [seams[k - 1]] if k > 0 else []
+        above = [seams[k + 1]] if k + 1 < len(seams) else []
         outlines = {}
         for radius in (ro, ri):
             surf = _cyl(radius, u_seam)
-            face = BRepBuilderAPI_MakeFace(surf, 0.0, 2 * math.pi, za, zb, _TOL)
+            face = BRepBuilderAPI_MakeFace(*_band(surf, u_seam, za, zb, below, above), True)
             outlines[radius] = []
             for u0, u1, v0, v1, r, ru in band:
                 d = (u0 - u_seam) % (2 * math.pi) + u_seam - u0  # the cut's angles inside this band's (seam, seam + 2π)
@@ -217,13 +270,25 @@ def _laser_tube(design: Design, which: str):
             for k, (a, b) in enumerate(zip(outer, inner)):
                 if a is not None:
                     sew.Add(_wall(a, b, fillet=bool(k % 2)))
-    for z in (z0, z1):
-        sew.Add(annulus(ro, ri, z))
+    ends = [annulus(ro, ri, z, u) for z, u in ((z0, seams[0]), (z1, seams[-1]))]  # circles from the band's seam
+    for face in ends:
+        sew.Add(face)
     sew.Perform()
     shells = TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL)
-    solid = BRepBuilderAPI_MakeSolid(TopoDS.Shell(shells.Current())).Solid()
-    BRepLib.OrientClosedSolid_s(solid)  # the material inside, whatever order the faces were sewn in
-    return solid
+    shell = TopoDS.Shell(shells.Current())
+    # the sewing orients the faces alike; the material is inside when the z0 end (made facing +z)
+    # faces −z in the shell (a classification of a point, BRepLib.OrientClosedSolid, took 0.7 s)
+    first = sew.Modified(ends[0])
+    faces = TopExp_Explorer(shell, TopAbs_FACE)
+    while faces.More() and not faces.Current().IsSame(first):
+        faces.Next()
+    if not faces.More():  # not expected: classify
+        solid = BRepBuilderAPI_MakeSolid(shell).Solid()
+        BRepLib.OrientClosedSolid_s(solid)
+        return solid
+    if faces.Current().Orientation() == TopAbs_FORWARD:
+        shell = TopoDS.Shell(shell.Reversed())
+    return BRepBuilderAPI_MakeSolid(shell).Solid()
 
 
 

@@ -78,13 +78,14 @@ def _print_cutters(design: Design, which: str, z0: float, z1: float) -> list[tup
     return out
 
 
-def annulus(ro: float, ri: float, z: float):
-    """The planar annulus of radii ro > ri (mm) at height z, as an OpenCASCADE face (normal +z)."""
+def annulus(ro: float, ri: float, z: float, u0: float = 0.0):
+    """The planar annulus of radii ro > ri (mm) at height z, as an OpenCASCADE face (normal +z), its
+    circles' vertices at the angle u0 (rad)."""
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
     from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pnt
     from OCP.TopoDS import TopoDS
 
-    ax = gp_Ax2(gp_Pnt(0, 0, z), gp_Dir(0, 0, 1), gp_Dir(1, 0, 0))
+    ax = gp_Ax2(gp_Pnt(0, 0, z), gp_Dir(0, 0, 1), gp_Dir(math.cos(u0), math.sin(u0), 0))
     face = BRepBuilderAPI_MakeFace(BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(gp_Circ(ax, ro)).Edge()).Wire(), True)
     hole = BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(gp_Circ(ax, ri)).Edge()).Wire()
     face.Add(TopoDS.Wire(hole.Reversed()))
