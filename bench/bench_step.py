@@ -3,12 +3,12 @@
 Run: ``python bench/bench_step.py [--repeat 3] [--sizes 15,200]``
 
 For the laser families (radial and flat-table nitinol, cut as the beam cuts them, face by face) and a
-printed circle family (booleans of the print cutters), per notch count n: the best of ``--repeat``
+printed circle family (a stack of z-prisms, face by face), per notch count n: the best of ``--repeat``
 runs of both tubes' solids (``tube_shape``), then of writing ``outer.step``, ``inner.step`` and
 ``assembly.step``, wall and CPU seconds, and the files' size. The bench families repeat a few rows,
-so a printed tube's repeated chunks are built once and copied (``fabrication/step_print.py``);
+so a printed tube's few distinct sections are made once each (``fabrication/step_print.py``);
 ``print_circle_distinct`` (every row's h stretched by a different 1e-4·k) times the same tube with
-every chunk built. Budgets (the issue's): a 15-notch pair
+no two notches alike. Budgets (the issue's): a 15-notch pair
 ≤ 1 s, n = 200 ≤ 10 s, solids and files together. The import of OpenCASCADE (``OCP``, paid once
 per process that writes STEP) is timed apart in a fresh interpreter, and so is what STEP adds to
 whole ``cppr-fab build --no-figures`` processes of Table I and the two-segment robot (written by

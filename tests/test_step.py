@@ -306,6 +306,25 @@ def test_repeated_sections_are_made_once(monkeypatch):
     assert counts[0] == counts[1] > 0
 
 
+def test_stacked_faces_sewn_as_a_fallback_give_the_same_solid():
+    """The fallback of the stacked builder (faces sewn, should a stack's edges not pair up) closes the
+    same faces into a valid solid of the same volume, oriented with the material inside."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    from cppr_fab.fabrication import step_slabs
+
+    d = resolve(load_template("design2_circle_tip_first")).design
+    d = dataclasses.replace(d, notches=dataclasses.replace(d.notches, rows=d.notches.rows[:3]))
+    shape = step.tube_shape(d, "outer")
+    again = step_slabs.sewn([f.Reversed() if k % 2 else f for k, f in enumerate(step_slabs.faces(shape))])
+    assert BRepCheck_Analyzer(again).IsValid()
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(again, props)
+    assert props.Mass() == pytest.approx(_print_volume(d, "outer"), rel=1e-9)
+
+
 def test_robot_transmission_cuts_are_in_the_step(tmp_path):
     """Segment 2's tubes carry the transmission cuts of the laser job (the DXF) in the STEP."""
     from cppr_fab.app.robot_build import with_transmission

@@ -159,20 +159,36 @@ def print_tube(design: Design, which: str):
 
     sections: dict = {}
 
-    def section(key):
+    def section(key):  # the stock less the key's cutters (a section of its own), plus its ridges
         if key not in sections:
-            cut = [polygon(f) for f in key if f[0] == 0]
+            cuts = tuple(f for f in key if f[0] == 0)
             add = [polygon(f) for f in key if f[0] == 1]
-            s = boolean(BRepAlgoAPI_Fuse(), boolean(BRepAlgoAPI_Cut(), stock, cut, parallel=False), add, parallel=False)
-            sections[key] = _unified(s) if cut or add else s
+            if add:
+                sections[key] = _unified(boolean(BRepAlgoAPI_Fuse(), section(cuts), add, parallel=False))
+            elif cuts:
+                sections[key] = _unified(boolean(BRepAlgoAPI_Cut(), stock, [polygon(f) for f in cuts], parallel=False))
+            else:
+                sections[key] = stock
         return sections[key]
 
     def difference(ka, kb):
-        a, b = section(ka), section(kb)
-        return tuple(faces(_unified(boolean(BRepAlgoAPI_Cut(), one, [other], parallel=False)))
-                     for one, other in ((a, b), (b, a)))
+        def minus(k1, k2):  # section k1 − section k2; empty when k2 keeps all k1 keeps
+            if _contains(k2, k1):
+                return []
+            return faces(_unified(boolean(BRepAlgoAPI_Cut(), section(k1), [section(k2)], parallel=False)))
+
+        return minus(ka, kb), minus(kb, ka)
 
     return stacked_solid(_slabs(z0, z1, feats), section, difference)
+
+
+def _contains(kb: tuple, ka: tuple) -> bool:
+    """Whether section kb holds section ka whatever the polygons: (stock − ∪C) ∪ ∪R grows as cutters
+    go and ridges come, so kb ⊇ ka when kb's cutters are among ka's and ka's ridges among kb's (a
+    single feature starting or ending at a z leaves one side of the difference empty)."""
+    cuts_a, cuts_b = {f for f in ka if f[0] == 0}, {f for f in kb if f[0] == 0}
+    ridges_a, ridges_b = {f for f in ka if f[0] == 1}, {f for f in kb if f[0] == 1}
+    return cuts_b <= cuts_a and ridges_a <= ridges_b
 
 
 def _stock_section(design: Design, which: str):

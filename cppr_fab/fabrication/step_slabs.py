@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["Slab", "faces", "stacked_solid"]
+__all__ = ["Slab", "faces", "sewn", "stacked_solid"]
 
 # Modelling tolerance of the new edges and faces, mm.
 _TOL = 1e-9
@@ -413,10 +413,33 @@ def stacked_solid(slabs: list[Slab], section, difference):
     last = (slabs[-1].key, None)
     for up, wires in caps_of(last):
         bb.Add(shell, build.cap(len(slabs), slabs[-1].zb, meeting(last), wires, up))
-    if any(n != 2 for n in build.uses.values()):
-        raise RuntimeError("the stacked faces do not close: an edge is not shared by exactly two faces")
+    if any(n != 2 for n in build.uses.values()):  # not seen: vertices the meetings did not match
+        return sewn(faces(shell))
     shell.Closed(True)
     solid = TopoDS_Solid()
     bb.MakeSolid(solid)
     bb.Add(solid, shell)
+    return solid
+
+
+def sewn(face_list: list):
+    """The closed solid of faces whose edges may not be shared (the fallback when a stack's edges did
+    not pair up): sewn, cutting edges where they meet part-way, and oriented by classification."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeSolid, BRepBuilderAPI_Sewing
+    from OCP.BRepLib import BRepLib
+    from OCP.TopAbs import TopAbs_SHELL
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    sew = BRepBuilderAPI_Sewing(1e-6, True, False, True, False)
+    for f in face_list:
+        sew.Add(f)
+    sew.Perform()
+    shells = TopExp_Explorer(sew.SewedShape(), TopAbs_SHELL)
+    shell = TopoDS.Shell(shells.Current())
+    shells.Next()
+    if shells.More() or sew.NbFreeEdges():
+        raise RuntimeError("the stacked faces do not close into one shell")
+    solid = BRepBuilderAPI_MakeSolid(shell).Solid()
+    BRepLib.OrientClosedSolid_s(solid)
     return solid
