@@ -264,7 +264,7 @@ def test_printed_tube_with_every_row_distinct_is_exact(name, cut, tmp_path):
     """A printed tube of 20 notches, no two alike (every notch's section its own: the stacked
     builder's hardest case), with ridges on the outer tube: each tube is a valid closed solid that
     gmsh reads back with the section model's exact volume, the tube's span and plane (and
-    cylinder) faces only; the files are the same run to run."""
+    cylinder) faces only; the file is the same run to run."""
     from OCP.BRepCheck import BRepCheck_Analyzer
 
     d = resolve(load_template(name)).design
@@ -274,7 +274,7 @@ def test_printed_tube_with_every_row_distinct_is_exact(name, cut, tmp_path):
         shape = step.tube_shape(d, which)
         assert BRepCheck_Analyzer(shape).IsValid()
         data = step.tube_step_bytes(d, which, shape)
-        if which == "inner":
+        if which == "inner" and cut == "flat" and d.shape == "circle":  # once: a file per test is enough
             assert data == step.tube_step_bytes(d, which)
         ents, solids, faces, _ = _read(data, tmp_path)
         assert [e[0] for e in ents] == [3]

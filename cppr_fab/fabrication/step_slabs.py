@@ -211,9 +211,10 @@ class _Meeting:
         """The run's interval split at every vertex on it: [(t, vertex)] from ta to tb."""
         c = curves.items[run.curve]
         ends = []
-        for t in (run.ta, run.tb):
-            k = self.find(*curves.point(run.curve, t))
-            if k is None:
+        for t in (run.ta, run.tb):  # the run's own ends: the nearest vertex (on its line to ~1e-7 mm)
+            x, y = curves.point(run.curve, t)
+            d, k = min((math.hypot(px - x, py - y), k) for k, (px, py) in enumerate(self.points))
+            if d > 10 * _ON:
                 raise ValueError("a section's vertex is missing where it meets its neighbour")
             ends.append(k)
         inner = []
