@@ -50,6 +50,7 @@ _RC = {
     "axes.titlesize": 9.0,
     "axes.grid": True,
     "grid.alpha": 0.3,
+    "axes.titley": 1.0,  # see the note below
     "svg.hashsalt": "cppr-fab",
     "path.simplify": False,
     "figure.dpi": DPI,
@@ -57,6 +58,10 @@ _RC = {
     "savefig.facecolor": "white",
     "figure.facecolor": "white",
 }
+# "axes.titley": a 2-D panel's title sits at the top of its axes, where matplotlib's automatic
+# placement puts it too when no tick labels are on top, without measuring every tick label of the
+# panel a second time (a tenth of the render time); 3-D panels keep the automatic placement
+# (:func:`title_3d`), which lifts their titles over the box's upper tick labels.
 _ARC_POINTS = 25  # samples along each notch arc (drawing only)
 _NAMED_NOTCHES = 20  # notches named one by one in legends and labels; more get a colour bar or every k-th label
 
@@ -164,6 +169,23 @@ def _figure(name: str):
     fig = Figure(figsize=SIZES[name], dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
+
+
+def add_3d(fig, *grid):
+    """A 3-D subplot at ``grid`` (as ``Figure.add_subplot`` takes it) whose title matplotlib places
+    (see the note under :data:`_RC`); title it with :func:`title_3d`."""
+    import matplotlib
+
+    with matplotlib.rc_context({"axes.titley": None}):
+        return fig.add_subplot(*grid, projection="3d")
+
+
+def title_3d(ax, text: str) -> None:
+    """Title a 3-D panel of :func:`add_3d` (a title set where ``axes.titley`` is fixed stays put)."""
+    import matplotlib
+
+    with matplotlib.rc_context({"axes.titley": None}):
+        ax.set_title(text)
 
 
 def _png(fig) -> bytes:
@@ -278,7 +300,7 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     ax2.set_ylabel("z (mm)")
     ax2.set_title("r–z section of the volume swept by axial rotation")
     ax2.legend(loc="best")
-    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
+    ax3 = add_3d(fig, 1, 3, 3)
     X, Y, Z = workspace_surface(sw)
     qk = workspace_rows(sw)
     cmap, norm = q_norm(sw.q_lo, sw.q_hi)
@@ -291,7 +313,7 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     ax3.set_zlabel("z (mm)")
     ax3.view_init(elev=20.0, azim=-60.0)
     stretch = box_aspect(ax3, np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]), min_share=0.4)
-    ax3.set_title(f"tip workspace rotated about the base axis\n({scale_note(stretch)})")
+    title_3d(ax3, f"tip workspace rotated about the base axis\n({scale_note(stretch)})")
     fig.colorbar(ScalarMappable(norm, cmap), ax=ax3, orientation="horizontal", shrink=0.6, pad=0.13, aspect=30,
                  label="surface colour: q (mm), push < 0 < pull")
 

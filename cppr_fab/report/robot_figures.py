@@ -18,7 +18,8 @@ from cppr_fab.report.figure_scales import box_aspect, scale_note
 
 DPI = plots.DPI
 _RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
-       "grid.alpha": 0.3, "path.simplify": False, "savefig.facecolor": "white", "figure.facecolor": "white"}
+       "grid.alpha": 0.3, "path.simplify": False, "savefig.facecolor": "white", "figure.facecolor": "white",
+       "axes.titley": 1.0}  # as figures._RC: 3-D panels come from figures.add_3d
 _DOT_3D, _DOT_2D = (1.0 + 1.0) ** 2, (0.5 ** 0.5 + 1.0) ** 2  # marker areas, pt²
 _POSE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e")
 
@@ -97,7 +98,7 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
         fig = Figure(figsize=(14.0, 4.2), dpi=DPI)
         t, d = w.tips, w.directions
         colour = np.degrees(np.arccos(np.clip(d[:, 2], -1, 1)))
-        ax = fig.add_subplot(1, 4, 1, projection="3d")
+        ax = plots.add_3d(fig, 1, 4, 1)
         # dots without an edge stroke, sized as the dots with the default 1 pt edge looked
         # ((√s + 1 pt)²): stroking every one of the 4 × 8 192 dots doubled their render time
         sc = ax.scatter(t[:, 0], t[:, 1], t[:, 2], c=colour, s=_DOT_3D, linewidths=0, cmap="viridis",
@@ -108,7 +109,7 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
         ax.set_xlabel("x mm")
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
-        ax.set_title(f"workspace: {len(t)} tip points" + _to_scale(ax, t))
+        plots.title_3d(ax, f"workspace: {len(t)} tip points" + _to_scale(ax, t))
         for i, (a, b, name) in enumerate(((0, 2, "x–z"), (1, 2, "y–z"), (0, 1, "x–y (top)"))):
             axs = fig.add_subplot(1, 4, i + 2)
             axs.scatter(t[:, a], t[:, b], c=colour, s=_DOT_2D, linewidths=0, cmap="viridis")
@@ -133,7 +134,7 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
     labels = [pose_label(j, i, names[i]) for i in range(j.m)]
     with rc_context(_RC):
         fig = Figure(figsize=(13.0, 5.0), dpi=DPI)
-        ax = fig.add_subplot(1, 3, 1, projection="3d")
+        ax = plots.add_3d(fig, 1, 3, 1)
         views = [fig.add_subplot(1, 3, 2), fig.add_subplot(1, 3, 3)]
         for i in range(j.m):
             c = _POSE_COLOURS[i % len(_POSE_COLOURS)]
@@ -146,7 +147,7 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
         ax.set_ylabel("y mm")
         ax.set_zlabel("z mm")
         allp = line.reshape(-1, 3)
-        ax.set_title("robot in joint poses (centreline)" + _to_scale(ax, allp))
+        plots.title_3d(ax, "robot in joint poses (centreline)" + _to_scale(ax, allp))
         for v, (a, b), name in zip(views, ((0, 2), (1, 2)), ("x–z", "y–z")):
             v.set_xlabel("xyz"[a] + " mm")
             v.set_ylabel("xyz"[b] + " mm")
