@@ -304,9 +304,11 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     X, Y, Z = workspace_surface(sw)
     qk = workspace_rows(sw)
     cmap, norm = q_norm(sw.q_lo, sw.q_hi)
-    face = cmap(norm(np.repeat(qk[:, None], X.shape[1], axis=1)))
-    ax3.plot_surface(X, Y, Z, facecolors=face, shade=False, linewidth=0, antialiased=False, alpha=0.85,
-                     rstride=1, cstride=1)
+    # each facet coloured by its row's q through the colour map (an array, not a list of colours,
+    # which matplotlib converts one by one: a sixth of this figure's time)
+    surface = ax3.plot_surface(X, Y, Z, cmap=cmap, norm=norm, shade=False, linewidth=0, antialiased=False,
+                               alpha=0.85, rstride=1, cstride=1)
+    surface.set_array(np.repeat(qk[:-1], X.shape[1] - 1))  # facets row by row, each its first row's q
     ax3.plot(x, np.zeros_like(x), z, color="k", lw=1.0)
     ax3.set_xlabel("x (mm)")
     ax3.set_ylabel("y (mm)")
