@@ -364,15 +364,21 @@ def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
     ax.set_xlim(sw.q_lo - room, sw.q_hi + room)
     ax.set_ylim(0.0, 100 * top)
     if n <= _NAMED_NOTCHES:  # each line's notch number at both of its ends, spread so none overlap
-        height_pt = ax.get_position().height * fig.get_figheight() * 72.0
+        box = ax.get_position()
+        height_pt = box.height * fig.get_figheight() * 72.0
         gap = 100 * top * 8.0 / height_pt  # 8 pt between label centres: 6.5 pt text
+        pad = 2.0 * (span + 2 * room) / (box.width * fig.get_figwidth() * 72.0)  # 2 pt in q (mm)
+        leaders = []
         for k, (x, ha, dx) in enumerate(((sw.q[0], "right", -0.012), (sw.q[-1], "left", 0.012))):
             y = 100 * peak[-1 if k else 0]
             ys = spread_labels(y, gap, 0.5 * gap, 100 * top - 0.5 * gap)
+            xt = x + dx * span
             for j in range(n):
-                ax.annotate(str(j + 1), (x, y[j]), xytext=(x + dx * span, ys[j]), ha=ha, va="center", fontsize=6.5,
-                            color=colours[j], fontweight="bold",
-                            arrowprops={"arrowstyle": "-", "color": colours[j], "lw": 0.5, "shrinkA": 0, "shrinkB": 1})
+                ax.text(xt, ys[j], str(j + 1), ha=ha, va="center", fontsize=6.5, color=colours[j], fontweight="bold")
+                leaders.append(((xt - math.copysign(pad, dx), ys[j]), (x, y[j])))
+        # each label's leader from 2 pt beside it to its line's end: straight segments, one artist
+        # (an annotation's arrow per label was clipped against its text box: a third of this figure)
+        ax.add_collection(LineCollection(leaders, colors=list(colours) * 2, linewidths=0.5), autolim=False)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, loc="upper left", bbox_to_anchor=(1.01, 1.0),
               fontsize=6.5)
     bar = fig.add_axes((0.80, 0.11, 0.02, 0.45))
