@@ -66,7 +66,7 @@ def test_strain_axes_hold_the_data_within_a_margin(design):
     # the colour bar: one band per notch, its colours the lines'
     n = peak.shape[1]
     assert bar.get_ylabel() == "notch (1 = proximal)" and bar.get_ylim() == (0.5, n + 0.5)
-    (lines,) = ax.collections
+    lines, _leaders = ax.collections  # the notches' curves, then the end labels' leaders
     assert np.allclose(lines.get_colors(), scales.notch_colours(n))
     assert np.allclose([seg[:, 1] for seg in lines.get_segments()], peak.T)
 
@@ -79,12 +79,20 @@ def test_strain_end_labels_name_each_line_and_do_not_overlap(design):
     n = peak.shape[1]
     labels = ax.texts
     assert len(labels) == 2 * n
+    leaders = ax.collections[1]
+    segments, colours = leaders.get_segments(), leaders.get_colors()
+    assert len(segments) == 2 * n
     lo, hi = ax.get_ylim()
     for k, end in enumerate((0, -1)):
         side = labels[k * n:(k + 1) * n]
         assert [int(t.get_text()) for t in side] == list(range(1, n + 1))
-        # each arrow starts at its line's end, in the line's colour
-        assert np.allclose([t.xy[1] for t in side], peak[end]) and all(t.xy[0] == sw.q[end] for t in side)
+        # each leader runs from beside its label, at the label's height, to its line's end, in the line's colour
+        seg = np.array(segments[k * n:(k + 1) * n])  # (n, 2 points, (q, strain %))
+        assert np.allclose(seg[:, 1, 1], peak[end]) and np.all(seg[:, 1, 0] == sw.q[end])
+        assert np.allclose(seg[:, 0, 1], [t.get_position()[1] for t in side])
+        gap = np.array([t.get_position()[0] for t in side]) - seg[:, 0, 0]  # label anchor - leader start
+        assert np.all(gap * (1 if end else -1) > 0)  # the leader starts on the line's side of its label
+        assert np.allclose(colours[k * n:(k + 1) * n], scales.notch_colours(n))
         ys = np.sort([t.get_position()[1] for t in side])
         px = ax.transData.transform(np.column_stack([np.zeros(n), ys]))[:, 1]
         assert np.all(np.diff(px) >= 8.0 * f.dpi / 72 - 1e-6)  # 8 pt apart (6.5 pt text)
