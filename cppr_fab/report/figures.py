@@ -1,10 +1,7 @@
 """Report figures: data functions (pure numpy) and PNG renderers (matplotlib, Agg, imported lazily).
 
-Every renderer returns the PNG as ``bytes`` and never touches a file or a display. The bytes are
-the same run to run: a fixed figure size and dpi (:data:`SIZES`), fixed rcParams (font, hash salt),
-the Agg canvas on a bare :class:`matplotlib.figure.Figure` (no pyplot state), and no "Software"
-text chunk in the PNG (matplotlib writes no date into PNGs; ``metadata={"Software": None}`` drops
-the version string, so an upgrade does not change the bytes either).
+Every renderer returns the PNG as ``bytes`` and never touches a file or a display; the bytes are
+the same run to run (:mod:`cppr_fab.report.figure_render`: sizes, rcParams, PNG settings).
 
 Frames: figures use the model's planar frame (origin at notch 1's base, heading +z, κ > 0 toward
 +x; x horizontal, z up) and, for the fabrication views, the design frame (z = 0 at the outer tube's
@@ -13,7 +10,6 @@ proximal end).
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 
@@ -25,6 +21,9 @@ from cppr_fab.checks.fabrication import laser_cut_pairs, laser_cut_strain, laser
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.outline import inner_polygon, outer_polygon
 from cppr_fab.model.section_polygons import notch_polygons
+# _RC, _figure, _png, _sparser_ticks: also the other figure modules' and the tests' names, as before
+from cppr_fab.report.figure_render import (DPI, SIZES, _RC, _figure, _png, _render,  # noqa: F401
+                                           _sparser_ticks, add_3d, title_3d)
 from cppr_fab.report.figure_scales import (box_aspect, notch_colours, q_norm, scale_note, section_limits,
                                           spread_labels, strain_top)
 from cppr_fab.report.unwrapped import notch_pattern
@@ -35,33 +34,6 @@ __all__ = [
     "render", "all_figures", "workspace_rows",
 ]
 
-DPI = 100
-#: figure name → (width, height) in inches; pixels are these times DPI
-SIZES: dict[str, tuple[float, float]] = {
-    "fig_shapes.png": (8.0, 7.0),
-    "fig_workspace.png": (13.0, 5.0),
-    "fig_strain.png": (8.0, 5.0),
-    "fig_sections.png": (12.0, 4.5),
-    "fig_pattern.png": (11.0, 6.0),
-}
-_RC = {
-    "font.family": "DejaVu Sans",
-    "font.size": 8.0,
-    "axes.titlesize": 9.0,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "axes.titley": 1.0,  # see the note below
-    "svg.hashsalt": "cppr-fab",
-    "path.simplify": False,
-    "figure.dpi": DPI,
-    "savefig.dpi": DPI,
-    "savefig.facecolor": "white",
-    "figure.facecolor": "white",
-}
-# "axes.titley": a 2-D panel's title sits at the top of its axes, where matplotlib's automatic
-# placement puts it too when no tick labels are on top, without measuring every tick label of the
-# panel a second time (a tenth of the render time); 3-D panels keep the automatic placement
-# (:func:`title_3d`), which lifts their titles over the box's upper tick labels.
 _ARC_POINTS = 25  # samples along each notch arc (drawing only)
 _NAMED_NOTCHES = 20  # notches named one by one in legends and labels; more get a colour bar or every k-th label
 
@@ -160,64 +132,6 @@ def workspace_rows(sw: Sweep, rows: int = 41) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- rendering
-
-
-def _figure(name: str):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=SIZES[name], dpi=DPI)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def add_3d(fig, *grid):
-    """A 3-D subplot at ``grid`` (as ``Figure.add_subplot`` takes it) whose title matplotlib places
-    (see the note under :data:`_RC`); title it with :func:`title_3d`."""
-    import matplotlib
-
-    with matplotlib.rc_context({"axes.titley": None}):
-        return fig.add_subplot(*grid, projection="3d")
-
-
-def title_3d(ax, text: str) -> None:
-    """Title a 3-D panel of :func:`add_3d` (a title set where ``axes.titley`` is fixed stays put)."""
-    import matplotlib
-
-    with matplotlib.rc_context({"axes.titley": None}):
-        ax.set_title(text)
-
-
-def _png(fig) -> bytes:
-    """PNG bytes at :data:`DPI`, no "Software" chunk; zlib level 3, not PIL's 6: a third less
-    encoding time (~8 of ~25 ms on a 1300 × 500 figure) for 2–5 % larger files."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
-    return buf.getvalue()
-
-
-def _sparser_ticks(fig) -> None:
-    """At most 5 labelled ticks per automatic axis (matplotlib's default makes up to 10).
-
-    Ticks are the costliest artists in these figures (each has lines, a label and a grid line):
-    this cuts a sixth of the render time, and 4–5 labels still read every axis in mm.
-    """
-    from matplotlib.ticker import AutoLocator, MaxNLocator
-
-    for ax in fig.axes:
-        for axis in (getattr(ax, f"{k}axis", None) for k in "xyz"):
-            if axis is not None and type(axis.get_major_locator()) is AutoLocator:
-                axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
-
-
-def _render(name: str, draw, *args) -> bytes:
-    import matplotlib
-
-    with matplotlib.rc_context(_RC):
-        fig = _figure(name)
-        draw(fig, *args)
-        _sparser_ticks(fig)
-        return _png(fig)
 
 
 def _q_colours(q: np.ndarray, lo: float, hi: float):
