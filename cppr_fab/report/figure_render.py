@@ -29,6 +29,7 @@ _RC = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "axes.titley": 1.0,  # see the note below
+    "text.hinting": "no_hinting",  # see the note below
     "svg.hashsalt": "cppr-fab",
     "path.simplify": False,
     "figure.dpi": DPI,
@@ -40,6 +41,9 @@ _RC = {
 # placement puts it too when no tick labels are on top, without measuring every tick label of the
 # panel a second time (a tenth of the render time); 3-D panels keep the automatic placement
 # (:func:`title_3d`), which lifts their titles over the box's upper tick labels.
+# "text.hinting": glyphs as the font draws them, not fitted to the pixel grid by FreeType's hinter
+# (matplotlib 3.11 lays out and renders every glyph of every text on its own, and hinting each was
+# a seventh of the figures' render time); at these 6.5–9 pt and 100 dpi the text reads the same.
 
 
 def _figure(name: str):
