@@ -117,7 +117,8 @@ def workspace_png(rr: ResolvedRobot, w: Workspace) -> bytes:
             axs.set_ylabel("xyz"[b] + " mm")
             axs.set_title(f"side view {name}" if i < 2 else name)
             _equal(axs, t, (a, b))
-        fig.colorbar(sc, ax=fig.axes[-1], label="tip angle from base z, deg")
+        plots._sparser_ticks(fig)  # as the pair's figures: 4–5 labels per axis, half the ticks to draw
+        fig.colorbar(sc, ax=fig.axes[-1], label="tip angle from base z, deg")  # its default ticks: a finer key
         fig.subplots_adjust(left=0.03, right=0.97, wspace=0.35)
         return plots._png(fig)
 
@@ -155,4 +156,5 @@ def poses_png(rr: ResolvedRobot, joints: kin.Joints | None = None) -> bytes:
             _equal(v, allp, (a, b))
         fig.legend(loc="lower center", ncol=2 if j.m > 3 else 1, fontsize=7, frameon=False)
         fig.subplots_adjust(left=0.03, right=0.98, bottom=0.22, wspace=0.3)
+        plots._sparser_ticks(fig)
         return plots._png(fig)
