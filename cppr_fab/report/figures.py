@@ -1,10 +1,7 @@
 """Report figures: data functions (pure numpy) and PNG renderers (matplotlib, Agg, imported lazily).
 
-Every renderer returns the PNG as ``bytes`` and never touches a file or a display. The bytes are
-the same run to run: a fixed figure size and dpi (:data:`SIZES`), fixed rcParams (font, hash salt),
-the Agg canvas on a bare :class:`matplotlib.figure.Figure` (no pyplot state), and no "Software"
-text chunk in the PNG (matplotlib writes no date into PNGs; ``metadata={"Software": None}`` drops
-the version string, so an upgrade does not change the bytes either).
+Every renderer returns the PNG as ``bytes`` and never touches a file or a display; the bytes are
+the same run to run (:mod:`cppr_fab.report.figure_render`: sizes, rcParams, PNG settings).
 
 Frames: figures use the model's planar frame (origin at notch 1's base, heading +z, κ > 0 toward
 +x; x horizontal, z up) and, for the fabrication views, the design frame (z = 0 at the outer tube's
@@ -13,7 +10,6 @@ proximal end).
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass
 
@@ -25,6 +21,9 @@ from cppr_fab.checks.fabrication import laser_cut_pairs, laser_cut_strain, laser
 from cppr_fab.model.design import Resolved
 from cppr_fab.model.outline import inner_polygon, outer_polygon
 from cppr_fab.model.section_polygons import notch_polygons
+# _RC, _figure, _png, _sparser_ticks: also the other figure modules' and the tests' names, as before
+from cppr_fab.report.figure_render import (DPI, SIZES, _RC, _figure, _png, _render,  # noqa: F401
+                                           _sparser_ticks, add_3d, title_3d)
 from cppr_fab.report.figure_scales import (box_aspect, notch_colours, q_norm, scale_note, section_limits,
                                           spread_labels, strain_top)
 from cppr_fab.report.unwrapped import notch_pattern
@@ -35,28 +34,6 @@ __all__ = [
     "render", "all_figures", "workspace_rows",
 ]
 
-DPI = 100
-#: figure name → (width, height) in inches; pixels are these times DPI
-SIZES: dict[str, tuple[float, float]] = {
-    "fig_shapes.png": (8.0, 7.0),
-    "fig_workspace.png": (13.0, 5.0),
-    "fig_strain.png": (8.0, 5.0),
-    "fig_sections.png": (12.0, 4.5),
-    "fig_pattern.png": (11.0, 6.0),
-}
-_RC = {
-    "font.family": "DejaVu Sans",
-    "font.size": 8.0,
-    "axes.titlesize": 9.0,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "svg.hashsalt": "cppr-fab",
-    "path.simplify": False,
-    "figure.dpi": DPI,
-    "savefig.dpi": DPI,
-    "savefig.facecolor": "white",
-    "figure.facecolor": "white",
-}
 _ARC_POINTS = 25  # samples along each notch arc (drawing only)
 _NAMED_NOTCHES = 20  # notches named one by one in legends and labels; more get a colour bar or every k-th label
 
@@ -157,47 +134,6 @@ def workspace_rows(sw: Sweep, rows: int = 41) -> np.ndarray:
 # --------------------------------------------------------------------------- rendering
 
 
-def _figure(name: str):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=SIZES[name], dpi=DPI)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _png(fig) -> bytes:
-    """PNG bytes at :data:`DPI`, no "Software" chunk; zlib level 3, not PIL's 6: a third less
-    encoding time (~8 of ~25 ms on a 1300 × 500 figure) for 2–5 % larger files."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None}, pil_kwargs={"compress_level": 3})
-    return buf.getvalue()
-
-
-def _sparser_ticks(fig) -> None:
-    """At most 5 labelled ticks per automatic axis (matplotlib's default makes up to 10).
-
-    Ticks are the costliest artists in these figures (each has lines, a label and a grid line):
-    this cuts a sixth of the render time, and 4–5 labels still read every axis in mm.
-    """
-    from matplotlib.ticker import AutoLocator, MaxNLocator
-
-    for ax in fig.axes:
-        for axis in (getattr(ax, f"{k}axis", None) for k in "xyz"):
-            if axis is not None and type(axis.get_major_locator()) is AutoLocator:
-                axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
-
-
-def _render(name: str, draw, *args) -> bytes:
-    import matplotlib
-
-    with matplotlib.rc_context(_RC):
-        fig = _figure(name)
-        draw(fig, *args)
-        _sparser_ticks(fig)
-        return _png(fig)
-
-
 def _q_colours(q: np.ndarray, lo: float, hi: float):
     from matplotlib import colormaps
 
@@ -278,20 +214,22 @@ def _draw_workspace(fig, resolved: Resolved, sw: Sweep) -> None:
     ax2.set_ylabel("z (mm)")
     ax2.set_title("r–z section of the volume swept by axial rotation")
     ax2.legend(loc="best")
-    ax3 = fig.add_subplot(1, 3, 3, projection="3d")
+    ax3 = add_3d(fig, 1, 3, 3)
     X, Y, Z = workspace_surface(sw)
     qk = workspace_rows(sw)
     cmap, norm = q_norm(sw.q_lo, sw.q_hi)
-    face = cmap(norm(np.repeat(qk[:, None], X.shape[1], axis=1)))
-    ax3.plot_surface(X, Y, Z, facecolors=face, shade=False, linewidth=0, antialiased=False, alpha=0.85,
-                     rstride=1, cstride=1)
+    # each facet coloured by its row's q through the colour map (an array, not a list of colours,
+    # which matplotlib converts one by one: a sixth of this figure's time)
+    surface = ax3.plot_surface(X, Y, Z, cmap=cmap, norm=norm, shade=False, linewidth=0, antialiased=False,
+                               alpha=0.85, rstride=1, cstride=1)
+    surface.set_array(np.repeat(qk[:-1], X.shape[1] - 1))  # facets row by row, each its first row's q
     ax3.plot(x, np.zeros_like(x), z, color="k", lw=1.0)
     ax3.set_xlabel("x (mm)")
     ax3.set_ylabel("y (mm)")
     ax3.set_zlabel("z (mm)")
     ax3.view_init(elev=20.0, azim=-60.0)
     stretch = box_aspect(ax3, np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]), min_share=0.4)
-    ax3.set_title(f"tip workspace rotated about the base axis\n({scale_note(stretch)})")
+    title_3d(ax3, f"tip workspace rotated about the base axis\n({scale_note(stretch)})")
     fig.colorbar(ScalarMappable(norm, cmap), ax=ax3, orientation="horizontal", shrink=0.6, pad=0.13, aspect=30,
                  label="surface colour: q (mm), push < 0 < pull")
 
@@ -340,15 +278,21 @@ def _draw_strain(fig, resolved: Resolved, sw: Sweep) -> None:
     ax.set_xlim(sw.q_lo - room, sw.q_hi + room)
     ax.set_ylim(0.0, 100 * top)
     if n <= _NAMED_NOTCHES:  # each line's notch number at both of its ends, spread so none overlap
-        height_pt = ax.get_position().height * fig.get_figheight() * 72.0
+        box = ax.get_position()
+        height_pt = box.height * fig.get_figheight() * 72.0
         gap = 100 * top * 8.0 / height_pt  # 8 pt between label centres: 6.5 pt text
+        pad = 2.0 * (span + 2 * room) / (box.width * fig.get_figwidth() * 72.0)  # 2 pt in q (mm)
+        leaders = []
         for k, (x, ha, dx) in enumerate(((sw.q[0], "right", -0.012), (sw.q[-1], "left", 0.012))):
             y = 100 * peak[-1 if k else 0]
             ys = spread_labels(y, gap, 0.5 * gap, 100 * top - 0.5 * gap)
+            xt = x + dx * span
             for j in range(n):
-                ax.annotate(str(j + 1), (x, y[j]), xytext=(x + dx * span, ys[j]), ha=ha, va="center", fontsize=6.5,
-                            color=colours[j], fontweight="bold",
-                            arrowprops={"arrowstyle": "-", "color": colours[j], "lw": 0.5, "shrinkA": 0, "shrinkB": 1})
+                ax.text(xt, ys[j], str(j + 1), ha=ha, va="center", fontsize=6.5, color=colours[j], fontweight="bold")
+                leaders.append(((xt - math.copysign(pad, dx), ys[j]), (x, y[j])))
+        # each label's leader from 2 pt beside it to its line's end: straight segments, one artist
+        # (an annotation's arrow per label was clipped against its text box: a third of this figure)
+        ax.add_collection(LineCollection(leaders, colors=list(colours) * 2, linewidths=0.5), autolim=False)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, loc="upper left", bbox_to_anchor=(1.01, 1.0),
               fontsize=6.5)
     bar = fig.add_axes((0.80, 0.11, 0.02, 0.45))
