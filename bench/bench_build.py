@@ -419,6 +419,22 @@ BUDGETS_S = {"build": 2.0, "build --no-figures": 1.0, "check": 0.6, "simulate": 
 PER_PAIR = frozenset({"build", "build --no-figures"})
 
 
+def design_kind(path: Path) -> str | None:
+    """"robot" or "design" when the file validates against the robot or design-file schema that
+    ``build`` reads it by, None otherwise (e.g. an explore SPACE file, templates/table1_space.json)."""
+    import json
+
+    import jsonschema
+
+    from cppr_fab.app import design_file, robot_file
+
+    data = json.loads(path.read_text())
+    for kind, schema in (("robot", robot_file.schema()), ("design", design_file.schema())):
+        if jsonschema.Draft202012Validator(schema).is_valid(data):
+            return kind
+    return None
+
+
 def _pairs(path: Path) -> int:
     """Tube pairs (segments) a template builds."""
     import json
@@ -470,6 +486,9 @@ def whole_process(runs: int, bytecode_cache: bool = True, only: str = "") -> Non
     over = []
     with tempfile.TemporaryDirectory() as tmp:
         for path in sorted(p for p in (REPO / "templates").glob("*.json") if only in p.stem):
+            if design_kind(path) is None:
+                print(f"  {path.stem:32s} skipped: not a design or robot file (no build, check or simulate)")
+                continue
             cmds = _commands(path, Path(tmp), Path(tmp) / "joints.json")
             for label, argv in cmds.items():
                 times, cpu = [], []
@@ -563,11 +582,11 @@ def geometry(sizes: list[int], repeat: int) -> None:
     from cppr_fab.model.design import resolve
     from cppr_fab.app.design_file import load_design
 
-    import json
-
     for path in sorted((REPO / "templates").glob("*.json")):
-        if "segments" in json.loads(path.read_text()):
-            print(f"{'template ' + path.stem:32s} skipped: a multi-segment robot (timed as whole processes)")
+        kind = design_kind(path)
+        if kind != "design":
+            why = "a multi-segment robot (timed as whole processes)" if kind else "not a design file"
+            print(f"{'template ' + path.stem:32s} skipped: {why}")
             continue
         d = resolve(load_design(path)).design
         line("template " + path.stem, d.notches.n, d)
