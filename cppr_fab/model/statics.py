@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -85,6 +86,30 @@ class Chain:
     @property
     def E(self) -> int:
         return int(self.elem.size)
+
+    @cached_property
+    def per_element(self) -> "PerElement":
+        """The pair's per-element constants the residual reads on every call (indexed once)."""
+        p, j = self.pairs, self.notch
+        EIo, EIi, d = p.EI_o[j], p.EI_i[j], p.d[j]
+        h_e = self.lengths[self.elem]
+        return PerElement(gamma_o=p.gamma_o[j], h_e=h_e, EI_o=EIo, EI_i=EIi, d=d, EI_sum=EIo + EIi, d_h=d * h_e,
+                          EI_t=None if p.EI_t is None else p.EI_t[j])
+
+
+@dataclass(frozen=True)
+class PerElement:
+    """(E,) constants of a :class:`Chain`'s elements: γ_o (mm), material length h_e (mm), E_o I_o,
+    E_i I_i and their sum (N·mm²), d (mm), d·h_e (mm²) and EI_t (N·mm², None without)."""
+
+    gamma_o: np.ndarray
+    h_e: np.ndarray
+    EI_o: np.ndarray
+    EI_i: np.ndarray
+    d: np.ndarray
+    EI_sum: np.ndarray
+    d_h: np.ndarray
+    EI_t: np.ndarray | None
 
 
 def chain(design, q: float, k: int = DEFAULT_K, pairs: mech.NotchPairs | None = None,
@@ -192,22 +217,31 @@ def _rsum(v, idx):
 @dataclass(frozen=True)
 class Placed:
     """A layout prepared for the residual: ``idx`` (Np,) the first load distal to every piece's
-    middle (loads sorted by s), ``SF`` (2, Np) the distal Σ Fx and Σ Fz there (dead loads: fixed)."""
+    middle (loads sorted by s), ``SF`` (2, Np) the distal Σ Fx and Σ Fz there (dead loads: fixed);
+    ``idx_e``, ``SF_e`` those at the elements; ``piece``, ``frac`` (P + E,) the piece of every load
+    and element midpoint and how far along it they lie."""
 
     lay: ld.Layout
     idx: np.ndarray
     SF: np.ndarray
+    idx_e: np.ndarray
+    SF_e: np.ndarray
+    piece: np.ndarray
+    frac: np.ndarray
 
 
 def place(ch: Chain, lay: ld.Layout) -> Placed:
     idx = np.searchsorted(lay.s, ch.starts + 0.5 * ch.lengths, side="right")
-    return Placed(lay=lay, idx=idx, SF=np.stack([_rsum(lay.F[:, 0], idx), _rsum(lay.F[:, 2], idx)]))
+    SF = np.stack([_rsum(lay.F[:, 0], idx), _rsum(lay.F[:, 2], idx)])
+    return Placed(lay=lay, idx=idx, SF=SF, idx_e=idx[ch.elem], SF_e=SF[:, ch.elem],
+                  piece=np.concatenate([lay.piece, ch.elem]), frac=np.concatenate([lay.frac, np.full(ch.E, 0.5)]))
 
 
 @dataclass(frozen=True)
 class Geometry:
     """Deformed chain for a batch B: piece start x, z, θ (B, Np + 1, the last entry is the tip),
-    load positions and headings (B, P), element midpoints (B, E), axial force N at piece middles."""
+    load positions and headings (B, P), element midpoints (B, E), axial force N at piece middles and
+    the outer tube's change of axial strain ``deps`` there."""
 
     x: np.ndarray
     z: np.ndarray
@@ -219,15 +253,16 @@ class Geometry:
     zm: np.ndarray
     N: np.ndarray
     kappa: np.ndarray
+    deps: np.ndarray
 
 
 def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
     """The deformed chain for κ_o (B, E) and Δτ (B,); ``F`` (B, P, 3) overrides the layout's forces."""
-    p, lay = ch.pairs, pl.lay
+    lay, pe = pl.lay, ch.per_element
     B = ko.shape[0]
-    g_o = p.gamma_o[ch.notch]
+    g_o = pe.gamma_o
     kap = ko / (1.0 + g_o * ko)  # eq 9
-    h_e = ch.lengths[ch.elem]
+    h_e = pe.h_e
     l0 = h_e / (1.0 - g_o * kap)  # eq 10
     dt = np.result_type(ko, dtau, lay.F if F is None else F)
     turn = np.zeros((B, ch.lengths.size), dt)
@@ -245,8 +280,7 @@ def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
     length = ch.lengths * (1.0 + deps)
     length[:, ch.elem] = l0 + h_e * deps[:, ch.elem]
     # pieces, then loads and element midpoints (points at ``frac`` along their pieces), in one pass
-    piece = np.concatenate([lay.piece, ch.elem])
-    frac = np.concatenate([lay.frac, np.full(ch.E, 0.5)])
+    piece, frac = pl.piece, pl.frac
     a = turn[:, piece] * frac
     Np = ch.lengths.size
     u, w = _arc(np.concatenate([turn, a], axis=-1), np.concatenate([length, length[:, piece] * frac], axis=-1))
@@ -260,7 +294,7 @@ def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
     xq, zq = x[:, piece] + c * u + s * w, z[:, piece] - s * u + c * w
     P = lay.piece.size
     return Geometry(x=x, z=z, th=th, xp=xq[:, :P], zp=zq[:, :P], thp=th[:, piece[:P]] + a[:, :P], xm=xq[:, P:],
-                    zm=zq[:, P:], N=N, kappa=kap)
+                    zm=zq[:, P:], N=N, kappa=kap, deps=deps)
 
 
 def residual(ch: Chain, X, pl: Placed, F=None, M=None, geo: Geometry | None = None):
@@ -270,7 +304,7 @@ def residual(ch: Chain, X, pl: Placed, F=None, M=None, geo: Geometry | None = No
     (B, P, 3) override the layout's loads (derivatives with respect to a load); ``geo``: the
     :func:`geometry` of these X and F when the caller has it already.
     """
-    p, lay = ch.pairs, pl.lay
+    lay, pe = pl.lay, ch.per_element
     X = np.atleast_2d(X)
     B = X.shape[0]
     ko = np.zeros((B, ch.E), X.dtype)
@@ -280,18 +314,15 @@ def residual(ch: Chain, X, pl: Placed, F=None, M=None, geo: Geometry | None = No
         geo = geometry(ch, ko, dtau, pl, F)
     Fl = lay.F if F is None else F
     Ml = lay.M if M is None else M
-    Fx, Fz = (pl.SF[:, ch.elem] if F is None else (_rsum(Fl[..., 0], pl.idx[ch.elem]), _rsum(Fl[..., 2], pl.idx[ch.elem])))
-    Q = _rsum(geo.zp * Fl[..., 0] - geo.xp * Fl[..., 2] + Ml[..., 1], pl.idx[ch.elem])
+    Fx, Fz = pl.SF_e if F is None else (_rsum(Fl[..., 0], pl.idx_e), _rsum(Fl[..., 2], pl.idx_e))
+    Q = _rsum(geo.zp * Fl[..., 0] - geo.xp * Fl[..., 2] + Ml[..., 1], pl.idx_e)
     m_ext = Q - geo.zm * Fx + geo.xm * Fz  # Σ distal (r_p − r_mid) × F + M, y component
-    j = ch.notch
-    EIo, EIi, d, g_o = p.EI_o[j], p.EI_i[j], p.d[j], p.gamma_o[j]
+    EIo, EIi, d, g_o = pe.EI_o, pe.EI_i, pe.d, pe.gamma_o
     bal = EIo * ko + EIi * ko / (1.0 - d * ko) - (ch.tau0 + dtau[:, None]) * d - geo.N[:, ch.elem] * g_o - m_ext
-    if p.EI_t is not None:
-        bal = bal + p.EI_t[j] * geo.kappa
-    bal = bal / (EIo + EIi)
-    h_e = ch.lengths[ch.elem]
-    deps = (geo.N - dtau[:, None]) * ch.flex_o
-    con = (np.sum(d * h_e * (ko - ch.ko0), axis=-1) + dtau * ch.C_i - np.sum(ch.lengths * deps, axis=-1))
+    if pe.EI_t is not None:
+        bal = bal + pe.EI_t * geo.kappa
+    bal = bal / pe.EI_sum
+    con = (np.sum(pe.d_h * (ko - ch.ko0), axis=-1) + dtau * ch.C_i - np.sum(ch.lengths * geo.deps, axis=-1))
     return np.concatenate([bal[:, ch.free], con[:, None]], axis=-1)
 
 
