@@ -23,6 +23,13 @@ def dxf_bytes(design: Design, tube: str, *, r12: bool = False) -> bytes:
     return _dxf_bytes(design, tube, r12=r12)
 
 
+def job_dxf_bytes(job: LaserJob, *, r12: bool = False) -> bytes:
+    """:func:`dxf_bytes` of a :class:`LaserJob` already made (:func:`laser_job`)."""
+    from cppr_fab.fabrication.laser.dxf import job_dxf_bytes as _job_dxf_bytes
+
+    return _job_dxf_bytes(job, r12=r12)
+
+
 __all__ = [
     "BeamPath",
     "LaserJob",
@@ -32,6 +39,7 @@ __all__ = [
     "beam_path",
     "dxf_bytes",
     "gcode_text",
+    "job_dxf_bytes",
     "job_gcode_text",
     "laser_job",
     "laser_problems",

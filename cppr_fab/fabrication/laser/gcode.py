@@ -38,7 +38,7 @@ import textwrap
 
 from cppr_fab.model.values import Design
 from cppr_fab.fabrication.laser.dialects import LASER_MODE_CONTROLLERS, PIERCE_CODE, PRESETS, SCALES, power_value
-from cppr_fab.fabrication.laser.job import LaserJob, LaserSettings, beam_path, laser_job
+from cppr_fab.fabrication.laser.job import BeamPath, LaserJob, LaserSettings, laser_job
 
 #: Decimals of the X/Y/A words: 1e-4 mm (X, Y) and 1e-4° (≈ 3.5 nm of surface on a 4 mm tube),
 #: far below machine resolution, so rounding never matters; the F word gets the same 4 decimals.
@@ -214,8 +214,9 @@ def _header(job: LaserJob) -> list[str]:
     return out
 
 
-def job_gcode_text(job: LaserJob) -> str:
-    """G-code text of a :class:`LaserJob` (see the module docstring for the conventions)."""
+def job_gcode_text(job: LaserJob, paths: tuple[BeamPath, ...] | None = None) -> str:
+    """G-code text of a :class:`LaserJob` (see the module docstring for the conventions); ``paths``:
+    its :meth:`~LaserJob.beam_paths` when the caller has them already."""
     s = job.settings
     lines = [c for t in _header(job) for c in _comment(t)]
     w = _Writer(job, lines)
@@ -230,8 +231,7 @@ def job_gcode_text(job: LaserJob) -> str:
         lines.append(_power(s, s.mark_power_pct))
         w.cut(m.x_end, y, s.mark_feed_mm_min)
         lines.append(s.laser_off_code)
-    for n in job.notches:
-        path = beam_path(n, s)
+    for n, path in zip(job.notches, job.beam_paths() if paths is None else paths):
         pts = path.points
         lines += _comment(f"{n.label} ({n.index + 1} of {len(job.notches)} cuts)" if n.kind == "transmission"
                           else f"notch {n.index + 1} of {len(job.notches)} [rows[{n.index}]]")

@@ -252,11 +252,15 @@ def _transmission_cuts(design: Design, tube: str, s: LaserSettings, first: int) 
     return out
 
 
-def laser_sheet(design: Design) -> dict[str, Any]:
+def laser_sheet(design: Design, jobs: dict[str, LaserJob] | None = None,
+                paths: dict[str, tuple[BeamPath, ...]] | None = None) -> dict[str, Any]:
     """JSON-able summary for ``report.json["laser"]``: the machine settings used, and per tube the
     unwrap, every notch (index 1-based, x_start, length, g, arc_removed, centre_angle_deg, y_centre,
     crosses_seam, as-cut outline) and mark, and the laser-on length, pierce count and an
     estimate of the beam-on time (cutting and marking feeds plus pierce dwells; rapids excluded).
+
+    ``jobs`` and ``paths``: each tube's :func:`laser_job` of ``design`` and its
+    :meth:`LaserJob.beam_paths`, when the caller has made them already (the build, for its files).
 
     Raises :class:`DesignError` listing :func:`laser_problems` when the settings do not fit.
     """
@@ -264,9 +268,9 @@ def laser_sheet(design: Design) -> dict[str, Any]:
     s = laser_settings(design)
     tubes = {}
     for tube in TUBES:
-        job = laser_job(design, tube)
-        paths = job.beam_paths()
-        cut_len = sum(p.length for p in paths)
+        job = laser_job(design, tube) if jobs is None else jobs[tube]
+        beams = job.beam_paths() if paths is None else paths[tube]
+        cut_len = sum(p.length for p in beams)
         mark_len = sum(m.x_end - m.x_start for m in job.marks)
         tubes[tube] = {
             "shape": job.section.shape,
@@ -292,9 +296,9 @@ def laser_sheet(design: Design) -> dict[str, Any]:
                        "angle_deg": m.angle_deg} for m in job.marks],
             "cut_length_mm": cut_len,
             "mark_length_mm": mark_len,
-            "pierces": len(paths),
+            "pierces": len(beams),
             "beam_on_time_s": 60.0 * cut_len / s.feed_mm_min + 60.0 * mark_len / s.mark_feed_mm_min
-            + len(paths) * s.pierce_s,
+            + len(beams) * s.pierce_s,
         }
     return {
         "units": "mm",
