@@ -129,7 +129,7 @@ def build(design: Design, out_dir: Path, *, progress: Callable[[str], None] = la
         from cppr_fab.app.fea_check import build_notches
 
         fea = build_notches(resolved, fea)
-    report, results, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=step)
+    report, results, _, _ = _build_into(resolved, out_dir, progress, r12, figures, fea, step=step)
     failures = [f"{c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") + f": {c.message}"
                 for c in results if c.status == "fail"]
     return BuildResult(folder=out_dir / resolved.design.name, files=report["files"], failures=failures, report=report)
@@ -154,18 +154,18 @@ def want_step(step: bool | None) -> bool:
 
 def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures: bool,
                 fea: list[int] | None = None, folder=StagingFolder, step: bool | None = False,
-                stiffness_curves: bool = True) -> tuple[dict, list, object]:
+                stiffness_curves: bool = True) -> tuple[dict, list, object, dict]:
     """Validate, then write every file of ``resolved`` into ``out_dir / name`` through a staging folder
     (``folder=PlainFolder``: written in place, inside a robot's staging folder). ``fea``: the 0-based
-    notches to solve by FEA, if any. Returns the report, the check results and the tube meshes (a
-    robot's assembly reuses them)."""
+    notches to solve by FEA, if any. Returns the report, the check results, the tube meshes and their
+    3MF text (:func:`~cppr_fab.fabrication.threemf.mesh_xml`; a robot's assembly reuses both)."""
     d = resolved.design
     validate_resolved(resolved)
 
     from cppr_fab import checks
     from cppr_fab.fabrication import meshes as geometry
     from cppr_fab.fabrication import placement
-    from cppr_fab.fabrication.threemf import threemf_bytes
+    from cppr_fab.fabrication.threemf import mesh_xml, threemf_bytes
     from cppr_fab.fabrication.verify import verify_pose, verify_tube
     from cppr_fab.fabrication.plate import GAP_MM, MARGIN_MM, plate_parts, slicer_settings
     from cppr_fab.report.print_sheet import filament
@@ -181,10 +181,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
     verified = {t: verify_pose(getattr(meshes, t), posed[t], verify_tube(d, t, getattr(meshes, t))) for t in TUBES}
     for t, placed in on_plate:
         verified[t] = verify_pose(getattr(meshes, t), placed, verified[t])
-    laser_files, laser_verified = {}, {}
+    laser_files, laser_verified, plan = {}, {}, None
     if d.fabrication.method == "laser":
         progress("making the laser jobs and reading them back against the meshes")
-        laser_files, laser_verified = _laser_files(d, meshes, r12)
+        plan = _laser_plan(d)
+        laser_files, laser_verified = _laser_files(d, meshes, r12, plan)
     progress("running checks")
     sw = checks.sweep(resolved)  # one solve over the actuation range for the checks, q_range and report
     results = (checks.run_checks(resolved, sw=sw) + checks.mesh_checks(verified)
@@ -242,7 +243,8 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
                         "over their cut (the other notches' backbones rest on the bed)",
             }
             report["tubes"][t]["verified"] = verified[t].to_dict()
-        put("assembly.3mf", threemf_bytes([(t, getattr(meshes, t)) for t in TUBES], metadata=labels["assembly.3mf"]))
+        xml = {t: mesh_xml(getattr(meshes, t), t) for t in TUBES}
+        put("assembly.3mf", threemf_bytes([(t, xml[t]) for t in TUBES], metadata=labels["assembly.3mf"]))
         nozzle = None if view_only else d.fabrication.printer.get("nozzle_mm")
         put("plate.3mf", threemf_bytes(on_plate, metadata=labels["plate.3mf"], slicer_config=slicer_settings(bed, nozzle)))
         report["plate"] = {"file": "plate.3mf", "purpose": "view" if view_only else "print",
@@ -253,11 +255,11 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         put("tracking.csv", tracking_csv(tracking).encode("utf-8"))
         if d.fabrication.method == "laser":
             progress("writing laser jobs")
-            from cppr_fab.fabrication import laser
-
             for name, data in laser_files.items():
                 put(name, data)
-            report["laser"] = laser.laser_sheet(d)
+            from cppr_fab.fabrication.laser import laser_sheet
+
+            report["laser"] = laser_sheet(d, *plan)
             report["laser"]["verified"] = {t: v.to_dict() for t, v in laser_verified.items()}
             from cppr_fab.model.cut_conversion import flat_to_radial
 
@@ -281,7 +283,7 @@ def _build_into(resolved: Resolved, out_dir: Path, progress, r12: bool, figures:
         text = json.dumps(_jsonable(report), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         stage.write("report.json", text.encode())
         stage.commit()
-    return report, results, meshes
+    return report, results, meshes, xml
 
 
 def _write_step(d: Design, put) -> dict:
@@ -329,18 +331,28 @@ def print_file_labels(d: Design, bed) -> dict:
     }
 
 
-def _laser_files(d: Design, meshes, r12: bool) -> tuple[dict[str, bytes], dict]:
+def _laser_plan(d: Design) -> tuple[dict, dict]:
+    """Each tube's laser job and its beam paths, made once for the files and report.json's sheet."""
+    from cppr_fab.fabrication.laser import laser_job
+
+    jobs = {t: laser_job(d, t) for t in TUBES}
+    return jobs, {t: jobs[t].beam_paths() for t in TUBES}
+
+
+def _laser_files(d: Design, meshes, r12: bool, plan: tuple[dict, dict] | None = None) -> tuple[dict[str, bytes], dict]:
     """Every laser file of ``d`` (name → bytes, in writing order) and each tube's read-back of them
-    against its design-frame mesh (C611: :func:`cppr_fab.fabrication.laser_verify.verify_laser_files`)."""
+    against its design-frame mesh (C611: :func:`cppr_fab.fabrication.laser_verify.verify_laser_files`);
+    ``plan``: :func:`_laser_plan` of ``d`` when the caller has it."""
     from cppr_fab.fabrication import laser
     from cppr_fab.fabrication.laser_verify import verify_laser_files
 
+    jobs, paths = plan if plan is not None else _laser_plan(d)
     files, verified = {}, {}
     for t in TUBES:
-        mine = {f"{t}.dxf": laser.dxf_bytes(d, t)}
+        mine = {f"{t}.dxf": laser.job_dxf_bytes(jobs[t])}
         if r12:
-            mine[f"{t}.r12.dxf"] = laser.dxf_bytes(d, t, r12=True)
-        mine[f"{t}.nc"] = laser.gcode_text(d, t).encode("utf-8")
+            mine[f"{t}.r12.dxf"] = laser.job_dxf_bytes(jobs[t], r12=True)
+        mine[f"{t}.nc"] = laser.job_gcode_text(jobs[t], paths[t]).encode("utf-8")
         files.update(mine)
         verified[t] = verify_laser_files(d, t, getattr(meshes, t), mine)
     return files, verified

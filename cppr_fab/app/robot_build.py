@@ -201,11 +201,11 @@ def build_robot(robot: Robot, out_dir: Path, *, progress: Callable[[str], None] 
         files, seg_reports, meshes, rows, tube_meshes = [], [], [], [], []
         for k, s in enumerate(rr.segments):
             progress(f"segment {k + 1}: meshes, laser files and report")
-            rep, results, m = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder,
+            rep, results, m, xml = _build_into(s.resolved, stage.path, lambda _m: None, r12, figures, folder=PlainFolder,
                                           step=step, stiffness_curves=False)
             seg_reports.append(rep)
             rows += [(k + 1, c.to_dict()) for c in results]
-            meshes += [(f"seg{k + 1}_{t}", getattr(m, t)) for t in TUBES]
+            meshes += [(f"seg{k + 1}_{t}", xml[t]) for t in TUBES]
             tube_meshes.append(m)
             files += [f"{s.design.name}/{f}" for f in rep["files"]]
             failures += [f"segment {k + 1}: {c.code} {c.name}" + (f" notch {c.notch}" if c.notch else "") +

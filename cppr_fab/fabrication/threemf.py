@@ -32,12 +32,13 @@ from __future__ import annotations
 import io
 import re
 import zipfile
+from dataclasses import dataclass
 from typing import Mapping, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-__all__ = ["threemf_bytes", "slicer_config_text", "MODEL_PATH", "SLICER_CONFIG_PATH"]
+__all__ = ["MeshXml", "mesh_xml", "threemf_bytes", "slicer_config_text", "MODEL_PATH", "SLICER_CONFIG_PATH"]
 
 MODEL_PATH = "3D/3dmodel.model"
 SLICER_CONFIG_PATH = "Metadata/Slic3r_PE.config"
@@ -71,7 +72,17 @@ _TRIANGLE = '<triangle v1="%d" v2="%d" v3="%d"/>\n'
 _DATE = (1980, 1, 1, 0, 0, 0)
 
 
-def _object_xml(object_id: int, name: str, mesh) -> str:
+@dataclass(frozen=True)
+class MeshXml:
+    """A mesh's ``<mesh>`` element as 3MF text (:func:`mesh_xml`): formatted once when the same mesh
+    goes into several packages (a robot segment's assembly.3mf and the robot's)."""
+
+    text: str
+
+
+def mesh_xml(mesh, name: str = "") -> MeshXml:
+    """The ``<mesh>`` element of ``mesh`` (vertices (n, 3) mm, faces (m, 3)); ``name`` for the error
+    messages."""
     v = np.asarray(mesh.vertices, dtype=np.float64)
     f = np.asarray(mesh.faces, dtype=np.int64)
     if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
@@ -81,10 +92,12 @@ def _object_xml(object_id: int, name: str, mesh) -> str:
     # one %-format over the flat arrays: C-speed formatting, no Python loop per vertex
     verts = (_VERTEX * len(v)) % tuple(v.ravel().tolist())
     tris = (_TRIANGLE * len(f)) % tuple(f.ravel().tolist())
-    return (
-        f'<object id="{object_id}" name={quoteattr(name)} type="model">\n<mesh>\n'
-        f"<vertices>\n{verts}</vertices>\n<triangles>\n{tris}</triangles>\n</mesh>\n</object>\n"
-    )
+    return MeshXml(f"<mesh>\n<vertices>\n{verts}</vertices>\n<triangles>\n{tris}</triangles>\n</mesh>\n")
+
+
+def _object_xml(object_id: int, name: str, mesh) -> str:
+    body = mesh if isinstance(mesh, MeshXml) else mesh_xml(mesh, name)
+    return f'<object id="{object_id}" name={quoteattr(name)} type="model">\n{body.text}</object>\n'
 
 
 def _metadata_xml(metadata: Sequence[tuple[str, str]]) -> str:
@@ -129,8 +142,8 @@ def threemf_bytes(named_meshes: list[tuple[str, object]], *, metadata: Sequence[
                   slicer_config: Mapping[str, str] | None = None) -> bytes:
     """A 3MF package holding one object per (name, mesh) pair, in that order, in mm.
 
-    ``mesh`` is anything with ``vertices`` (n, 3) and ``faces`` (m, 3) (e.g. a :class:`trimesh.Trimesh`);
-    the vertices are written as they are (no transform), so objects keep their relative positions.
+    ``mesh`` is anything with ``vertices`` (n, 3) and ``faces`` (m, 3) (e.g. a :class:`trimesh.Trimesh`),
+    or its :func:`mesh_xml` when it goes into several packages; the vertices are written as they are (no transform), so objects keep their relative positions.
     ``metadata``: the model's ``(name, text)`` entries (e.g. ``("Title", …)``); ``slicer_config``:
     PrusaSlicer settings (:func:`slicer_config_text`) written as ``Metadata/Slic3r_PE.config``.
     """
