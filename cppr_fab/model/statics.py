@@ -210,7 +210,7 @@ def _arc(a, l):
 
 def _rsum(v, idx):
     """Σ_{p ≥ idx} v[..., p] for every index in ``idx`` (sums over the loads distal to a point)."""
-    c = np.cumsum(v[..., ::-1], axis=-1)[..., ::-1]
+    c = v[..., ::-1].cumsum(axis=-1)[..., ::-1]  # the method: np.cumsum's dispatch costs more here
     return np.concatenate([c, np.zeros(c.shape[:-1] + (1,), c.dtype)], axis=-1)[..., idx]
 
 
@@ -268,7 +268,7 @@ def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
     turn = np.zeros((B, ch.lengths.size), dt)
     turn[:, ch.elem] = kap * l0
     th = np.zeros((B, ch.lengths.size + 1), dt)
-    np.cumsum(turn, axis=-1, out=th[:, 1:])
+    turn.cumsum(axis=-1, out=th[:, 1:])
     # the axial force at every piece's middle needs only the headings (turning ignores stretch)
     th_mid = th[:, :-1] + 0.5 * turn
     if F is None:
@@ -287,8 +287,8 @@ def geometry(ch: Chain, ko, dtau, pl: Placed, F=None) -> Geometry:
     c, s = np.cos(th[:, :-1]), np.sin(th[:, :-1])
     x = np.zeros_like(th)
     z = np.zeros_like(th)
-    np.cumsum(c * u[:, :Np] + s * w[:, :Np], axis=-1, out=x[:, 1:])
-    np.cumsum(-s * u[:, :Np] + c * w[:, :Np], axis=-1, out=z[:, 1:])
+    (c * u[:, :Np] + s * w[:, :Np]).cumsum(axis=-1, out=x[:, 1:])
+    (-s * u[:, :Np] + c * w[:, :Np]).cumsum(axis=-1, out=z[:, 1:])
     u, w = u[:, Np:], w[:, Np:]
     c, s = c[:, piece], s[:, piece]
     xq, zq = x[:, piece] + c * u + s * w, z[:, piece] - s * u + c * w
@@ -322,7 +322,7 @@ def residual(ch: Chain, X, pl: Placed, F=None, M=None, geo: Geometry | None = No
     if pe.EI_t is not None:
         bal = bal + pe.EI_t * geo.kappa
     bal = bal / pe.EI_sum
-    con = (np.sum(pe.d_h * (ko - ch.ko0), axis=-1) + dtau * ch.C_i - np.sum(ch.lengths * geo.deps, axis=-1))
+    con = (pe.d_h * (ko - ch.ko0)).sum(axis=-1) + dtau * ch.C_i - (ch.lengths * geo.deps).sum(axis=-1)
     return np.concatenate([bal[:, ch.free], con[:, None]], axis=-1)
 
 
