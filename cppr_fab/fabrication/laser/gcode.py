@@ -121,6 +121,34 @@ class _Writer:
         self.lines.append(f"G1 X{xs} {self.word}{ws}{fword}")
         self.x, self.y = xv, yv
 
+    def cuts(self, points: list[list[float]], dy: float, feed: float) -> None:
+        """:meth:`cut` to every (x, y + dy) of ``points`` in turn: the same words, with the per-move
+        work inlined (a robot's tube has thousands of moves)."""
+        f, word, P, on_a, inverse = _f, self.word, self.P, self.word == "A", self.inverse
+        append = self.lines.append
+        x0, y0 = self.x, self.y
+        for x, y in points:
+            y = y + dy
+            xs = f(x)
+            if on_a:
+                a = float(f(360.0 * y / P))
+                ws, yv = f(a), a * P / 360.0
+            else:
+                yv = float(f(y))
+                ws = f(yv)
+            xv = float(xs)
+            length = math.hypot(xv - x0, yv - y0)
+            if length == 0.0:
+                continue
+            if inverse:
+                fword = f" F{f(feed / length)}"
+            else:
+                fword = "" if self.feed_set == feed else f" F{f(feed)}"
+                self.feed_set = feed
+            append(f"G1 X{xs} {word}{ws}{fword}")
+            x0, y0 = xv, yv
+        self.x, self.y = x0, y0
+
 
 def _power(s: LaserSettings, pct: float) -> str:
     """The laser-on block for ``pct`` % power in the job's dialect, e.g. ``M4 S800``."""
@@ -238,8 +266,7 @@ def job_gcode_text(job: LaserJob, paths: tuple[BeamPath, ...] | None = None) -> 
         dy = w.shift_for(pts[0][1])
         w.rapid(pts[0][0], pts[0][1] + dy)
         lines += _pierce(s, w)
-        for x, y in pts[1:]:
-            w.cut(x, y + dy, s.feed_mm_min)
+        w.cuts(pts[1:].tolist(), dy, s.feed_mm_min)
         lines.append(s.laser_off_code)
     if s.gas_off_code:
         lines.append(s.gas_off_code)
