@@ -100,16 +100,17 @@ def _broyden(P: Paths, X, H, F, M, tol: float):
             a = np.flatnonzero(alive)
             if not a.size:
                 break
-            s = -np.einsum("bij,bj->bi", H[a], R[a])
+            Ha, Rp = H[a], R[a]  # gathered once: each fancy index copies
+            s = -np.einsum("bij,bj->bi", Ha, Rp)
             Xa = X[a] + s
             Ra = stx.residual(P.ch, Xa, P.pl, F[a], M[a])
-            y = Ra - R[a]
-            Hy = np.einsum("bij,bj->bi", H[a], y)
-            sH = np.einsum("bi,bij->bj", s, H[a])
+            y = Ra - Rp
+            Hy = np.einsum("bij,bj->bi", Ha, y)
+            sH = np.einsum("bi,bij->bj", s, Ha)
             den = np.sum(s * Hy, axis=-1)
             ok = np.isfinite(den) & (np.abs(den) > 0)
             den = np.where(ok, den, 1.0)
-            H[a] = H[a] + np.where(ok[:, None, None], np.einsum("bi,bj->bij", s - Hy, sH) / den[:, None, None], 0.0)
+            H[a] = Ha + np.where(ok[:, None, None], np.einsum("bi,bj->bij", s - Hy, sH) / den[:, None, None], 0.0)
             X[a], R[a] = Xa, Ra
             na = np.max(np.abs(Ra), axis=-1)
             conv = np.isfinite(na) & (na <= tol)
