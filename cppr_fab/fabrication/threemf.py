@@ -143,7 +143,8 @@ def threemf_bytes(named_meshes: list[tuple[str, object]], *, metadata: Sequence[
     """A 3MF package holding one object per (name, mesh) pair, in that order, in mm.
 
     ``mesh`` is anything with ``vertices`` (n, 3) and ``faces`` (m, 3) (e.g. a :class:`trimesh.Trimesh`),
-    or its :func:`mesh_xml` when it goes into several packages; the vertices are written as they are (no transform), so objects keep their relative positions.
+    or its :func:`mesh_xml` when it goes into several packages; the vertices are written as they are
+    (no transform), so objects keep their relative positions.
     ``metadata``: the model's ``(name, text)`` entries (e.g. ``("Title", …)``); ``slicer_config``:
     PrusaSlicer settings (:func:`slicer_config_text`) written as ``Metadata/Slic3r_PE.config``.
     """
