@@ -38,7 +38,7 @@ import textwrap
 
 from cppr_fab.model.values import Design
 from cppr_fab.fabrication.laser.dialects import LASER_MODE_CONTROLLERS, PIERCE_CODE, PRESETS, SCALES, power_value
-from cppr_fab.fabrication.laser.job import LaserJob, LaserSettings, beam_path, laser_job
+from cppr_fab.fabrication.laser.job import BeamPath, LaserJob, LaserSettings, laser_job
 
 #: Decimals of the X/Y/A words: 1e-4 mm (X, Y) and 1e-4° (≈ 3.5 nm of surface on a 4 mm tube),
 #: far below machine resolution, so rounding never matters; the F word gets the same 4 decimals.
@@ -120,6 +120,34 @@ class _Writer:
             self.feed_set = feed
         self.lines.append(f"G1 X{xs} {self.word}{ws}{fword}")
         self.x, self.y = xv, yv
+
+    def cuts(self, points: list[list[float]], dy: float, feed: float) -> None:
+        """:meth:`cut` to every (x, y + dy) of ``points`` in turn: the same words, with the per-move
+        work inlined (a robot's tube has thousands of moves)."""
+        f, word, P, on_a, inverse = _f, self.word, self.P, self.word == "A", self.inverse
+        append = self.lines.append
+        x0, y0 = self.x, self.y
+        for x, y in points:
+            y = y + dy
+            xs = f(x)
+            if on_a:
+                a = float(f(360.0 * y / P))
+                ws, yv = f(a), a * P / 360.0
+            else:
+                yv = float(f(y))
+                ws = f(yv)
+            xv = float(xs)
+            length = math.hypot(xv - x0, yv - y0)
+            if length == 0.0:
+                continue
+            if inverse:
+                fword = f" F{f(feed / length)}"
+            else:
+                fword = "" if self.feed_set == feed else f" F{f(feed)}"
+                self.feed_set = feed
+            append(f"G1 X{xs} {word}{ws}{fword}")
+            x0, y0 = xv, yv
+        self.x, self.y = x0, y0
 
 
 def _power(s: LaserSettings, pct: float) -> str:
@@ -214,8 +242,9 @@ def _header(job: LaserJob) -> list[str]:
     return out
 
 
-def job_gcode_text(job: LaserJob) -> str:
-    """G-code text of a :class:`LaserJob` (see the module docstring for the conventions)."""
+def job_gcode_text(job: LaserJob, paths: tuple[BeamPath, ...] | None = None) -> str:
+    """G-code text of a :class:`LaserJob` (see the module docstring for the conventions); ``paths``:
+    its :meth:`~LaserJob.beam_paths` when the caller has them already."""
     s = job.settings
     lines = [c for t in _header(job) for c in _comment(t)]
     w = _Writer(job, lines)
@@ -230,16 +259,14 @@ def job_gcode_text(job: LaserJob) -> str:
         lines.append(_power(s, s.mark_power_pct))
         w.cut(m.x_end, y, s.mark_feed_mm_min)
         lines.append(s.laser_off_code)
-    for n in job.notches:
-        path = beam_path(n, s)
+    for n, path in zip(job.notches, job.beam_paths() if paths is None else paths):
         pts = path.points
         lines += _comment(f"{n.label} ({n.index + 1} of {len(job.notches)} cuts)" if n.kind == "transmission"
                           else f"notch {n.index + 1} of {len(job.notches)} [rows[{n.index}]]")
         dy = w.shift_for(pts[0][1])
         w.rapid(pts[0][0], pts[0][1] + dy)
         lines += _pierce(s, w)
-        for x, y in pts[1:]:
-            w.cut(x, y + dy, s.feed_mm_min)
+        w.cuts(pts[1:].tolist(), dy, s.feed_mm_min)
         lines.append(s.laser_off_code)
     if s.gas_off_code:
         lines.append(s.gas_off_code)
