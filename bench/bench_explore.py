@@ -68,11 +68,10 @@ def _in_process(space, count: int | None = None) -> tuple[float, float]:
 
 
 def _cluster(workers: int):
-    from dask.distributed import Client, LocalCluster
+    """(ExitStack, client) of a local cluster started as the command starts it (app.dask_engine)."""
+    from cppr_fab.app.dask_engine import open_client
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=50)
-    return cluster, Client(cluster)
+    return open_client(None, workers)
 
 
 def _throughput(space, workers: int, batch: int) -> tuple[float, dict[str, float]]:
@@ -91,7 +90,7 @@ def _throughput(space, workers: int, batch: int) -> tuple[float, dict[str, float
     batch = batch_size(batch, len(cands), workers)  # as the command cuts them
     batches = [cands[k:k + batch] for k in range(0, len(cands), batch)]
     cluster, client = _cluster(workers)
-    with cluster, client:
+    with cluster:
         client.run(lambda: __import__("cppr_fab.app.explore_eval"))  # the workers' imports, before timing
         addresses = sorted(client.scheduler_info()["workers"])
         client.gather([client.submit(evaluate_batch, space.base, cands[:batch], space.region,
@@ -155,7 +154,7 @@ def _round_trips(space, sizes: list[int], tasks: int = 100) -> dict[int, float]:
     cands = list(enumerate(candidates(space)))
     out = {}
     cluster, client = _cluster(1)
-    with cluster, client:
+    with cluster:
         for b in sizes:
             c = (cands * (b // len(cands) + 1))[:b]
             client.submit(_noop_batch, space.base, c, None, 0).result()
@@ -261,7 +260,7 @@ def main() -> None:
 
     print(f"two in-process loops of {a.speedup // 2} candidates at once against one (no engine): "
           f"{_ceiling(a.speedup // 2):.2f}x (the ceiling this machine gives this workload; {_load()})")
-    sp = parse_space(_space(a.speedup))
+    sp = parse_space(_space(max(a.speedup, 4)))
     t1, cpu1 = _throughput(sp, 1, DEFAULT_BATCH)
     print(f"{_load()}")
     t2, cpu2 = _throughput(sp, 2, DEFAULT_BATCH)
@@ -285,7 +284,14 @@ def main() -> None:
 
     n = a.candidates
     small = _command(16)  # the fixed part: interpreter, imports, cluster start and close, outputs
+    _, before = _in_process(space)
     r = _command(n)
+    _, after = _in_process(space)
+    # this machine's speed drifts by tens of per cent within minutes: the in-process reference is the
+    # mean of one taken just before the command and one just after (both printed)
+    per_cpu = (before + after) / 2
+    print(f"in-process reference around the command: {1000 * before:.1f} ms before, {1000 * after:.1f} ms after "
+          "per candidate (CPU; their mean is the reference below)")
     over = r["cpu"] / (n * per_cpu) - 1
     print(f"the command, default cluster ({cores} workers), {n} candidates: {r['wall']:.1f} s wall "
           f"({n / r['wall']:.1f}/s), {r['cpu']:.1f} s CPU (command + workers); CPU over {n} in-process "

@@ -182,3 +182,19 @@ def test_nsga2_runs_are_repeatable_through_the_command(tmp_path):
         assert main(["explore", str(p), "-o", str(tmp_path / f"o{k}"), "--workers", "0", "-q"]) == 0
         runs.append(sorted(read_rows(tmp_path / f"o{k}" / "results.parquet"), key=lambda r: r["index"]))
     assert runs[0] == runs[1] and 0 < len(runs[0]) <= 12
+
+
+def test_the_local_cluster_s_workers_run_without_the_statistical_profiler():
+    """Nothing reads the profiler without a dashboard; it sampled every task's stack under the GIL
+    (7-10 % of a worker's evaluation, bench/bench_explore.py). The setting reaches the worker
+    processes, and the command's own config is left as it was."""
+    import dask
+
+    from cppr_fab.app.dask_engine import open_client
+
+    before = dask.config.get("distributed.worker.profile.enabled")
+    stack, client = open_client(None, 1)
+    with stack:
+        got = client.run(lambda: __import__("dask").config.get("distributed.worker.profile.enabled"))
+    assert list(got.values()) == [False]
+    assert dask.config.get("distributed.worker.profile.enabled") == before

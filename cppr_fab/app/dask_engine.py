@@ -41,7 +41,8 @@ def workers_problem(workers: int | None, scheduler: str | None) -> str | None:
 
 def open_client(scheduler: str | None, workers: int | None):
     """(ExitStack, client): a client of the running scheduler at ``scheduler``, else of a
-    ``LocalCluster`` of ``workers`` processes (default one per core), one thread each. Leaving the
+    ``LocalCluster`` of ``workers`` processes (default one per core), one thread each, their
+    statistical profiler off (a running cluster keeps its own settings). Leaving the
     stack closes the client and the cluster (its worker processes end with it), whatever happens.
     Raises ConnectionError naming the address when ``scheduler`` does not answer within
     :data:`CONNECT_TIMEOUT_S`."""
@@ -56,11 +57,17 @@ def open_client(scheduler: str | None, workers: int | None):
             raise ConnectionError(f"--scheduler {scheduler}: no Dask scheduler answered within "
                                   f"{CONNECT_TIMEOUT_S} s ({type(e).__name__})") from None
         return stack, client
+    import dask
+
     n = workers or os.cpu_count() or 1
     # one BLAS thread per worker (as the CLI runs itself): the arrays are small, the cores few
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=50))
+    # No dashboard, so nothing reads the workers' statistical profiler; it samples the running
+    # task's stack every 10 ms under the GIL and made a worker's evaluation 7-10 % slower than
+    # the same loop in process (bench/bench_explore.py). The workers take the config they start with.
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = stack.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                   dashboard_address=None, silence_logs=50))
     client = stack.enter_context(Client(cluster))
     return stack, client
 
