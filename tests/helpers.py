@@ -52,6 +52,12 @@ def with_changes(data: dict, **changes) -> dict:
     return out
 
 
+def with_load_blocks(data: dict, loads=None, requirements=None) -> dict:
+    """A copy of a design or robot file with its ``loads`` / ``requirements`` blocks (None: as it was)."""
+    blocks = {"loads": loads, "requirements": requirements}
+    return with_changes(data, **{k: v for k, v in blocks.items() if v is not None})
+
+
 def no_children_left() -> bool:
     """True when this process has no child (running or unreaped)."""
     import os

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pytest
 
@@ -14,16 +12,11 @@ from cppr_fab.model import response as rsp
 from cppr_fab.model import statics as stx
 from cppr_fab.model.design import resolve
 from cppr_fab.model.errors import DesignError
-from tests.helpers import template
+from tests.helpers import template, with_load_blocks
 
 
 def _with(data, loads=None, requirements=None):
-    d = copy.deepcopy(data)
-    if loads is not None:
-        d["loads"] = loads
-    if requirements is not None:
-        d["requirements"] = requirements
-    return d
+    return with_load_blocks(data, loads, requirements)
 
 
 @pytest.fixture(scope="module")

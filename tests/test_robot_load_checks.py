@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 
@@ -24,7 +23,7 @@ from cppr_fab.model.robot import resolve_robot
 from cppr_fab.model.workspace import sample_joints
 from cppr_fab.report.check_lines import check_line
 
-from helpers import ROOT, template
+from helpers import ROOT, template, with_load_blocks
 
 SEC5 = "sec5_two_segment_nitinol"
 LIGHT = {"name": "light", "tip_force_N": [0.02, 0.0, 0.0]}
@@ -32,12 +31,7 @@ HEAVY = {"name": "heavy", "tip_force_N": [3.0, 0.0, 0.0]}  # ~2.4 × ε_max at t
 
 
 def _robot_file(loads=None, requirements=None, base=SEC5):
-    d = copy.deepcopy(template(base))
-    if loads is not None:
-        d["loads"] = loads
-    if requirements is not None:
-        d["requirements"] = requirements
-    return d
+    return with_load_blocks(template(base), loads, requirements)
 
 
 @pytest.fixture(scope="module")
