@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from cppr_fab.app.design_file import design_dict, parse_design
