@@ -67,11 +67,16 @@ def _points(ch, xi, piece, frac, s, R, o, lay):
     ko[:, ch.free] = xi[:, :-1]
     g = stx.geometry(ch, ko, xi[:, -1], stx.place(ch, both), F)
     sel = back[P:]
-    th = g.thp[:, sel]
-    z = np.zeros_like(th)
-    loc = np.stack([g.xp[:, sel], z, g.zp[:, sel]], axis=-1)
-    ex = np.einsum("cnk,clk->cnl", np.stack([np.cos(th), z, -np.sin(th)], axis=-1), R)
-    t = np.einsum("cnk,clk->cnl", np.stack([np.sin(th), z, np.cos(th)], axis=-1), R)
+    return _in_base(g.xp[:, sel], g.zp[:, sel], g.thp[:, sel], R, o)
+
+
+def _in_base(x, z, th, R, o):
+    """Base-frame positions (C, n, 3), local x axes and tangents of chain-frame points x, z (mm) with
+    heading θ (rad), all (C, n), in frames R (C, 3, 3), o (C, 3)."""
+    y = np.zeros_like(th)
+    loc = np.stack([x, y, z], axis=-1)
+    ex = np.einsum("cnk,clk->cnl", np.stack([np.cos(th), y, -np.sin(th)], axis=-1), R)
+    t = np.einsum("cnk,clk->cnl", np.stack([np.sin(th), y, np.cos(th)], axis=-1), R)
     return np.einsum("cnk,clk->cnl", loc, R) + o[:, None, :], ex, t
 
 
@@ -87,11 +92,7 @@ def _midpoints(ch, geo, R, o):
     """Base-frame positions (C, E, 3), local x axes and tangents at every element's midpoint of a
     chain's deformed ``geo`` (C rows, :func:`statics.geometry`) in its frame R (C, 3, 3), o (C, 3)."""
     th = 0.5 * (geo.th[:, ch.elem] + geo.th[:, ch.elem + 1])  # an element turns uniformly
-    z = np.zeros_like(th)
-    loc = np.stack([geo.xm, z, geo.zm], axis=-1)
-    ex = np.einsum("cnk,clk->cnl", np.stack([np.cos(th), z, -np.sin(th)], axis=-1), R)
-    t = np.einsum("cnk,clk->cnl", np.stack([np.sin(th), z, np.cos(th)], axis=-1), R)
-    return np.einsum("cnk,clk->cnl", loc, R) + o[:, None, :], ex, t
+    return _in_base(geo.xm, geo.zm, th, R, o)
 
 
 def _springs(st: rb.Stack, which, su: rl.Setup, xs, fr, lays, const):
@@ -186,22 +187,6 @@ def respond_many(setups, cases) -> list[list]:
     return out
 
 
-def _states(chs, geo, lay, x) -> list[stx.Loaded]:
-    """Each row's :class:`statics.Loaded` of one chain (as :func:`statics.solve` reports it; ``chs`` the
-    row's own chain) from the deformed ``geo`` (I rows) of its solved unknowns x (I, N_k) under its
-    loads ``lay`` (I rows, the chain's frame)."""
-    ch = chs[0]  # the rows differ in their unloaded state only
-    ko = np.zeros((x.shape[0], ch.E))
-    ko[:, ch.free] = x[:, :-1]
-    strain = stx.edge_strain(ch, ko)
-    pts = np.stack([geo.x, geo.z, geo.th], axis=-1)
-    r = np.stack([geo.xp, np.zeros_like(geo.xp), geo.zp], axis=-1)
-    reaction = -np.concatenate([lay.F.sum(axis=1), (np.cross(r, lay.F) + lay.M).sum(axis=1)], axis=-1)
-    return [stx.Loaded(chain=chs[b], x=x[b], kappa_o=ko[b], kappa=geo.kappa[b], tau=chs[b].tau0 + float(x[b, -1]),
-                       tip=tuple(float(v) for v in pts[b, -1]), points=pts[b], strain=strain[b], reaction=reaction[b],
-                       N=geo.N[b, ch.elem]) for b in range(x.shape[0])]
-
-
 def _responses(st: rb.Stack, which, lo: rl.Loads, X, const) -> list[Response]:
     """The :class:`Response` of each of I rows: sample ``which[b]`` of ``st`` under the loads of row b
     of ``lo``, at its solved unknowns X[b]; ``const`` :func:`constants` of the robot."""
@@ -218,7 +203,7 @@ def _responses(st: rb.Stack, which, lo: rl.Loads, X, const) -> list[Response]:
     xs = rl.split(su, X)
     K = len(su.chains)
     lays = [dataclasses.replace(lo.lays[i], F=fr.F_loc[i], M=Ms[i]) for i in range(K)]
-    states = list(zip(*[_states([st.setups[w].chains[i] for w in which], fr.geo[i], lays[i], xs[i])
+    states = list(zip(*[stx.states([st.setups[w].chains[i] for w in which], fr.geo[i], lays[i].F, lays[i].M, xs[i])
                         for i in range(K)]))
     P = lo.s.size
     rp = np.zeros((I, P, 3))

@@ -380,18 +380,27 @@ def edge_strain(ch: Chain, ko: np.ndarray) -> np.ndarray:
                    np.abs(ki) * p.e_back_i[:, None], np.abs(ki) * p.e_cut_i[:, None]], axis=(0, 3))
 
 
+def states(chs, geo: Geometry, F: np.ndarray, M: np.ndarray, x: np.ndarray, fraction: float = 1.0) -> list[Loaded]:
+    """The :class:`Loaded` of each of B rows: row b on chain ``chs[b]`` (the rows' chains differ in
+    their unloaded state only) at unknowns x[b] (B, N), its deformed ``geo`` (B rows,
+    :func:`geometry`) and the loads F, M (B, P, 3) (N, N·mm) in the chain's frame."""
+    ch = chs[0]
+    ko = np.zeros((x.shape[0], ch.E))
+    ko[:, ch.free] = x[:, :-1]
+    strain = edge_strain(ch, ko)
+    pts = np.stack([geo.x, geo.z, geo.th], axis=-1)
+    r = np.stack([geo.xp, np.zeros_like(geo.xp), geo.zp], axis=-1)
+    reaction = -np.concatenate([F.sum(axis=1), (np.cross(r, F) + M).sum(axis=1)], axis=-1)
+    return [Loaded(chain=chs[b], x=x[b], kappa_o=ko[b], kappa=geo.kappa[b], tau=chs[b].tau0 + float(x[b, -1]),
+                   tip=tuple(float(v) for v in pts[b, -1]), points=pts[b], strain=strain[b], reaction=reaction[b],
+                   N=geo.N[b, ch.elem], fraction=fraction) for b in range(x.shape[0])]
+
+
 def _state(ch: Chain, lay: ld.Layout, x: np.ndarray, fraction: float) -> Loaded:
     ko = np.zeros(ch.E)
     ko[ch.free] = x[:-1]
     geo = geometry(ch, ko[None], x[-1:], place(ch, lay))
-    pts = np.stack([geo.x[0], geo.z[0], geo.th[0]], axis=-1)
-    strain = edge_strain(ch, ko[None])[0]
-    r = np.stack([geo.xp[0], np.zeros_like(geo.xp[0]), geo.zp[0]], axis=-1)
-    force = lay.F.sum(axis=0)
-    moment = (np.cross(r, lay.F) + lay.M).sum(axis=0)
-    return Loaded(chain=ch, x=x, kappa_o=ko, kappa=geo.kappa[0], tau=ch.tau0 + float(x[-1]),
-                  tip=tuple(float(v) for v in pts[-1]), points=pts, strain=strain,
-                  reaction=-np.concatenate([force, moment]), N=geo.N[0, ch.elem], fraction=fraction)
+    return states([ch], geo, lay.F[None], lay.M[None], np.asarray(x)[None], fraction)[0]
 
 
 def unloaded_x(ch: Chain) -> np.ndarray:
