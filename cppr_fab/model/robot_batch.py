@@ -111,15 +111,22 @@ def take(lo: rl.Loads, which) -> rl.Loads:
 _REFRESH = 0.1
 
 
+def _complex_step(st: Stack, which, lo: rl.Loads, X: np.ndarray):
+    """Residuals R (B, N) and Jacobians ∂R/∂x (B, N, N) of B items, row b at sample ``which[b]`` under
+    the loads of row b of ``lo`` at unknowns X[b], by the complex step: one batched evaluation of
+    B·N columns."""
+    B, n = X.shape
+    Xc = (X[:, None, :] + 1j * stx._H * np.eye(n)[None]).reshape(-1, n)
+    Fc = rl.residual(rows(st, np.repeat(which, n)), lo, Xc).reshape(B, n, n)
+    return Fc[:, 0].real, np.imag(Fc).transpose(0, 2, 1) / stx._H
+
+
 def unloaded_jacobians(st: Stack, lo: rl.Loads) -> np.ndarray:
     """∂R/∂x (S, N, N) of every sample's unloaded problem at its unloaded state (one batched
     complex-step evaluation, N columns per sample; ``lo`` only lends its layout)."""
-    n = st.x0.shape[1]
     C = lo.F.shape[0] // st.S
-    Xc = (st.x0[:, None, :] + 1j * stx._H * np.eye(n)[None]).reshape(-1, n)
     zero = rl.scaled(take(lo, np.arange(st.S) * C), 0.0)
-    F = rl.residual(rows(st, np.repeat(np.arange(st.S), n)), zero, Xc).reshape(st.S, n, n)
-    return np.imag(F).transpose(0, 2, 1) / stx._H
+    return _complex_step(st, np.arange(st.S), zero, st.x0)[1]
 
 
 def solve_many(st: Stack, lo: rl.Loads, tol: float = 1e-11, maxit: int = 40):
@@ -148,7 +155,6 @@ def solve_many(st: Stack, lo: rl.Loads, tol: float = 1e-11, maxit: int = 40):
     fresh = np.zeros(I, bool)  # the next evaluation takes the item's own Jacobian at its unknowns
     just = np.zeros(I, bool)  # the last step used a Jacobian taken where it started
     prev_x, prev_err = X.copy(), np.full(I, np.inf)
-    eye = 1j * stx._H * np.eye(n)
     with np.errstate(all="ignore"):
         for _ in range(maxit):
             if not live.any():
@@ -156,9 +162,7 @@ def solve_many(st: Stack, lo: rl.Loads, tol: float = 1e-11, maxit: int = 40):
             R = np.zeros((I, n))
             jac = np.flatnonzero(live & fresh)
             if jac.size:
-                Xc = (X[jac][:, None, :] + eye[None]).reshape(-1, n)
-                Fc = rl.residual(rows(st, np.repeat(sample[jac], n)), take(lo, jac), Xc).reshape(jac.size, n, n)
-                R[jac], J[jac] = Fc[:, 0].real, np.imag(Fc).transpose(0, 2, 1) / stx._H
+                R[jac], J[jac] = _complex_step(st, sample[jac], take(lo, jac), X[jac])
             real = np.flatnonzero(live & ~fresh)
             if real.size:
                 R[real] = rl.residual(rows(st, sample[real]), take(lo, real), X[real])
