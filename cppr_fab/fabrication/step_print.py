@@ -26,8 +26,6 @@ from cppr_fab.model.values import Design
 __all__ = ["annulus", "boolean", "print_tube", "ridge_solids"]
 
 
-# Steps of a wedge cutter's far edge (outside the tube): below π/4 each, as the mesh's cutters.
-_WEDGE_STEPS = 8
 # The least length of a slab (features' ends closer than this are one z), mm.
 _GAP = 1e-6
 
@@ -41,17 +39,12 @@ def _prism(poly: np.ndarray, z0: float, z1: float):
 
 
 def _cutter_polygon(design: Design, which: str, g: float, s: float) -> np.ndarray:
-    """The region a printed notch removes, in the section plane (the mesh's cutter, exact)."""
-    sec = (design.outer if which == "outer" else design.inner).section
-    big = 2.0 * max(sec.half_extent, sec.od / 2)
-    if design.cut == "flat":
-        d = g - sec.half_extent  # the cut face at x_own = d, x_own = s·x
-        x0, x1 = (-big, d) if s > 0 else (-d, big)
-        return np.array([[x0, -big], [x1, -big], [x1, big], [x0, big]])
-    alpha = g / sec.od
-    centre = math.pi if s > 0 else 0.0
-    a = centre - alpha + np.arange(_WEDGE_STEPS + 1) * (2 * alpha / _WEDGE_STEPS)
-    return np.vstack([[0.0, 0.0], np.column_stack([big * np.cos(a), big * np.sin(a)])])
+    """The region a printed notch removes, in the section plane: the mesh's cutter
+    (:func:`cppr_fab.fabrication.solids._cutter_polygon`), whose edges are exact; its extra
+    vertices lie outside the tube, where the sections' 2D booleans drop them."""
+    from cppr_fab.fabrication.solids import _cutter_polygon as mesh_cutter
+
+    return mesh_cutter((design.outer if which == "outer" else design.inner).section, design.cut, g, s)
 
 
 def _turned(poly: np.ndarray, a: float) -> np.ndarray:
