@@ -17,9 +17,7 @@ from cppr_fab.report import figures as plots
 from cppr_fab.report.figure_scales import box_aspect, scale_note
 
 DPI = plots.DPI
-_RC = {"font.family": "DejaVu Sans", "font.size": 8.0, "axes.titlesize": 9.0, "axes.grid": True,
-       "grid.alpha": 0.3, "path.simplify": False, "savefig.facecolor": "white", "figure.facecolor": "white",
-       "axes.titley": 1.0, "text.hinting": "no_hinting"}  # as figures._RC: 3-D panels come from figures.add_3d
+_RC = plots._RC  # the pair figures' style (report.figure_render), so the two cannot drift apart
 _DOT_3D, _DOT_2D = (1.0 + 1.0) ** 2, (0.5 ** 0.5 + 1.0) ** 2  # marker areas, pt²
 _POSE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e")
 
